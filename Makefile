@@ -1,0 +1,36 @@
+# One virtual environment in the checkout; every target sets it up first.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: setup run test test-all bench report clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+## The main job on the embedded default data (Seoul TMYx, July-August).
+run: $(STAMP)
+	$(BIN)/tescharge emulate --weather seoul-tmyx --start 2025-07-01 --end 2025-08-31 \
+		--out results/emulation/seoul_tmyx_jul_aug.parquet
+
+## The test suite (quick path; the slow marker holds the season-long checks).
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+test-all: $(STAMP)
+	$(BIN)/python -m pytest -q -m "slow or not slow"
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_emulator.py
+
+report: $(STAMP)
+	$(BIN)/python experiments/emulator_report.py
+
+clean:
+	rm -rf $(VENV) results .pytest_cache build *.egg-info

@@ -1,0 +1,23 @@
+"""tescharge: the warmest chilled-water charge a TES tank can take tonight.
+
+Day-ahead decision of a thermal energy storage (TES) tank's charging temperature
+so that tomorrow its outlet stays at or below the AHU coil's limit temperature
+at every step (Oh, Kim & Kim, 2026), posed as one nonlinear program.
+
+Data flow, one way::
+
+    weather, psychrometrics -> emulator        (the virtual building; judges)
+    psychrometrics -> surrogates -> formulation -> solvers -> studies -> cli
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("tescharge")
+except PackageNotFoundError:  # pragma: no cover - source tree without install
+    __version__ = "0.0.0"
+
+TIMEZONE = "Asia/Seoul"
+"""Every time index in the package is tz-aware in this zone."""
+
+__all__ = ["TIMEZONE", "__version__"]

@@ -1,0 +1,111 @@
+"""Command line: ``tescharge SUBCOMMAND ...`` (``tescharge SUBCOMMAND --help`` for each)."""
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+
+
+class CliError(Exception):
+    """A bad argument; printed as ``tescharge: error: ...`` with exit status 2."""
+
+
+def _date(text: str) -> pd.Timestamp:
+    try:
+        return pd.Timestamp(text)
+    except (ValueError, TypeError) as exc:
+        raise argparse.ArgumentTypeError(f"not a date (YYYY-MM-DD): {text!r}") from exc
+
+
+def _charge(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"not a temperature in C: {text!r}") from exc
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .emulator.config import CONVENTIONAL_CHARGE_C
+
+    parser = argparse.ArgumentParser(
+        prog="tescharge",
+        description="Day-ahead charging temperature of a chilled-water TES tank: "
+        "the virtual building, the submodels, the NLP and the studies.",
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
+
+    emu = sub.add_parser(
+        "emulate",
+        help="run the virtual building over a period and write its BAS data (Parquet)",
+        description="Run the virtual building (five floors, one 273 m3 stratified tank, night "
+        "charging by a heat pump) on real weather and write the 5-min BAS points, the weather and "
+        "the hidden truths to a Parquet file, plus a per-day CSV beside it.",
+    )
+    emu.add_argument("--weather", default="seoul-tmyx",
+                     help="seoul-tmyx (default), seoul-2018, a pvlib climate name, or an EPW path")
+    emu.add_argument("--start", type=_date, required=True, help="first reported day, YYYY-MM-DD")
+    emu.add_argument("--end", type=_date, required=True, help="last reported day (inclusive), YYYY-MM-DD")
+    emu.add_argument("--charge-setpoint", type=_charge, default=CONVENTIONAL_CHARGE_C, metavar="C",
+                     help=f"tank charge setpoint every night [C], 5-13 (default {CONVENTIONAL_CHARGE_C:g}, "
+                     "conventional operation)")
+    emu.add_argument("--seed", type=int, default=0, help="seed of sensor noise and occupancy (default 0)")
+    emu.add_argument("--spinup-days", type=int, default=7,
+                     help="days simulated before --start to settle the building (default 7)")
+    emu.add_argument("--out", type=Path, required=True, metavar="FILE.parquet", help="output file")
+    emu.add_argument("--no-progress", action="store_true", help="no progress bar")
+    emu.set_defaults(func=cmd_emulate)
+    return parser
+
+
+def cmd_emulate(args) -> int:
+    from .emulator import EmulatorError, emulate
+    from .emulator.report import season_figures, format_season_figures
+    from .weather import WeatherError, load_weather
+
+    if args.end < args.start:
+        raise CliError(f"--end {args.end.date()} is before --start {args.start.date()}")
+    if args.spinup_days < 0:
+        raise CliError(f"--spinup-days must be >= 0, got {args.spinup_days}")
+    if args.out.suffix != ".parquet":
+        raise CliError(f"--out must end in .parquet, got {args.out}")
+    t_wall = time.perf_counter()
+    first = args.start - pd.Timedelta(days=args.spinup_days)
+    try:
+        weather = load_weather(args.weather, step_min=1, start=first, end=args.end)
+    except WeatherError as exc:
+        raise CliError(str(exc)) from exc
+    try:
+        result = emulate(weather, args.charge_setpoint, seed=args.seed, spinup_days=args.spinup_days,
+                         progress=not args.no_progress)
+    except EmulatorError as exc:
+        raise CliError(str(exc)) from exc
+    result.meta.update(weather=str(args.weather), start=str(args.start.date()), end=str(args.end.date()),
+                       charge_setpoint_c=args.charge_setpoint)
+    result.to_parquet(args.out)
+    wall = time.perf_counter() - t_wall
+    figures = season_figures(result)
+    print(format_season_figures(figures))
+    print(f"\nwrote {args.out} ({len(result.bas)} rows x {result.bas.shape[1]} columns) and "
+          f"{args.out.with_name(args.out.stem + '.daily.csv')}; wall time {wall:.1f} s")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args) or 0)
+    except CliError as exc:
+        parser.exit(2, f"tescharge: error: {exc}\n")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,150 @@
+"""Stratified chilled-water tank: a column of fully mixed layers.
+
+Layers are numbered from the top (0) to the bottom (n-1). Per step:
+
+* **plug flow through the diffusers** — a discharge stream enters at the top
+  and leaves at the bottom; a charging stream enters at the bottom and leaves at
+  the top. Each entering stream is spread by its diffuser over the first
+  ``inlet_mixing_nodes`` layers; the interface flows follow from continuity and
+  are advected upwind (explicit, conservative; the Courant number is checked).
+* **conduction and mixing** between neighbouring layers with an effective
+  conductivity,
+* **standby gains** through the insulated shell,
+* **buoyancy-inversion mixing** — a layer colder (denser, above 4 C) than the
+  one below it mixes with it; the stable profile is the mass-weighted isotonic
+  (pool-adjacent-violators) regression of the layer temperatures, which
+  conserves energy exactly.
+
+The tank's stored energy is tracked by the caller from the same fluxes, so the
+balance can be checked to round-off.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import isotonic_regression
+
+from .config import WATER_DENSITY_KG_M3, TankConfig
+
+CP_WATER_J_KGK = 4186.0
+
+
+@dataclass
+class StratifiedTank:
+    """Layer temperatures and the fixed geometry of the tank."""
+
+    cfg: TankConfig
+    t_c: np.ndarray
+    """Layer temperatures, top to bottom [C]."""
+
+    def __post_init__(self):
+        n = self.cfg.n_nodes
+        self.layer_mass_kg = WATER_DENSITY_KG_M3 * self.cfg.volume_m3 / n
+        area = self.cfg.volume_m3 / self.cfg.height_m
+        dz = self.cfg.height_m / n
+        self.k_cond_w_k = self.cfg.effective_conductivity_w_mk * area / dz
+        self.loss_w_k_per_layer = self.cfg.loss_ua_w_k / n
+        k = self.cfg.inlet_mixing_nodes
+        # Share of an entering stream delivered to each layer, from its own end.
+        share = np.zeros(n)
+        share[:k] = 1.0 / k
+        self._share_top = share
+        self._share_bottom = share[::-1].copy()
+        # Interface flow (per unit stream) between layer i and i+1, downward positive,
+        # for a stream entering at the top and leaving at the bottom layer.
+        cum = np.cumsum(share)[:-1]
+        self._down_interfaces = cum
+        self._up_interfaces = np.cumsum(self._share_bottom[::-1])[:-1][::-1]
+
+    @classmethod
+    def uniform(cls, cfg: TankConfig, t_c: float) -> "StratifiedTank":
+        return cls(cfg, np.full(cfg.n_nodes, float(t_c)))
+
+    @property
+    def mass_kg(self) -> float:
+        return self.layer_mass_kg * self.cfg.n_nodes
+
+    @property
+    def mean_c(self) -> float:
+        """Mass-weighted mean temperature [C]."""
+        return float(self.t_c.mean())
+
+    def energy_j(self, ref_c: float = 0.0) -> float:
+        """Sensible energy above ``ref_c`` [J]."""
+        return float(self.layer_mass_kg * CP_WATER_J_KGK * (self.t_c - ref_c).sum())
+
+    def step(self, dt_s: float, m_down_kgs: float, t_in_top_c: float,
+             m_up_kgs: float, t_in_bottom_c: float, ambient_c: float) -> dict:
+        """Advance one step; return the heat flows over it [J].
+
+        Parameters
+        ----------
+        m_down_kgs : float
+            Discharge stream: enters the top at ``t_in_top_c``, leaves the bottom [kg/s].
+        m_up_kgs : float
+            Charging stream: enters the bottom at ``t_in_bottom_c``, leaves the top [kg/s].
+
+        Returns
+        -------
+        dict with ``t_out_bottom_c``, ``t_out_top_c`` (leaving-stream temperatures at
+        the start of the step, which the loads see), and the energies ``e_in_j``
+        (advected in minus out), ``e_loss_j`` (standby gain).
+        """
+        t = self.t_c
+        mass = self.layer_mass_kg
+        courant = (m_down_kgs + m_up_kgs) * dt_s / mass
+        if courant > 1.0:
+            raise ValueError(
+                f"tank step: Courant number {courant:.2f} > 1 (flow {m_down_kgs + m_up_kgs:.1f} kg/s, "
+                f"layer mass {mass:.0f} kg, step {dt_s:.0f} s); use more time resolution or fewer layers"
+            )
+        t_out_bottom = t[-1]
+        t_out_top = t[0]
+        dq = np.zeros_like(t)  # [W] per layer
+        if m_down_kgs > 0.0:
+            f = self._down_interfaces * m_down_kgs
+            dq += self._share_top * m_down_kgs * t_in_top_c
+            dq[1:] += f * t[:-1]
+            dq[:-1] -= f * t[:-1]
+            dq[-1] -= m_down_kgs * t[-1]
+        if m_up_kgs > 0.0:
+            f = self._up_interfaces * m_up_kgs
+            dq += self._share_bottom * m_up_kgs * t_in_bottom_c
+            dq[:-1] += f * t[1:]
+            dq[1:] -= f * t[1:]
+            dq[0] -= m_up_kgs * t[0]
+        adv_w = CP_WATER_J_KGK * dq
+        cond = self.k_cond_w_k * np.diff(t)  # flow from i+1 into i [W]
+        heat = adv_w
+        heat[:-1] += cond
+        heat[1:] -= cond
+        loss = self.loss_w_k_per_layer * (ambient_c - t)
+        heat += loss
+        t_new = t + heat * dt_s / (mass * CP_WATER_J_KGK)
+        # Colder above warmer is unstable (water above 4 C): mix to the stable profile.
+        if np.any(t_new[:-1] < t_new[1:] - 1e-9):
+            t_new = isotonic_regression(t_new, increasing=False).x
+        self.t_c = t_new
+        e_adv = float(CP_WATER_J_KGK * dq.sum() * dt_s)
+        return {
+            "t_out_bottom_c": float(t_out_bottom),
+            "t_out_top_c": float(t_out_top),
+            "e_in_j": e_adv,
+            "e_loss_j": float(loss.sum() * dt_s),
+        }
+
+    def sensor_temperatures(self, layers_c: np.ndarray | None = None) -> np.ndarray:
+        """Readings of ``n_sensors`` equally spaced layer sensors, top to bottom [C].
+
+        ``layers_c`` (..., n_nodes) defaults to the current layers; sensors read the
+        linear interpolation between layer centres.
+        """
+        t = self.t_c if layers_c is None else np.asarray(layers_c, float)
+        n = self.cfg.n_nodes
+        centres = (np.arange(n) + 0.5) / n
+        s = self.cfg.n_sensors
+        pos = (np.arange(s) + 0.5) / s
+        j = np.clip(np.searchsorted(centres, pos) - 1, 0, n - 2)
+        w = np.clip((pos - centres[j]) / (centres[j + 1] - centres[j]), 0.0, 1.0)
+        return t[..., j] * (1.0 - w) + t[..., j + 1] * w

@@ -1,0 +1,1 @@
+"""Library code behind the experiments: season runner, closed loop, sweeps, benchmarks."""
