@@ -12,8 +12,9 @@ The coil is a counterflow heat exchanger whose air-side conductance is fixed
   and the overall conductance is ``1/UA* = c_p,a/UA_a + c_s/UA_w``.
 
 Following Braun (1988) the coil is taken as whichever regime transfers more
-heat (all-dry / all-wet approximation): when the entering dew point lies below
-the coil surface the dry result wins, otherwise the wet one does. The leaving
+heat (all-dry / all-wet approximation), provided the wet result condenses
+(leaving humidity below entering): when the entering dew point lies below the
+coil surface the dry result wins, otherwise the wet one does. The leaving
 air state of a wet coil follows from the effective surface state
 (``h_s,eff``, saturated) and the air-side NTU.
 
@@ -120,9 +121,13 @@ class Coil:
         t_ai, w_ai, t_wi, m_a, m_w = np.broadcast_arrays(
             *(np.asarray(v, float) for v in (t_ai, w_ai, t_wi, m_a, m_w))
         )
+        return self._evaluate(t_ai, w_ai, t_wi, m_a, m_w, p_pa, iterations)
+
+    def _evaluate(self, t_ai, w_ai, t_wi, m_a, m_w, p_pa, iterations) -> CoilState:
+        """:meth:`evaluate` on arrays of one shape (the emulator's hot path)."""
         flowing = (m_w > 1e-6) & (m_a > 1e-6)
-        m_w_s = np.where(flowing, m_w, 1e-3)
-        m_a_s = np.where(flowing, m_a, 1e-3)
+        m_w_s = np.maximum(m_w, 1e-3)
+        m_a_s = np.maximum(m_a, 1e-3)
         cpa = psy.CP_DRY_AIR_KJ_PER_KGK + psy.CP_VAPOR_KJ_PER_KGK * w_ai
         ua_a = self.ua_air_kw_k
         ua_w = self.ua_water(m_w_s)
@@ -130,44 +135,38 @@ class Coil:
         c_air = m_a_s * cpa
         c_wat = m_w_s * CP_W
         c_min = np.minimum(c_air, c_wat)
-        c_max = np.maximum(c_air, c_wat)
-        ua_dry = 1.0 / (1.0 / ua_a + 1.0 / ua_w)
-        eps_dry = _counterflow_effectiveness(ua_dry / c_min, c_min / c_max)
+        ua_dry = ua_a * ua_w / (ua_a + ua_w)
+        eps_dry = _counterflow_effectiveness(ua_dry / c_min, c_min / np.maximum(c_air, c_wat))
         q_dry = eps_dry * c_min * (t_ai - t_wi)
         # Wet regime, c_s iterated on the water's temperature range.
         h_ai = psy.enthalpy_kj_per_kg(t_ai, w_ai)
         h_swi = psy.saturated_enthalpy_kj_per_kg(t_wi, p_pa)
-        t_wo = t_wi + np.maximum(q_dry, 0.0) / c_wat
+        span = np.maximum(q_dry / c_wat, 0.05)
         for _ in range(iterations):
-            span = np.maximum(t_wo - t_wi, 0.05)
             c_s = (psy.saturated_enthalpy_kj_per_kg(t_wi + span, p_pa) - h_swi) / span
-            ua_star = 1.0 / (cpa / ua_a + c_s / ua_w)  # [kg/s]
-            c1 = m_a_s
+            ua_star = ua_a * ua_w / (cpa * ua_w + c_s * ua_a)  # [kg/s]
             c2 = c_wat / c_s
-            cmin = np.minimum(c1, c2)
-            cmax = np.maximum(c1, c2)
-            eps_wet = _counterflow_effectiveness(ua_star / cmin, cmin / cmax)
+            cmin = np.minimum(m_a_s, c2)
+            eps_wet = _counterflow_effectiveness(ua_star / cmin, cmin / np.maximum(m_a_s, c2))
             q_wet = eps_wet * cmin * (h_ai - h_swi)
-            t_wo = t_wi + np.maximum(q_wet, 0.0) / c_wat
-        wet = q_wet > q_dry
-        q = np.where(wet, q_wet, q_dry)
-        q = np.where(flowing, np.maximum(q, 0.0), 0.0)
-        # Leaving air.
-        t_ao_dry = t_ai - q / c_air
-        h_ao = h_ai - q / m_a_s
+            span = np.maximum(q_wet / c_wat, 0.05)
+        # Leaving air of the wet regime (effective saturated surface state).
         ntu_a = ua_a / (m_a_s * cpa)
-        h_s_eff = h_ai - (h_ai - h_ao) / (1.0 - np.exp(-ntu_a))
+        decay = np.exp(-ntu_a)
+        h_ao_wet = h_ai - q_wet / m_a_s
+        h_s_eff = h_ai - (h_ai - h_ao_wet) / (1.0 - decay)
         t_s_eff = psy.saturation_temperature_from_enthalpy_c(h_s_eff, p_pa)
-        t_ao_wet = t_s_eff + (t_ai - t_s_eff) * np.exp(-ntu_a)
-        w_ao_wet = (h_ao - psy.CP_DRY_AIR_KJ_PER_KGK * t_ao_wet) / (
+        t_ao_wet = t_s_eff + (t_ai - t_s_eff) * decay
+        w_ao_wet = (h_ao_wet - psy.CP_DRY_AIR_KJ_PER_KGK * t_ao_wet) / (
             psy.H_FG_0C_KJ_PER_KG + psy.CP_VAPOR_KJ_PER_KGK * t_ao_wet
         )
-        w_ao_wet = np.minimum(w_ao_wet, w_ai)
-        use_wet = wet & flowing
-        t_ao = np.where(use_wet, t_ao_wet, t_ao_dry)
-        w_ao = np.where(use_wet, w_ao_wet, w_ai)
+        # The wet regime holds where it moves more heat and actually condenses.
+        wet = (q_wet > q_dry) & (w_ao_wet < w_ai) & flowing
+        q = np.maximum(np.where(wet, q_wet, q_dry), 0.0) * flowing
+        t_ao = np.where(wet, t_ao_wet, t_ai - q / c_air)
+        w_ao = np.where(wet, w_ao_wet, w_ai)
         t_wo = t_wi + q / c_wat
-        return CoilState(q_kw=q, t_air_out_c=t_ao, w_air_out=w_ao, t_water_out_c=t_wo, wet=use_wet)
+        return CoilState(q_kw=q, t_air_out_c=t_ao, w_air_out=w_ao, t_water_out_c=t_wo, wet=wet)
 
     def limit_inlet_temperature_c(self, t_ai, w_ai, t_ao_target, m_a, t_low=0.0, iterations=40):
         """Warmest water inlet at which the coil, valve fully open, cools the air to

@@ -192,6 +192,9 @@ class HeatExchangerConfig:
     ua_kw_k: float = 1500.0
     """Conductance [kW/K]; at the design secondary flow of five coils (46.7 kg/s) it gives
     an effectiveness of 0.88, an approach of about 0.7 K at a 6 K range."""
+    loop_volume_m3: float = 4.0
+    """Water in the secondary return header and piping, a mixed volume between the coil
+    returns and the exchanger [m3]; it gives the loop its transport lag and its storage."""
 
 
 @dataclass(frozen=True)

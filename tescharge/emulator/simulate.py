@@ -33,7 +33,7 @@ import pandas as pd
 from .. import psychrometrics as psy
 from .bas import bas_frame
 from .coil import CP_W, rated_coil, valve_flow_fraction
-from .config import CONVENTIONAL_CHARGE_C, BuildingConfig
+from .config import CONVENTIONAL_CHARGE_C, WATER_DENSITY_KG_M3, BuildingConfig
 from .plant import heat_exchanger_effectiveness, heat_pump_cop, wet_bulb_stull_c
 from .schedule import ahu_on, gain_fractions, in_window, working_days
 from .tank import CP_WATER_J_KGK, StratifiedTank
@@ -229,12 +229,18 @@ def emulate(
         solair[:, j] = solair_temperature_c(f, net, t_oa, poa, ghi)
         g_lat[:, j] = latent_kgs(people * f.people_latent_w)
 
-    ad_on, bd_on, ad_off, bd_off = [], [], [], []
-    for net in nets:
-        a1, b1 = net.discrete(True, dt)
-        a0, b0 = net.discrete(False, dt)
-        ad_on.append(a1), bd_on.append(b1), ad_off.append(a0), bd_off.append(b0)
-    ad_on, bd_on, ad_off, bd_off = map(np.array, (ad_on, bd_on, ad_off, bd_off))
+    # Discrete networks per fan state; the exogenous part of the input (all but the
+    # supply air) is applied for the whole grid at once.
+    disc = {on: [net.discrete(on, dt) for net in nets] for on in (True, False)}
+    ad = {on: np.array([a for a, _ in disc[on]]) for on in disc}
+    bd_sa = {on: np.array([b[:, 4] for _, b in disc[on]]) for on in disc}
+    u_exo = np.stack([np.repeat(t_oa[:, None], nf, axis=1), solair, q_air, q_mass], axis=2)  # (n, nf, 4)
+    exo = np.empty((n, nf, 3))
+    for on in (True, False):
+        sel = fan == on
+        b_exo = np.array([b[:, :4] for _, b in disc[on]])  # (nf, 3, 4)
+        exo[sel] = np.einsum("fij,kfj->kfi", b_exo, u_exo[sel])
+    del u_exo
     k_sup = np.array([net.k_supply_w_k for net in nets])
     k_amb_on = np.array([net.k_window_w_k + net.k_inf_on_w_k for net in nets])
     k_am = np.array([net.k_mass_w_k for net in nets])
@@ -251,7 +257,8 @@ def emulate(
     valve = np.zeros(nf)
     integ = np.zeros(nf)
     t_chws = float(tank.t_c[-1])
-    t_chwr = t_chws
+    t_chwr = t_chws  # return header: a mixed water volume that the coil returns feed
+    m_loop = cfg.heat_exchanger.loop_volume_m3 * WATER_DENSITY_KG_M3
     m_sec = 0.0
     hp_latched = False
     window = in_window(idx, cfg.heat_pump.window_start_hour, cfg.heat_pump.window_end_hour)
@@ -272,6 +279,8 @@ def emulate(
     rec = {name: np.empty((n, nf)) for name in (
         "t_room_c", "t_mass_c", "t_wall_c", "w_room", "t_ra_c", "t_ma_c", "w_ma", "t_coil_out_c",
         "w_sa", "t_sa_c", "valve", "m_w_kgs", "q_coil_kw", "t_wo_c", "t_sa_need_c")}
+    # Exogenous inputs of each floor, kept in the trace so balances can be checked from it.
+    rec["t_solair_c"], rec["q_int_air_w"], rec["q_int_mass_w"], rec["g_latent_kgs"] = solair, q_air, q_mass, g_lat
     rec1 = {name: np.empty(n) for name in (
         "t_chws_c", "t_chwr_c", "m_sec_kgs", "t_tes_out_c", "t_tes_ret_c", "q_tes_kw", "m_hp_kgs",
         "q_hp_kw", "p_hp_kw", "cop_hp", "t_hp_sup_c", "e_tank_j", "e_adv_j", "e_loss_j", "t_tes_avg_c")}
@@ -287,25 +296,33 @@ def emulate(
         on = bool(fan[k])
         # 1. return air and mixing
         t_ra = x[:, 0] + (rise_ra if on else 0.0)
-        # 2. AHU and coil
+        # 2. heat exchanger: the return header against the tank's bottom water
+        t_out = float(tank.t_c[-1])
+        m_w = m_w_design * valve_flow_fraction(valve, rangeability, authority) if on else zeros
+        m_sec = float(m_w.sum())
+        if m_sec > 1e-6:
+            eps = float(heat_exchanger_effectiveness(m_sec, cfg.heat_exchanger))
+            t_chws = t_chwr - eps * (t_chwr - t_out)
+            t_ret = t_out + eps * (t_chwr - t_out)
+        else:
+            t_ret = t_out
+        # 3. AHU and coil
         if on:
             t_ma = x_oa * t_oa[k] + (1.0 - x_oa) * t_ra
             w_ma = x_oa * w_oa[k] + (1.0 - x_oa) * w_room
-            m_w = m_w_design * valve_flow_fraction(valve, rangeability, authority)
-            c = coil.evaluate(t_ma, w_ma, t_chws, m_air, m_w, p_oa[k])
+            c = coil._evaluate(t_ma, w_ma, np.full(nf, t_chws), m_air, m_w, p_oa[k], 2)
             t_co, w_sa, q_coil, t_wo = c.t_air_out_c, c.w_air_out, c.q_kw, c.t_water_out_c
             t_sa = t_co + rise_fan
-            ad, bd, m_inf = ad_on, bd_on, m_inf_on
+            m_inf = m_inf_on
             m_sup = m_air
         else:
             t_ma = t_ra
             w_ma = w_room
-            m_w = zeros
             t_co = t_sa = t_ra
             w_sa = w_room
             q_coil = zeros
             t_wo = np.full(nf, t_chws)
-            ad, bd, m_inf = ad_off, bd_off, m_inf_off
+            m_inf = m_inf_off
             m_sup = zeros
         # Steady holding condition: supply air that keeps return air at setpoint.
         t_a_star = t_set[k] - rise_ra
@@ -318,13 +335,12 @@ def emulate(
                         ("m_w_kgs", m_w), ("q_coil_kw", q_coil), ("t_wo_c", t_wo),
                         ("t_sa_need_c", t_sa_need)):
             rec[name][k] = v
-        # 3. floors: heat network and moisture
-        u = np.stack([np.full(nf, t_oa[k]), solair[k], q_air[k], q_mass[k], t_sa], axis=1)
-        x = np.einsum("fij,fj->fi", ad, x) + np.einsum("fij,fj->fi", bd, u)
+        # 4. floors: heat network and moisture
+        x = (ad[on] * x[:, None, :]).sum(axis=2) + exo[k] + bd_sa[on] * t_sa[:, None]
         m_tot = m_sup + m_inf
         w_eq = (m_sup * w_sa + m_inf * w_oa[k] + g_lat[k, :]) / m_tot
         w_room = w_eq + (w_room - w_eq) * np.exp(-m_tot * dt / m_moist)
-        # 4. PI on measured return air -> valve for the next step
+        # 4b. PI on measured return air -> valve for the next step
         if on:
             err = t_ra + noise_ctrl[k] - t_set[k]
             u_pi = kp * (err + integ / ti)
@@ -338,17 +354,11 @@ def emulate(
         else:
             integ = zeros
             valve = zeros
-        # 5. secondary loop and heat exchanger
-        m_sec = float(m_w.sum())
-        t_out = float(tank.t_c[-1])
+        # 5. return header, fed by the coil returns (explicit, conservative)
+        rec1["t_chws_c"][k] = t_chws
+        rec1["t_chwr_c"][k] = t_chwr
         if m_sec > 1e-6:
-            t_chwr = float((m_w * t_wo).sum() / m_sec)
-            eps = float(heat_exchanger_effectiveness(m_sec, cfg.heat_exchanger))
-            t_ret = t_out + eps * (t_chwr - t_out)
-            t_chws_next = t_chwr - eps * (t_chwr - t_out)
-        else:
-            t_ret = t_out
-            t_chws_next = t_out
+            t_chwr += dt / m_loop * float((m_w * (t_wo - t_chwr)).sum())
         # 6. heat pump
         if not window[k]:
             hp_latched = False
@@ -365,9 +375,7 @@ def emulate(
                 p_hp = q_hp / cop
         # 7. tank
         e_before = tank.energy_j()
-        flows = tank.step(dt, m_sec, t_ret, m_hp, sp, ambient_tank)
-        rec1["t_chws_c"][k] = t_chws
-        rec1["t_chwr_c"][k] = t_chwr
+        _, _, e_adv, e_loss = tank.step(dt, m_sec, t_ret, m_hp, sp, ambient_tank)
         rec1["m_sec_kgs"][k] = m_sec
         rec1["t_tes_out_c"][k] = t_out
         rec1["t_tes_ret_c"][k] = t_ret
@@ -378,11 +386,10 @@ def emulate(
         rec1["cop_hp"][k] = cop if q_hp > 0 else np.nan
         rec1["t_hp_sup_c"][k] = sp if q_hp > 0 else np.nan
         rec1["e_tank_j"][k] = e_before
-        rec1["e_adv_j"][k] = flows["e_in_j"]
-        rec1["e_loss_j"][k] = flows["e_loss_j"]
+        rec1["e_adv_j"][k] = e_adv
+        rec1["e_loss_j"][k] = e_loss
         rec1["t_tes_avg_c"][k] = e_before / (tank.mass_kg * CP_WATER_J_KGK)
         layers[k] = tank.t_c
-        t_chws = t_chws_next if m_sec > 1e-6 else float(tank.t_c[-1])
         if bar is not None and k % 1440 == 0:
             bar.update(min(1440, n - k))
     if bar is not None:

@@ -46,16 +46,23 @@ class StratifiedTank:
         self.k_cond_w_k = self.cfg.effective_conductivity_w_mk * area / dz
         self.loss_w_k_per_layer = self.cfg.loss_ua_w_k / n
         k = self.cfg.inlet_mixing_nodes
-        # Share of an entering stream delivered to each layer, from its own end.
-        share = np.zeros(n)
-        share[:k] = 1.0 / k
-        self._share_top = share
-        self._share_bottom = share[::-1].copy()
-        # Interface flow (per unit stream) between layer i and i+1, downward positive,
-        # for a stream entering at the top and leaving at the bottom layer.
-        cum = np.cumsum(share)[:-1]
-        self._down_interfaces = cum
-        self._up_interfaces = np.cumsum(self._share_bottom[::-1])[:-1][::-1]
+        # Share of an entering stream delivered to each layer by its diffuser.
+        share_top = np.zeros(n)
+        share_top[:k] = 1.0 / k
+        self._share_top = share_top
+        self._share_bottom = share_top[::-1].copy()
+        # Advection operators per unit stream [kg/s -> kg/s * C]: for a stream entering
+        # at the top (bottom), interface flows follow from continuity and carry the
+        # upwind layer's temperature.
+        self._adv_down = _advection_matrix(share_top)
+        self._adv_up = _advection_matrix(share_top)[::-1, ::-1].copy()
+        lap = np.zeros((n, n))
+        i = np.arange(n - 1)
+        lap[i, i] -= 1.0
+        lap[i + 1, i + 1] -= 1.0
+        lap[i, i + 1] += 1.0
+        lap[i + 1, i] += 1.0
+        self._lap = lap
 
     @classmethod
     def uniform(cls, cfg: TankConfig, t_c: float) -> "StratifiedTank":
@@ -75,7 +82,7 @@ class StratifiedTank:
         return float(self.layer_mass_kg * CP_WATER_J_KGK * (self.t_c - ref_c).sum())
 
     def step(self, dt_s: float, m_down_kgs: float, t_in_top_c: float,
-             m_up_kgs: float, t_in_bottom_c: float, ambient_c: float) -> dict:
+             m_up_kgs: float, t_in_bottom_c: float, ambient_c: float) -> tuple:
         """Advance one step; return the heat flows over it [J].
 
         Parameters
@@ -87,9 +94,10 @@ class StratifiedTank:
 
         Returns
         -------
-        dict with ``t_out_bottom_c``, ``t_out_top_c`` (leaving-stream temperatures at
-        the start of the step, which the loads see), and the energies ``e_in_j``
-        (advected in minus out), ``e_loss_j`` (standby gain).
+        (t_out_bottom_c, t_out_top_c, e_adv_j, e_loss_j)
+            Leaving-stream temperatures at the start of the step [C] (what the loads
+            see) and, over the step, the advected energy in minus out and the standby
+            gain [J].
         """
         t = self.t_c
         mass = self.layer_mass_kg
@@ -99,40 +107,22 @@ class StratifiedTank:
                 f"tank step: Courant number {courant:.2f} > 1 (flow {m_down_kgs + m_up_kgs:.1f} kg/s, "
                 f"layer mass {mass:.0f} kg, step {dt_s:.0f} s); use more time resolution or fewer layers"
             )
-        t_out_bottom = t[-1]
-        t_out_top = t[0]
-        dq = np.zeros_like(t)  # [W] per layer
+        t_out_bottom = float(t[-1])
+        t_out_top = float(t[0])
+        cp = CP_WATER_J_KGK
+        heat = self.k_cond_w_k * (self._lap @ t) + self.loss_w_k_per_layer * (ambient_c - t)  # [W]
         if m_down_kgs > 0.0:
-            f = self._down_interfaces * m_down_kgs
-            dq += self._share_top * m_down_kgs * t_in_top_c
-            dq[1:] += f * t[:-1]
-            dq[:-1] -= f * t[:-1]
-            dq[-1] -= m_down_kgs * t[-1]
+            heat += (cp * m_down_kgs) * (self._adv_down @ t + self._share_top * t_in_top_c)
         if m_up_kgs > 0.0:
-            f = self._up_interfaces * m_up_kgs
-            dq += self._share_bottom * m_up_kgs * t_in_bottom_c
-            dq[:-1] += f * t[1:]
-            dq[1:] -= f * t[1:]
-            dq[0] -= m_up_kgs * t[0]
-        adv_w = CP_WATER_J_KGK * dq
-        cond = self.k_cond_w_k * np.diff(t)  # flow from i+1 into i [W]
-        heat = adv_w
-        heat[:-1] += cond
-        heat[1:] -= cond
-        loss = self.loss_w_k_per_layer * (ambient_c - t)
-        heat += loss
-        t_new = t + heat * dt_s / (mass * CP_WATER_J_KGK)
+            heat += (cp * m_up_kgs) * (self._adv_up @ t + self._share_bottom * t_in_bottom_c)
+        t_new = t + heat * (dt_s / (mass * cp))
         # Colder above warmer is unstable (water above 4 C): mix to the stable profile.
-        if np.any(t_new[:-1] < t_new[1:] - 1e-9):
+        if (t_new[:-1] < t_new[1:] - 1e-9).any():
             t_new = isotonic_regression(t_new, increasing=False).x
         self.t_c = t_new
-        e_adv = float(CP_WATER_J_KGK * dq.sum() * dt_s)
-        return {
-            "t_out_bottom_c": float(t_out_bottom),
-            "t_out_top_c": float(t_out_top),
-            "e_in_j": e_adv,
-            "e_loss_j": float(loss.sum() * dt_s),
-        }
+        e_adv = cp * dt_s * (m_down_kgs * (t_in_top_c - t_out_bottom) + m_up_kgs * (t_in_bottom_c - t_out_top))
+        e_loss = self.loss_w_k_per_layer * dt_s * (ambient_c * len(t) - float(t.sum()))
+        return t_out_bottom, t_out_top, e_adv, e_loss
 
     def sensor_temperatures(self, layers_c: np.ndarray | None = None) -> np.ndarray:
         """Readings of ``n_sensors`` equally spaced layer sensors, top to bottom [C].
@@ -148,3 +138,20 @@ class StratifiedTank:
         j = np.clip(np.searchsorted(centres, pos) - 1, 0, n - 2)
         w = np.clip((pos - centres[j]) / (centres[j + 1] - centres[j]), 0.0, 1.0)
         return t[..., j] * (1.0 - w) + t[..., j + 1] * w
+
+
+def _advection_matrix(share_top: np.ndarray) -> np.ndarray:
+    """Upwind advection operator for a unit stream entering the top layers with the
+    diffuser shares ``share_top`` and leaving the bottom layer.
+
+    Row i gives d(m c T_i)/dt / (m c) without the inflow term: the flow from the
+    layer above (carrying its temperature) minus the flow leaving downward.
+    """
+    n = len(share_top)
+    f = np.cumsum(share_top)[:-1]  # interface flows between i and i+1, downward
+    a = np.zeros((n, n))
+    i = np.arange(n - 1)
+    a[i + 1, i] += f      # layer i+1 receives f_i at T_i
+    a[i, i] -= f          # layer i loses f_i at T_i
+    a[n - 1, n - 1] -= 1.0  # the stream leaves the bottom layer
+    return a
