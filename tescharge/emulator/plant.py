@@ -3,13 +3,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import psychrometrics as psy
+
 from .config import HeatExchangerConfig, HeatPumpConfig
 
 CP_WATER_KJ_KGK = 4.186
 
 
-def wet_bulb_stull_c(t_c, rh_pct):
-    """Wet-bulb temperature at sea-level pressure [C] (Stull 2011).
+def wet_bulb_c(t_c, rh_pct, p_pa=psy.P_ATM_PA):
+    """Thermodynamic wet-bulb temperature [C], by the adiabatic-saturation enthalpy.
 
     Parameters
     ----------
@@ -17,25 +19,18 @@ def wet_bulb_stull_c(t_c, rh_pct):
         Dry bulb [C].
     rh_pct : numeric
         Relative humidity [%].
+    p_pa : numeric
+        Pressure [Pa].
 
     Notes
     -----
-    Explicit empirical fit, within about 0.3 K for RH 5-99 % and -20...50 C.
-
-    References
-    ----------
-    Stull, R. (2011). Wet-bulb temperature from relative humidity and air
-    temperature. J. Appl. Meteor. Climatol. 50, 2267-2269.
+    The wet bulb is taken as the temperature of saturated air with the moist
+    air's enthalpy, :math:`h_s(T_{wb}) = h(T, W)`; this drops the enthalpy of the
+    evaporated water, :math:`(W_s - W) c_w T_{wb}`, below 0.3 kJ/kg in summer
+    conditions, i.e. under about 0.1 K.
     """
-    t = np.asarray(t_c, float)
-    rh = np.clip(np.asarray(rh_pct, float), 5.0, 99.0)
-    return (
-        t * np.arctan(0.151977 * np.sqrt(rh + 8.313659))
-        + np.arctan(t + rh)
-        - np.arctan(rh - 1.676331)
-        + 0.00391838 * rh**1.5 * np.arctan(0.023101 * rh)
-        - 4.686035
-    )
+    w = psy.humidity_ratio(t_c, rh_pct, p_pa)
+    return psy.saturation_temperature_from_enthalpy_c(psy.enthalpy_kj_per_kg(t_c, w), p_pa)
 
 
 def heat_pump_cop(t_chw_leaving_c, t_wet_bulb_c, cfg: HeatPumpConfig):

@@ -37,7 +37,7 @@ def working_days(index: pd.DatetimeIndex) -> np.ndarray:
     unique = pd.unique(dates)
     free = {d for d in unique if d in kr}
     is_free = np.fromiter((d in free for d in dates), bool, len(dates))
-    return (index.dayofweek < 5) & ~is_free
+    return (index.day_of_week < 5) & ~is_free
 
 
 def hour_of_day(index: pd.DatetimeIndex) -> np.ndarray:

@@ -34,7 +34,7 @@ from .. import psychrometrics as psy
 from .bas import bas_frame
 from .coil import CP_W, rated_coil, valve_flow_fraction
 from .config import CONVENTIONAL_CHARGE_C, WATER_DENSITY_KG_M3, BuildingConfig
-from .plant import heat_exchanger_effectiveness, heat_pump_cop, wet_bulb_stull_c
+from .plant import heat_exchanger_effectiveness, heat_pump_cop, wet_bulb_c
 from .schedule import ahu_on, gain_fractions, in_window, working_days
 from .tank import CP_WATER_J_KGK, StratifiedTank
 from .zone import CP_AIR_J_KGK, build_network, latent_kgs, solair_temperature_c, transmitted_solar_w
@@ -113,7 +113,7 @@ def _zone_setpoint(zone_setpoint_c, index: pd.DatetimeIndex) -> np.ndarray:
     bad = ~((values >= 18.0) & (values <= 32.0))
     if bad.any():
         i = int(np.argmax(bad))
-        raise EmulatorError(f"zone setpoint {values[i]!r} C at {index[i]} is outside 18-32 C")
+        raise EmulatorError(f"zone setpoint {values[i]:g} C at {index[i]} is outside 18-32 C")
     return values
 
 
@@ -267,7 +267,7 @@ def emulate(
     evening = idx.hour.to_numpy() >= cfg.heat_pump.window_start_hour
     per_day = np.array([schedule[d] for d in days] + [schedule[days[-1]]])
     hp_setpoint = per_day[day_codes + evening.astype(int)]
-    twb = wet_bulb_stull_c(t_oa, rh_oa)
+    twb = wet_bulb_c(t_oa, rh_oa, p_oa)
     noise_ctrl = rng.normal(0.0, cfg.control.sensor_noise_k, size=(n, nf))
     kp, ti = cfg.control.kp_per_k, cfg.control.ti_s
     hyst = cfg.coil.valve_hysteresis_pct / 100.0

@@ -1,0 +1,33 @@
+"""Shared fixtures: emulations on the real default weather, run once per test session."""
+from __future__ import annotations
+
+import warnings
+
+import pytest
+
+from tescharge.emulator import emulate
+from tescharge.weather import load_weather
+
+
+def _weather(start, end):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # pvlib clear-sky at night
+        return load_weather("seoul-tmyx", step_min=1, start=start, end=end)
+
+
+@pytest.fixture(scope="session")
+def week_weather():
+    """One July week plus one spin-up day, 1-min, Seoul TMYx."""
+    return _weather("2025-07-20", "2025-07-27")
+
+
+@pytest.fixture(scope="session")
+def week(week_weather):
+    """Emulation of that week (conventional 6 C charge) with its 1-min trace."""
+    return emulate(week_weather, 6.0, spinup_days=1, keep_trace=True, seed=3)
+
+
+@pytest.fixture(scope="session")
+def season():
+    """July-August (the paper's 62-day window) with a week of spin-up and the trace."""
+    return emulate(_weather("2025-06-24", "2025-08-31"), 6.0, spinup_days=7, keep_trace=True, seed=0)

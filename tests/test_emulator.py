@@ -1,0 +1,306 @@
+"""The virtual building: its parts (coil, tank, heat pump, BAS), its inputs, its outputs."""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import replace
+from datetime import date
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tescharge import psychrometrics as psy
+from tescharge.emulator import BuildingConfig, EmulatorError, emulate
+from tescharge.emulator.bas import trimmed_block_mean
+from tescharge.emulator.coil import rated_coil, valve_flow_fraction
+from tescharge.emulator.config import CoilConfig, HeatPumpConfig, TankConfig
+from tescharge.emulator.plant import heat_pump_cop, wet_bulb_c
+from tescharge.emulator.schedule import working_days
+from tescharge.emulator.tank import CP_WATER_J_KGK, StratifiedTank
+
+CFG = BuildingConfig()
+M_AIR = CFG.floors[CFG.reference_index].supply_air_kgs
+COIL = rated_coil(CFG.coil, M_AIR)
+M_W = COIL.m_water_design_kgs
+
+
+# --- coil -------------------------------------------------------------------------------------
+def test_coil_delivers_design_duty_at_rating_through_open_valve():
+    c = CFG.coil
+    m_w = M_W * valve_flow_fraction(1.0, c.valve_rangeability, c.valve_authority)
+    assert m_w == pytest.approx(33600 / 3600)
+    w_in = psy.humidity_ratio(c.rated_air_in_c, c.rated_air_in_rh_pct)
+    s = COIL.evaluate(c.rated_air_in_c, w_in, c.rated_water_in_c, M_AIR, m_w)
+    assert float(s.q_kw) == pytest.approx(194.0, rel=0.05)
+    # Table 1's 7/12 C design: 5 K water rise within 5 %.
+    assert float(s.t_water_out_c) - 7.0 == pytest.approx(5.0, rel=0.05)
+    assert bool(s.wet)
+    assert psy.relative_humidity_pct(float(s.t_air_out_c), float(s.w_air_out)) > 85.0
+
+
+def test_coil_dry_regime_when_air_dew_point_is_below_the_water():
+    w = psy.humidity_ratio(26.0, 30.0)  # dew point about 7 C
+    s = COIL.evaluate(26.0, w, 14.0, M_AIR, M_W)
+    assert not bool(s.wet)
+    assert float(s.w_air_out) == w
+    # Sensible only: the air-side temperature drop carries the whole duty.
+    cpa = psy.CP_DRY_AIR_KJ_PER_KGK + psy.CP_VAPOR_KJ_PER_KGK * w
+    assert float(s.q_kw) == pytest.approx(M_AIR * cpa * (26.0 - float(s.t_air_out_c)), rel=1e-12)
+
+
+def test_coil_wet_regime_dehumidifies_humid_air():
+    w = psy.humidity_ratio(27.0, 65.0)
+    s = COIL.evaluate(27.0, w, 7.0, M_AIR, M_W)
+    assert bool(s.wet)
+    assert float(s.w_air_out) < w
+
+
+@settings(max_examples=150, deadline=None)
+@given(t_ai=st.floats(20.0, 34.0), rh=st.floats(25.0, 90.0), t_wi=st.floats(4.0, 19.0),
+       frac=st.floats(0.02, 1.0))
+def test_coil_physical_bounds(t_ai, rh, t_wi, frac):
+    w = psy.humidity_ratio(t_ai, rh)
+    m_w = M_W * frac
+    s = COIL.evaluate(t_ai, w, t_wi, M_AIR, m_w)
+    q = float(s.q_kw)
+    assert q >= 0.0
+    # Neither stream can pass the other's inlet: the water leaves below the entering
+    # air, the air above the entering water.
+    assert float(s.t_water_out_c) <= t_ai + 1e-9
+    assert float(s.t_air_out_c) >= t_wi - 1e-9
+    assert float(s.t_air_out_c) <= t_ai + 1e-9
+    assert float(s.w_air_out) <= w + 1e-15
+    # Not more than the enthalpy potential against water-temperature saturated air.
+    h_ai = psy.enthalpy_kj_per_kg(t_ai, w)
+    assert q <= M_AIR * max(h_ai - psy.saturated_enthalpy_kj_per_kg(t_wi), 0.0) + 1e-6 + M_AIR * 1.03 * max(t_ai - t_wi, 0)
+    # Warmer water never cools more; more water never cools less.
+    assert float(COIL.evaluate(t_ai, w, t_wi + 0.5, M_AIR, m_w).q_kw) <= q + 1e-9
+    assert float(COIL.evaluate(t_ai, w, t_wi, M_AIR, min(m_w * 1.2, M_W * 1.2)).q_kw) >= q - 1e-9
+
+
+def test_limit_temperature_is_the_warmest_inlet_that_meets_the_target():
+    t_ai = np.array([27.0, 28.0, 26.5, 27.0])
+    w = psy.humidity_ratio(t_ai, np.array([55.0, 62.0, 50.0, 55.0]))
+    target = np.array([16.0, 15.0, 19.0, 30.0])  # the last needs no cooling
+    m = np.full(4, M_AIR)
+    t_lim = COIL.limit_inlet_temperature_c(t_ai, w, target, m)
+    assert t_lim[3] == t_ai[3]
+    full = np.full(3, M_W)
+    at = COIL.evaluate(t_ai[:3], w[:3], t_lim[:3], m[:3], full).t_air_out_c
+    warmer = COIL.evaluate(t_ai[:3], w[:3], t_lim[:3] + 0.01, m[:3], full).t_air_out_c
+    assert np.all(at <= target[:3] + 1e-6)
+    assert np.all(warmer > target[:3])
+    # A demand no water above 0 C can meet reports the search floor.
+    assert COIL.limit_inlet_temperature_c(30.0, 0.02, 5.0, M_AIR) == 0.0
+
+
+def test_valve_is_equal_percentage_and_shuts():
+    c = CFG.coil
+    x = np.linspace(0.1, 1.0, 10)
+    f = valve_flow_fraction(x, c.valve_rangeability, c.valve_authority)
+    assert np.all(np.diff(f) > 0)
+    assert valve_flow_fraction(0.0, c.valve_rangeability, c.valve_authority) == 0.0
+    # Installed equal-percentage: at half stroke far less than half the flow.
+    assert valve_flow_fraction(0.5, c.valve_rangeability, c.valve_authority) < 0.35
+
+
+# --- tank -------------------------------------------------------------------------------------
+@settings(max_examples=60, deadline=None)
+@given(profile=st.lists(st.floats(5.0, 17.0), min_size=40, max_size=40),
+       m_down=st.floats(0.0, 45.0), m_up=st.floats(0.0, 40.0),
+       t_top=st.floats(5.0, 20.0), t_bottom=st.floats(4.0, 14.0))
+def test_tank_step_conserves_energy_and_leaves_a_stable_column(profile, m_down, m_up, t_top, t_bottom):
+    tank = StratifiedTank(TankConfig(), np.sort(np.asarray(profile))[::-1].copy())
+    e0 = tank.energy_j()
+    _, _, e_adv, e_loss = tank.step(60.0, m_down, t_top, m_up, t_bottom, 25.0)
+    assert tank.energy_j() - e0 == pytest.approx(e_adv + e_loss, abs=1e-6 * (abs(e0) + 1.0))
+    assert np.all(np.diff(tank.t_c) <= 1e-9)  # warm above cold
+
+
+def test_tank_charging_moves_a_thermocline_up():
+    tank = StratifiedTank.uniform(TankConfig(), 14.0)
+    flow = 20.0
+    steps = int(0.5 * tank.mass_kg / (flow * 60.0))  # half a tank volume
+    for _ in range(steps):
+        tank.step(60.0, 0.0, 0.0, flow, 6.0, 25.0)
+    t = tank.t_c
+    assert t[-1] == pytest.approx(6.0, abs=0.3)    # bottom is charged
+    assert t[0] == pytest.approx(14.0, abs=0.3)    # top untouched
+    assert tank.mean_c == pytest.approx(10.0, abs=0.3)
+    # A thermocline, not a mixed tank: most layers are near one end or the other.
+    assert np.mean((t < 7.0) | (t > 13.0)) > 0.7
+
+
+def test_tank_rejects_a_step_too_long_for_its_layers():
+    tank = StratifiedTank.uniform(TankConfig(), 10.0)
+    with pytest.raises(ValueError, match="Courant"):
+        tank.step(600.0, 45.0, 12.0, 0.0, 6.0, 25.0)
+
+
+# --- plant ------------------------------------------------------------------------------------
+def test_heat_pump_cop_gains_a_few_percent_per_kelvin():
+    cfg = HeatPumpConfig()
+    cops = heat_pump_cop(np.array([6.0, 7.0, 9.0, 13.0]), 22.0, cfg)
+    assert 4.0 < cops[0] < 7.0
+    gain = cops[1] / cops[0] - 1.0
+    assert 0.02 < gain < 0.05  # the paper quotes 2-4 % per K (its refs. 9, 38)
+    assert np.all(np.diff(cops) > 0)
+
+
+def test_wet_bulb_against_psychrolib():
+    psychrolib = pytest.importorskip("psychrolib")
+    psychrolib.SetUnitSystem(psychrolib.SI)
+    for t, rh in [(25.0, 60.0), (30.0, 70.0), (22.0, 90.0), (33.0, 45.0)]:
+        ref = psychrolib.GetTWetBulbFromRelHum(t, rh / 100.0, 101325.0)
+        # Adiabatic-saturation approximation (< 0.1 K) plus Magnus vs Hyland-Wexler
+        # (W_s within 0.5 %, about 0.05 K here).
+        assert float(wet_bulb_c(t, rh)) == pytest.approx(ref, abs=0.15)
+
+
+# --- calendar ---------------------------------------------------------------------------------
+def test_working_days_follow_the_korean_calendar():
+    idx = pd.date_range("2025-08-11", "2025-08-18", freq="D", tz="Asia/Seoul")
+    work = dict(zip(idx.date, working_days(idx)))
+    assert work[date(2025, 8, 14)]           # Thursday
+    assert not work[date(2025, 8, 15)]       # Liberation Day (Friday)
+    assert not work[date(2025, 8, 16)]       # Saturday
+    assert work[date(2025, 8, 18)]           # Monday
+
+
+# --- BAS --------------------------------------------------------------------------------------
+def test_trimmed_mean_drops_one_sample_at_each_end():
+    v = np.array([1.0, 2.0, 3.0, 4.0, 100.0, 5.0, 5.0, 5.0, 5.0, -50.0])
+    out = trimmed_block_mean(v, 5)
+    assert out.tolist() == [3.0, 5.0]
+
+
+def test_bas_frame_has_the_paper_points_and_keeps_truths_apart(week):
+    bas = week.bas
+    points = ["t_ea_c", "t_ra_c", "t_oa_c", "t_ma_c", "t_sa_c", "t_set_c", "rh_ra_pct", "fan_on",
+              "valve_pct", "t_chws_c", "t_chwr_c", "t_tes_top_c", "t_tes_bot_c"]
+    truths = ["true_q_coil_kw", "true_m_w_kgs", "true_q_demand_kw", "true_q_building_kw",
+              "true_t_lim_c", "true_t_tes_avg_c"]
+    assert set(points + truths) <= set(bas.columns)
+    assert str(bas.index.tz) == "Asia/Seoul"
+    assert (bas.index[1:] - bas.index[:-1] == pd.Timedelta("5min")).all()
+    assert len(bas) == 7 * 288
+    assert set(np.unique(bas["fan_on"])) == {0, 1}
+    # Every column names its unit or is a flag/ratio; truths are all prefixed.
+    for c in bas.columns:
+        assert c.startswith("true_") or c.split("_")[-1] in {"c", "pct", "kw", "kgs", "pa", "wm2", "on"}, c
+    # Five working days of ten hours, at 5-min points.
+    assert int(bas["fan_on"].sum()) == 5 * 120
+
+
+def test_bas_points_are_noisy_versions_of_the_truth(week):
+    bas = week.bas
+    on = bas["fan_on"] == 1
+    err = (bas["t_ra_c"] - bas["true_t_room_c"] - week.config.floors[1].return_air_rise_k)[on]
+    # Sensor noise 0.1 K, trimmed mean of 5: small, unbiased, not zero.
+    assert 0.01 < err.std() < 0.1
+    assert abs(err.mean()) < 0.02
+
+
+def test_room_temperature_hunts_around_the_setpoint(week):
+    bas = week.bas
+    on = (bas["fan_on"] == 1) & (bas.index.hour >= 10)  # after the morning pull-down
+    dev = (bas["t_ra_c"] - bas["t_set_c"])[on]
+    assert abs(dev.median()) < 0.3
+    assert 0.05 < dev.std() < 1.0  # the PI loop oscillates, as the paper's measured data
+
+
+# --- the season -------------------------------------------------------------------------------
+def test_season_is_sized_so_the_decision_is_not_trivial(season):
+    d = season.daily
+    op = d[d["operating"]]
+    assert len(op) == 43  # 62 days less weekends and Liberation Day
+    e = op["coil_energy_kwh"]
+    # Design targets (DESIGN.md §2): roughly 1,800-3,800 kWh on Jul-Aug weekdays.
+    assert 1800 < e.median() < 3800
+    assert e.min() < 2200 and e.max() > 3800  # partial-load days and days beyond the tank
+    # Stratification holds on most days and collapses on high-load ones.
+    assert 1 <= op["collapsed"].sum() <= len(op) // 3
+    assert op.loc[op["collapsed"], "coil_energy_kwh"].min() > e.median()
+    # Charge reaches the setpoint before operation.
+    assert (op["t_tes_start_c"] - 6.0).abs().max() < 0.5
+    assert 3.5 < season.daily["hp_cop_mean"].median() < 7.0
+
+
+def test_limit_temperature_lies_above_the_supply_on_most_minutes(season):
+    bas = season.bas
+    on = bas["fan_on"] == 1
+    pot = (bas["true_t_lim_c"] - bas["t_chws_c"])[on]
+    assert pot.notna().all()
+    assert (pot > 0).mean() > 0.8
+
+
+def test_determinism_same_seed_same_bytes(week_weather, tmp_path):
+    w = week_weather.loc[:"2025-07-22 23:59"]
+    digests = []
+    for run, seed in enumerate((5, 5, 6)):
+        r = emulate(w, 7.0, seed=seed, spinup_days=1)
+        path = tmp_path / f"run{run}.parquet"
+        r.to_parquet(path)
+        digests.append(hashlib.sha256(path.read_bytes()).hexdigest())
+    assert digests[0] == digests[1]
+    assert digests[0] != digests[2]
+
+
+def test_per_day_charge_schedule_is_followed(week_weather):
+    w = week_weather
+    days = sorted(set(w.index.date))
+    schedule = {d: (9.0 if i % 2 else 6.0) for i, d in enumerate(days)}
+    r = emulate(w, schedule, spinup_days=1)
+    op = r.daily[r.daily["operating"]]
+    for d, row in op.iterrows():
+        # The tank starts the day at or below that day's setpoint (it is never heated).
+        assert row["t_tes_start_c"] <= schedule[d] + 0.5
+    # After a discharged day the heat pump charges to the new setpoint (the first
+    # day starts from the uniform 6 C tank of the first setpoint instead).
+    ends = op["t_tes_end_c"].shift(1)
+    recharged = op.index[1:][ends.iloc[1:].to_numpy() > op["t_tes_start_c"].iloc[1:].to_numpy() + 1.0]
+    assert len(recharged) >= 3
+    for d in recharged:
+        assert op.loc[d, "t_tes_start_c"] == pytest.approx(schedule[d], abs=0.5), d
+
+
+# --- bad input --------------------------------------------------------------------------------
+@pytest.mark.parametrize("value", [4.9, 13.5, float("nan")])
+def test_charge_setpoint_outside_range_is_refused(week_weather, value):
+    with pytest.raises(EmulatorError, match=r"charge setpoint .* 2025-07-20 .*5-13 C"):
+        emulate(week_weather, value)
+
+
+def test_schedule_missing_a_day_is_refused(week_weather):
+    with pytest.raises(EmulatorError, match="no value for 1 simulated day.*2025-07-27"):
+        emulate(week_weather, {d: 7.0 for d in sorted(set(week_weather.index.date))[:-1]})
+
+
+def test_impossible_zone_setpoint_is_refused(week_weather):
+    with pytest.raises(EmulatorError, match="zone setpoint 40 C at 2025-07-20 00:00.* outside 18-32 C"):
+        emulate(week_weather, 6.0, zone_setpoint_c=40.0)
+
+
+def test_weather_with_a_gap_is_refused(week_weather):
+    w = week_weather.drop(week_weather.index[1000:1030])
+    with pytest.raises(EmulatorError, match=r"gap of 1860 s after 2025-07-20 16:39"):
+        emulate(w, 6.0)
+
+
+def test_weather_with_missing_values_is_refused(week_weather):
+    w = week_weather.copy()
+    w.iloc[2000:2003, w.columns.get_loc("rh_oa_pct")] = np.nan
+    with pytest.raises(EmulatorError, match=r"rh_oa_pct has 3 missing value.*2025-07-21 09:20"):
+        emulate(w, 6.0)
+
+
+def test_weather_lacking_a_column_is_refused(week_weather):
+    with pytest.raises(EmulatorError, match="lacks column.*poa_s_wm2"):
+        emulate(week_weather.drop(columns="poa_s_wm2"), 6.0)
+
+
+def test_spinup_longer_than_the_period_is_refused(week_weather):
+    with pytest.raises(EmulatorError, match="spinup_days=8"):
+        emulate(week_weather, 6.0, spinup_days=8)
