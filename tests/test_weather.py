@@ -392,7 +392,7 @@ def test_2018_decomposition_non_negative_and_closes():
     assert (dni[ghi == 0] == 0).all()
 
 
-def test_greensboro_tmy3_month_junctions_are_not_repaired(caplog):
+def test_greensboro_tmy3_month_junctions_are_not_repaired():
     """TMY3 smooths T and Td at month junctions but not RH: disagreement there is kept, not 'fixed'."""
     fr = W._tmy_rows("greensboro", tmy_year=2025)
     data, _ = pvlib.iotools.read_tmy3(str(PVLIB_CLIMATES["greensboro"]["file"]), map_variables=True)
@@ -668,11 +668,12 @@ def test_epw_duplicated_row_refused(tmp_path):
 
 
 def test_epw_missing_hours_refused(tmp_path):
-    rows = []
-    path = _epw_copy(tmp_path, lambda r: rows.extend(r) or (r[:200] + r[205:]))
+    full = _epw_copy(tmp_path, lambda r: r).read_text().splitlines()[8:]
+    before, after = _epw_time(full[199].split(",")), _epw_time(full[205].split(","))
+    path = _epw_copy(tmp_path, lambda r: r[:200] + r[205:])  # 5 hours absent
     with pytest.raises(WeatherError, match="5 hours missing") as err:
         read_epw(path)
-    _assert_names(err, path, "time index", _epw_time(rows[199]), _epw_time(rows[205]))
+    _assert_names(err, path, "time index", before, after)
 
 
 def test_epw_missing_marker_interpolated(tmp_path):

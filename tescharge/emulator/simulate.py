@@ -277,13 +277,16 @@ def emulate(
 
     # --- recorders --------------------------------------------------------------------------
     rec = {name: np.empty((n, nf)) for name in (
-        "t_room_c", "t_mass_c", "t_wall_c", "w_room", "t_ra_c", "t_ma_c", "w_ma", "t_coil_out_c",
-        "w_sa", "t_sa_c", "valve", "m_w_kgs", "q_coil_kw", "t_wo_c", "t_sa_need_c")}
+        "w_room", "t_ra_c", "t_ma_c", "w_ma", "t_coil_out_c",
+        "w_sa", "t_sa_c", "valve", "m_w_kgs", "q_coil_kw", "t_wo_c")}
+    states = np.empty((n, nf, 3))
+    m_tot = {True: m_air + m_inf_on, False: m_inf_off}
+    moist_decay = {on: np.exp(-m_tot[on] * dt / m_moist) for on in (True, False)}
     # Exogenous inputs of each floor, kept in the trace so balances can be checked from it.
     rec["t_solair_c"], rec["q_int_air_w"], rec["q_int_mass_w"], rec["g_latent_kgs"] = solair, q_air, q_mass, g_lat
     rec1 = {name: np.empty(n) for name in (
         "t_chws_c", "t_chwr_c", "m_sec_kgs", "t_tes_out_c", "t_tes_ret_c", "q_tes_kw", "m_hp_kgs",
-        "q_hp_kw", "p_hp_kw", "cop_hp", "t_hp_sup_c", "e_tank_j", "e_adv_j", "e_loss_j", "t_tes_avg_c")}
+        "q_hp_kw", "p_hp_kw", "cop_hp", "t_hp_sup_c", "e_adv_j", "e_loss_j")}
     layers = np.empty((n, cfg.tank.n_nodes))
 
     bar = None
@@ -324,22 +327,15 @@ def emulate(
             t_wo = np.full(nf, t_chws)
             m_inf = m_inf_off
             m_sup = zeros
-        # Steady holding condition: supply air that keeps return air at setpoint.
-        t_a_star = t_set[k] - rise_ra
-        gain = (k_amb_on * (t_oa[k] - t_a_star) + k_am * (x[:, 1] - t_a_star)
-                + k_aw * (x[:, 2] - t_a_star) + q_air[k])
-        t_sa_need = t_a_star - gain / k_sup
-        for name, v in (("t_room_c", x[:, 0]), ("t_mass_c", x[:, 1]), ("t_wall_c", x[:, 2]),
-                        ("w_room", w_room), ("t_ra_c", t_ra), ("t_ma_c", t_ma), ("w_ma", w_ma),
+        states[k] = x
+        for name, v in (("w_room", w_room), ("t_ra_c", t_ra), ("t_ma_c", t_ma), ("w_ma", w_ma),
                         ("t_coil_out_c", t_co), ("w_sa", w_sa), ("t_sa_c", t_sa), ("valve", valve),
-                        ("m_w_kgs", m_w), ("q_coil_kw", q_coil), ("t_wo_c", t_wo),
-                        ("t_sa_need_c", t_sa_need)):
+                        ("m_w_kgs", m_w), ("q_coil_kw", q_coil), ("t_wo_c", t_wo)):
             rec[name][k] = v
         # 4. floors: heat network and moisture
         x = (ad[on] * x[:, None, :]).sum(axis=2) + exo[k] + bd_sa[on] * t_sa[:, None]
-        m_tot = m_sup + m_inf
-        w_eq = (m_sup * w_sa + m_inf * w_oa[k] + g_lat[k, :]) / m_tot
-        w_room = w_eq + (w_room - w_eq) * np.exp(-m_tot * dt / m_moist)
+        w_eq = (m_sup * w_sa + m_inf * w_oa[k] + g_lat[k, :]) / m_tot[on]
+        w_room = w_eq + (w_room - w_eq) * moist_decay[on]
         # 4b. PI on measured return air -> valve for the next step
         if on:
             err = t_ra + noise_ctrl[k] - t_set[k]
@@ -373,8 +369,8 @@ def emulate(
                 q_hp = m_hp * CP_W * (t_top - sp)
                 cop = float(heat_pump_cop(sp, twb[k], cfg.heat_pump))
                 p_hp = q_hp / cop
-        # 7. tank
-        e_before = tank.energy_j()
+        # 7. tank (its layers recorded at the start of the step, as every state)
+        layers[k] = tank.t_c
         _, _, e_adv, e_loss = tank.step(dt, m_sec, t_ret, m_hp, sp, ambient_tank)
         rec1["m_sec_kgs"][k] = m_sec
         rec1["t_tes_out_c"][k] = t_out
@@ -385,16 +381,22 @@ def emulate(
         rec1["p_hp_kw"][k] = p_hp
         rec1["cop_hp"][k] = cop if q_hp > 0 else np.nan
         rec1["t_hp_sup_c"][k] = sp if q_hp > 0 else np.nan
-        rec1["e_tank_j"][k] = e_before
         rec1["e_adv_j"][k] = e_adv
         rec1["e_loss_j"][k] = e_loss
-        rec1["t_tes_avg_c"][k] = e_before / (tank.mass_kg * CP_WATER_J_KGK)
-        layers[k] = tank.t_c
         if bar is not None and k % 1440 == 0:
             bar.update(min(1440, n - k))
     if bar is not None:
         bar.close()
 
+    rec["t_room_c"], rec["t_mass_c"], rec["t_wall_c"] = states[:, :, 0], states[:, :, 1], states[:, :, 2]
+    # Steady holding condition: the supply air that keeps the return air at setpoint
+    # against the floor's current gains (the basis of the hidden demand).
+    t_a_star = t_set[:, None] - rise_ra
+    gain = (k_amb_on * (t_oa[:, None] - t_a_star) + k_am * (states[:, :, 1] - t_a_star)
+            + k_aw * (states[:, :, 2] - t_a_star) + q_air)
+    rec["t_sa_need_c"] = t_a_star - gain / k_sup
+    rec1["e_tank_j"] = tank.layer_mass_kg * CP_WATER_J_KGK * layers.sum(axis=1)
+    rec1["t_tes_avg_c"] = layers.mean(axis=1)
     sensors = tank.sensor_temperatures(layers)
     trace = _trace_frame(idx, floors, rec, rec1, sensors, fan, t_set, t_oa, w_oa, working)
     trace.attrs["final_tank_energy_j"] = tank.energy_j()
