@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 .PHONY: setup run test test-all bench report clean
 
 $(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
+	$(PYTHON) -m venv $(VENV) || { $(PYTHON) -m pip install --quiet --user virtualenv && $(PYTHON) -m virtualenv $(VENV); }
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
@@ -17,7 +17,7 @@ setup: $(STAMP)
 ## The main job on the embedded default data (Seoul TMYx, July-August).
 run: $(STAMP)
 	$(BIN)/tescharge emulate --weather seoul-tmyx --start 2025-07-01 --end 2025-08-31 \
-		--out results/emulation/seoul_tmyx_jul_aug.parquet
+		--charge-setpoint 6 --seed 0 --out results/emulation/seoul_tmyx_jul_aug.parquet
 
 ## The test suite (quick path; the slow marker holds the season-long checks).
 test: $(STAMP)

@@ -78,7 +78,7 @@ def cmd_emulate(args) -> int:
     first = args.start - pd.Timedelta(days=args.spinup_days)
     try:
         weather = load_weather(args.weather, step_min=1, start=first, end=args.end)
-    except WeatherError as exc:
+    except (WeatherError, OSError) as exc:
         raise CliError(str(exc)) from exc
     try:
         result = emulate(weather, args.charge_setpoint, seed=args.seed, spinup_days=args.spinup_days,

@@ -1263,7 +1263,7 @@ def _source_rows(source, tmy_year) -> _FileRows:
         if not Path(source).exists():
             raise FileNotFoundError(f"EPW file not found: {source}")
         return _epw_rows(source, tmy_year=tmy_year)
-    raise ValueError(f"unknown weather source {source!r}: use one of {SOURCES}, a pvlib climate "
+    raise WeatherError(f"unknown weather source {source!r}: use one of {SOURCES}, a pvlib climate "
                      f"{tuple(PVLIB_CLIMATES)}, or the path of an .epw file")
 
 
@@ -1339,8 +1339,8 @@ def load_weather(source="seoul-tmyx", *, step_min: int = 5, start=None, end=None
     if s < p0 or s >= p1 or e > p1:
         note = f"; a typical year is mapped to tmy_year={tmy_year}" if fr.meta.get("typical_year") else ""
         raise WeatherError(
-            f"{source}: requested {_fmt_t(s)} to {_fmt_t(e)} is outside the available period "
-            f"{_fmt_t(p0)} to {_fmt_t(p1)} (file {fr.meta.get('file')}{note})")
+            f"{source}: requested {_fmt_t(s)} to {_fmt_t(e)} (end exclusive) is outside the available "
+            f"period {_fmt_t(p0)} to {_fmt_t(p1)} (file {Path(str(fr.meta.get('file'))).name}{note})")
     if s >= e:
         raise WeatherError(f"{source}: start {_fmt_t(s)} is not before end {_fmt_t(e)}")
     frame, sp = _resample_rows(fr, step_min, s.tz_localize(tz), e.tz_localize(tz))
