@@ -128,3 +128,25 @@ def test_condensate_is_what_the_coils_took_out(season):
         removed = (tr[f"w_ma__{nm}"] - tr[f"w_sa__{nm}"]).to_numpy()[on]
         assert (removed >= -1e-12).all(), nm
         assert removed.sum() > 0, nm
+
+
+@pytest.mark.slow
+def test_heat_wave_summer_2018_balances_and_stress():
+    """Seoul's record 2018 summer: a harder season than the typical year, same conservation."""
+    import warnings
+
+    from tescharge.emulator import emulate
+    from tescharge.weather import load_weather
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        w = load_weather("seoul-2018", step_min=1, start="2018-06-24", end="2018-08-31")
+    r = emulate(w, 6.0, spinup_days=7, keep_trace=True)
+    tr = r.trace
+    e = tr["e_tank_j"].to_numpy()
+    assert abs((e[-1] - e[0]) - (tr["e_adv_j"] + tr["e_loss_j"]).to_numpy()[:-1].sum()) <= 1e-9 * np.abs(
+        tr["e_adv_j"]).sum()
+    op = r.daily[r.daily["operating"]]
+    # The heat wave loads the building more and breaks stratification more often.
+    assert op["coil_energy_kwh"].median() > 3500
+    assert op["collapsed"].sum() > len(op) // 3

@@ -243,9 +243,10 @@ class BasConfig:
 def _default_floors() -> tuple[FloorConfig, ...]:
     ref = FloorConfig(name="f3")
     return (
-        # Floor 2 above the lobby: more infiltration, shaded by neighbours.
-        replace(ref, name="f2", infiltration_ach=0.45, window_ratio=(0.35, 0.3, 0.35, 0.3),
-                gain_scale=1.05),
+        # Floor 2 above the lobby, in the wing turned by 90 degrees: long façades east and
+        # west, more infiltration, shaded by neighbours.
+        replace(ref, name="f2", facade_length_m=(37.0, 46.0, 37.0, 46.0), infiltration_ach=0.45,
+                window_ratio=(0.35, 0.3, 0.35, 0.3), gain_scale=1.05),
         ref,
         # Floor 4: call-centre tenant, denser and with more equipment.
         replace(ref, name="f4", people_m2=0.07, equipment_w_m2=8.5, gain_scale=1.0),
