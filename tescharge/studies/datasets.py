@@ -1,0 +1,67 @@
+"""Emulated BAS data sets, cached on disk and rebuilt when their inputs change.
+
+The cache key is the emulation's arguments and a digest of the emulator's and
+the weather reader's source files and data, so a change in the building
+rebuilds the data.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import warnings
+from pathlib import Path
+
+import pandas as pd
+
+log = logging.getLogger("tescharge.datasets")
+
+_PKG = Path(__file__).resolve().parents[1]
+
+
+def cache_dir() -> Path:
+    """Cache folder: ``$TESCHARGE_CACHE_DIR`` or ``~/.cache/tescharge``."""
+    return Path(os.environ.get("TESCHARGE_CACHE_DIR", Path.home() / ".cache" / "tescharge"))
+
+
+def _source_digest() -> str:
+    h = hashlib.sha256()
+    files = sorted((_PKG / "emulator").glob("*.py")) + [_PKG / "weather.py", _PKG / "psychrometrics.py"]
+    files += sorted((_PKG / "data" / "weather").glob("*"))
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def emulated_season(start: str = "2025-07-01", end: str = "2025-09-30", *, weather: str = "seoul-tmyx",
+                    charge_setpoint_c: float = 6.0, seed: int = 0, spinup_days: int = 7,
+                    use_cache: bool = True) -> pd.DataFrame:
+    """The emulator's 5-min frame (BAS points, weather, truths) over ``start``..``end``.
+
+    Default: July-September of the Seoul typical year under conventional 6 C charging,
+    the paper's summer data. Cached as Parquet under :func:`cache_dir`.
+    """
+    from ..emulator import emulate
+    from ..weather import load_weather
+
+    args = {"start": str(start), "end": str(end), "weather": str(weather), "charge": float(charge_setpoint_c),
+            "seed": int(seed), "spinup": int(spinup_days), "src": _source_digest()}
+    key = hashlib.sha256(json.dumps(args, sort_keys=True).encode()).hexdigest()[:20]
+    path = cache_dir() / f"emulation_{key}.parquet"
+    if use_cache and path.exists():
+        return pd.read_parquet(path)
+    first = pd.Timestamp(start) - pd.Timedelta(days=spinup_days)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        w = load_weather(weather, step_min=1, start=first, end=end)
+    log.info("emulating %s..%s on %s (cache miss)", start, end, weather)
+    result = emulate(w, charge_setpoint_c, seed=seed, spinup_days=spinup_days)
+    frame = result.bas
+    if use_cache:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        frame.to_parquet(tmp)
+        tmp.replace(path)
+    return frame
