@@ -96,7 +96,10 @@ class Surrogate:
             raise ValueError(f"{path}: format version {doc.get('format_version')} is not {FORMAT_VERSION}")
         obj = cls(**_from_jsonable(doc["params"]))
         for name, value in doc["fitted"].items():
-            setattr(obj, name, _from_jsonable(value))
+            value = _from_jsonable(value)
+            if name == "input_bounds_":  # JSON has no tuples: restore (low, high) pairs
+                value = {k: tuple(v) for k, v in value.items()}
+            setattr(obj, name, value)
         if doc["boosters"]:
             import xgboost as xgb
 
