@@ -278,6 +278,12 @@ def test_schedule_missing_a_day_is_refused(week_weather):
         emulate(week_weather, {d: 7.0 for d in sorted(set(week_weather.index.date))[:-1]})
 
 
+def test_schedule_need_not_name_spinup_days(week_weather):
+    days = sorted(set(week_weather.index.date))
+    r = emulate(week_weather.loc[:"2025-07-22 23:59"], {days[1]: 8.0, days[2]: 8.0}, spinup_days=1)
+    assert list(r.daily.index) == days[1:3]
+
+
 def test_impossible_zone_setpoint_is_refused(week_weather):
     with pytest.raises(EmulatorError, match="zone setpoint 40 C at 2025-07-20 00:00.* outside 18-32 C"):
         emulate(week_weather, 6.0, zone_setpoint_c=40.0)

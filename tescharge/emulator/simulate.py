@@ -33,7 +33,7 @@ import pandas as pd
 from .. import psychrometrics as psy
 from .bas import bas_frame
 from .coil import CP_W, rated_coil, valve_flow_fraction
-from .config import CONVENTIONAL_CHARGE_C, WATER_DENSITY_KG_M3, BuildingConfig
+from .config import AIR_DENSITY_KG_M3, CONVENTIONAL_CHARGE_C, WATER_DENSITY_KG_M3, BuildingConfig
 from .plant import heat_exchanger_effectiveness, heat_pump_cop, wet_bulb_c
 from .schedule import ahu_on, gain_fractions, in_window, working_days
 from .tank import CP_WATER_J_KGK, StratifiedTank
@@ -76,11 +76,20 @@ class EmulationResult:
         self.daily.to_csv(path.with_name(path.stem + ".daily.csv"))
 
 
-def _charge_schedule(charge_setpoint_c, days: list[date], cfg: BuildingConfig) -> dict[date, float]:
-    """Per operating day, the setpoint of the charge in the night leading into it [C]."""
+def _charge_schedule(charge_setpoint_c, days: list[date], spinup_days: int,
+                     cfg: BuildingConfig) -> dict[date, float]:
+    """Per simulated day, the setpoint of the charge in the night leading into it [C].
+
+    A per-day table must cover the reported days; spin-up days it does not name take
+    the first reported day's value.
+    """
     lo, hi = cfg.tank.min_charge_c, cfg.tank.max_charge_c
     if isinstance(charge_setpoint_c, Mapping) or isinstance(charge_setpoint_c, pd.Series):
         items = {pd.Timestamp(k).date(): float(v) for k, v in dict(charge_setpoint_c).items()}
+        first = days[spinup_days]
+        for d in days[:spinup_days]:
+            if d not in items and first in items:
+                items[d] = items[first]
         missing = [d for d in days if d not in items]
         if missing:
             raise EmulatorError(
@@ -184,7 +193,7 @@ def emulate(
     days = sorted(set(idx.date))
     if spinup_days >= len(days):
         raise EmulatorError(f"spinup_days={spinup_days} leaves no day to report out of {len(days)}")
-    schedule = _charge_schedule(charge_setpoint_c, days, cfg)
+    schedule = _charge_schedule(charge_setpoint_c, days, spinup_days, cfg)
     t_set = _zone_setpoint(cfg.control.setpoint_c if zone_setpoint_c is None else zone_setpoint_c, idx)
     rng = np.random.default_rng(seed)
 
@@ -220,7 +229,7 @@ def emulate(
         people = occ * f.people_m2 * area
         sens = people * f.people_sensible_w + light * f.lighting_w_m2 * area + equip * f.equipment_w_m2 * area
         # Lights in the ceiling: part of their heat leaves with the return air when the fan runs.
-        plenum = np.where(fan, rise_ra[j] * f.return_air_m3h * 1.2 / 3600.0 * CP_AIR_J_KGK, 0.0)
+        plenum = np.where(fan, rise_ra[j] * f.return_air_m3h * AIR_DENSITY_KG_M3 / 3600.0 * CP_AIR_J_KGK, 0.0)
         plenum = np.minimum(plenum, light * f.lighting_w_m2 * area)
         sol = transmitted_solar_w(f, net, poa)
         rad = f.radiant_fraction
@@ -259,7 +268,6 @@ def emulate(
     t_chws = float(tank.t_c[-1])
     t_chwr = t_chws  # return header: a mixed water volume that the coil returns feed
     m_loop = cfg.heat_exchanger.loop_volume_m3 * WATER_DENSITY_KG_M3
-    m_sec = 0.0
     hp_latched = False
     window = in_window(idx, cfg.heat_pump.window_start_hour, cfg.heat_pump.window_end_hour)
     # The charge in the night before day D (from the window start the evening before) uses
