@@ -61,7 +61,7 @@ def emulated_season(start: str = "2025-07-01", end: str = "2025-09-30", *, weath
     frame = result.bas
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
         frame.to_parquet(tmp)
         tmp.replace(path)
     return frame
