@@ -149,6 +149,19 @@ def test_discharge_days_are_complete_days(tank):
     assert days.is_monotonic_decreasing
 
 
+@needs_data
+def test_the_one_flow_gap_is_found_and_its_day_left_out(tank):
+    # 14 April 08:25-10:15: plant mode "discharge", flow logged 0, yet the tank warms.
+    plant = rt.read_real_plant()
+    gaps = rt.flow_gaps(tank, plant)
+    assert gaps.sum() == 23
+    assert set(gaps.index[gaps.to_numpy()].date) == {pd.Timestamp("2025-04-14").date()}
+    rise = tank["t_avg_c"].diff().shift(-1)[gaps].sum()
+    assert rise > 0.5  # K: discharging, not idle
+    days = rt.discharge_days(tank, plant)
+    assert len(days) == 20 and pd.Timestamp("2025-04-14").date() not in set(days.index)
+
+
 # ---------------------------------------------------------------------------
 # malformed files
 # ---------------------------------------------------------------------------

@@ -1,0 +1,143 @@
+"""The realism report in quick mode (one July week, 2 spin-up days), written into tmp_path
+through the library function; the experiment script's wiring is checked without re-running.
+
+Runtime: one quick emulation (about 5 s) and two report writes (about 3 s each).
+"""
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from tescharge import real_tank
+from tescharge.studies import emulator_report as er
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+SCRIPT = Path(__file__).resolve().parents[1] / "experiments" / "emulator_report.py"
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("emulator_report")
+    result, outputs = er.run_report(out, quick=True, seed=0)
+    return result, outputs, out
+
+
+def test_period_of_quick_and_full_runs():
+    assert er.season_period(quick=True) == (pd.Timestamp("2025-07-01"), pd.Timestamp("2025-07-07"), 2)
+    assert er.season_period() == (pd.Timestamp("2025-07-01"), pd.Timestamp("2025-08-31"), 7)
+    assert er.season_period("seoul-2018")[0].year == 2018
+
+
+def test_figures_are_written_and_non_empty(quick):
+    _, outputs, out = quick
+    for name in er.FIGURE_FILES:
+        path = out / name
+        assert path.is_file(), name
+        head = path.read_bytes()[:8]
+        assert head == PNG_MAGIC, name
+        assert path.stat().st_size > 10_000, name  # a drawn figure, not a blank canvas
+    assert {p.name for p in outputs.files} >= set(er.FIGURE_FILES) | {"season_figures.csv", "summary.md",
+                                                                        "summary.json"}
+
+
+def test_summary_json_has_finite_figures(quick):
+    result, _, out = quick
+    payload = json.loads((out / "summary.json").read_text())
+    assert payload["run"]["quick"] is True
+    assert payload["run"]["start"] == "2025-07-01" and payload["run"]["end"] == "2025-07-07"
+    figs = payload["figures"]
+    for key in ("days", "operating_days", "building_daily_kwh_min", "building_daily_kwh_median",
+                "building_daily_kwh_max", "peak_reference_demand_kw", "peak_building_coil_kw",
+                "collapse_days", "mean_potential_k", "tank_capacity_kwh_per_k", "hp_cop_season",
+                "charge_kwh_day_mean", "charge_kwh_day_max", "discharge_kwh_day_mean",
+                "discharge_kwh_day_min", "discharge_kwh_day_max", "mean_t_tes_start_c", "mean_t_tes_end_c",
+                "mean_t_chws_fan_on_c", "share_limit_above_dew_point"):
+        assert key in figs, key
+        assert isinstance(figs[key], (int, float)) and math.isfinite(figs[key]), (key, figs[key])
+    assert figs["days"] == 7
+    assert figs["collapse_days"] == int(result.daily["collapsed"].sum())
+    # the report's potential is the season figure's, and the histogram's data
+    assert figs["mean_potential_k"] == pytest.approx(float(np.mean(er.potential_k(result))), rel=1e-12)
+    assert 1.0 < figs["hp_cop_season"] < 10.0
+    assert figs["tank_capacity_kwh_per_k"] == pytest.approx(317.0, rel=0.02)
+    keys = {row["key"] for row in payload["targets"]}
+    assert {"building_daily_kwh", "peak_reference_demand_kw", "collapse_days", "mean_potential_k",
+            "tank_capacity_kwh_per_k"} <= keys
+
+
+def test_table_has_a_verdict_and_a_reason(quick):
+    _, _, out = quick
+    table = pd.read_csv(out / "season_figures.csv", keep_default_na=False)
+    assert list(table.columns) == ["key", "figure", "unit", "emulator", "target", "meets", "rule", "note"]
+    assert set(table["meets"]) <= {"yes", "no", "partly", "n/a"}
+    # a one-week run cannot judge the season targets
+    assert table.set_index("key").loc["collapse_days", "meets"] == "n/a"
+    pot = table.set_index("key").loc["mean_potential_k"]
+    assert "4.52" in pot["target"]
+    if pot["meets"] == "no":
+        assert "part load" in pot["note"] and "dry" in pot["note"]
+
+
+def test_summary_md_names_the_figures_and_the_real_tank(quick):
+    _, outputs, out = quick
+    text = (out / "summary.md").read_text()
+    assert "QUICK" in text
+    for name in er.FIGURE_FILES:
+        assert name in text
+    if real_tank.available():
+        assert "thermocline_layers_real" in outputs.figures
+        assert "real tank" in text.lower()
+    else:
+        assert any("real tank panel skipped" in n for n in outputs.notes)
+
+
+def test_real_tank_panel_is_skipped_with_a_note_when_absent(quick, tmp_path, monkeypatch):
+    result, _, _ = quick
+    monkeypatch.setenv(real_tank.ENV_VAR, str(tmp_path / "nowhere"))
+    outputs = er.write_report(result, tmp_path / "out")
+    assert any("real tank panel skipped" in n for n in outputs.notes)
+    assert "real tank panel skipped" in (tmp_path / "out" / "summary.md").read_text()
+    assert (tmp_path / "out" / "tank_layers.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["days_shown"]["real_tank_day"] is None
+
+
+def test_pick_days_says_when_none_collapsed(quick):
+    result, _, _ = quick
+    shown = er.pick_days(result)
+    assert 1 <= len(shown.window) <= 3
+    assert all(bool(result.daily.loc[d, "operating"]) for d in shown.window)
+    if result.daily["collapsed"].any():
+        assert shown.collapsed is not None and bool(result.daily.loc[shown.collapsed, "collapsed"])
+    # a result with no collapse at all: the fallback and the note
+    daily = result.daily.copy()
+    daily["collapsed"] = False
+    fake = type(result)(bas=result.bas, daily=daily, trace=None, config=result.config, seed=result.seed,
+                        meta=dict(result.meta))
+    shown = er.pick_days(fake)
+    assert shown.collapsed is None and shown.fallback is not None
+    assert "no day collapsed in the period" in shown.notes
+
+
+def test_script_is_a_thin_front_end(quick, tmp_path, monkeypatch, capsys):
+    spec = importlib.util.spec_from_file_location("emulator_report_script", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    result, outputs, _ = quick
+    seen = {}
+
+    def fake_run_report(out_dir, **kw):
+        seen.update(out_dir=out_dir, **kw)
+        return result, outputs
+
+    monkeypatch.setattr(module, "run_report", fake_run_report)
+    assert module.main(["--quick", "--out", str(tmp_path), "--seed", "3"]) == 0
+    assert seen["quick"] is True and seen["seed"] == 3 and Path(seen["out_dir"]) == tmp_path
+    assert seen["weather"] == "seoul-tmyx"
+    assert "mean potential" in capsys.readouterr().out
+    assert "sys.path" not in SCRIPT.read_text()
