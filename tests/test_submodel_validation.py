@@ -1,0 +1,67 @@
+"""The submodel validation study, run as a user runs it (quick mode), and its outputs checked."""
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from tescharge.studies.submodel_validation import LABELS, TARGETS, run
+from tescharge.surrogates.coil import HybridCoilModel, SmoothCoilLimit
+from tescharge.surrogates.humidity import IndoorHumidityModel
+from tescharge.surrogates.tes import TESModel
+from tescharge.surrogates.zone_load import ZoneLoadModel
+
+REQUIRED = ["rh_cvrmse_pct", "rh_r2", "room_t_cvrmse_pct", "load_cvrmse_pct", "load_cum_cvrmse_pct",
+            "coil_sa_t_cvrmse_pct", "coil_q_cvrmse_pct", "tes_peak_cvrmse_pct", "tes_end_cvrmse_pct",
+            "t_lim_rmse_vs_truth_k", "smooth_t_lim_max_err_k", "real_tank_peak_cvrmse_pct"]
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("submodel_validation")
+    return out, run(out, quick=True)
+
+
+def test_metrics_json_has_the_issue_keys_with_measured_values(study):
+    out, doc = study
+    on_disk = json.loads((out / "metrics.json").read_text())
+    assert on_disk["rh_cvrmse_pct"] == doc["rh_cvrmse_pct"]
+    for key in REQUIRED:
+        assert key in on_disk, key
+        if key != "real_tank_peak_cvrmse_pct":
+            assert on_disk[key] is not None and math.isfinite(on_disk[key]), key
+    # The verdicts are the figures compared with the targets, nothing else.
+    for key, lim in TARGETS.items():
+        assert on_disk["meets_target"][key] == (on_disk[key] <= lim), key
+    assert on_disk["wall_s"] > 0 and set(on_disk["fit_s"]) >= {"humidity", "zone_load", "coil", "tes"}
+
+
+def test_headline_figures_are_plausible(study):
+    _, doc = study
+    assert 0 < doc["rh_cvrmse_pct"] < 20
+    assert 0 < doc["room_t_cvrmse_pct"] < 5
+    assert 0 < doc["load_cum_cvrmse_pct"] <= doc["load_cvrmse_pct"]
+    assert 0 < doc["smooth_t_lim_max_err_k"] < 0.5
+    assert 0 < doc["t_lim_rmse_vs_truth_k"] < 2.0
+
+
+def test_markdown_and_figures_are_written(study):
+    out, doc = study
+    md = (out / "metrics.md").read_text()
+    for label in LABELS.values():
+        assert label in md
+    assert "Table 8" in md and "paper" in md
+    assert doc["figures"]
+    for rel in doc["figures"]:
+        assert (out / rel).stat().st_size > 10_000, rel
+
+
+@pytest.mark.parametrize("name, cls", [("humidity", IndoorHumidityModel), ("zone_load", ZoneLoadModel),
+                                       ("coil", HybridCoilModel), ("smooth_coil", SmoothCoilLimit),
+                                       ("tes", TESModel)])
+def test_fitted_models_are_saved_as_loadable_json(study, name, cls):
+    out, _ = study
+    model = cls.load(out / "models" / f"{name}.json")
+    assert model.is_fitted
+    assert model.input_bounds_
