@@ -70,13 +70,23 @@ def fitted(real_split):
     return ZoneLoadModel().fit(train)
 
 
-@pytest.fixture(scope="module")
-def fitted_fast(fitted):
-    """The fitted model evaluated with the closed-form discretisation (same numbers, faster)."""
-    m = ZoneLoadModel(**(fitted.get_params() | {"zoh_method": "closed_form"}))
+def _with_zoh(fitted, method):
+    m = ZoneLoadModel(**(fitted.get_params() | {"zoh_method": method}))
     for name in m._fitted:
         setattr(m, name, getattr(fitted, name))
     return m
+
+
+@pytest.fixture(scope="module")
+def fitted_fast(fitted):
+    """The fitted model evaluated with the closed-form discretisation (the default)."""
+    return _with_zoh(fitted, "closed_form")
+
+
+@pytest.fixture(scope="module")
+def fitted_expm(fitted):
+    """The same fitted model evaluated through scipy.linalg.expm."""
+    return _with_zoh(fitted, "expm")
 
 
 def _known_model(zoh_method="closed_form", terms=("startup", "startup_slow", "hours_on"), coef=None):
@@ -306,15 +316,15 @@ def test_casadi_open_loop_step_matches_fixed_mode_when_off(fitted_fast, real_spl
     np.testing.assert_allclose(t_ca, sim["t_room_c"].to_numpy(), rtol=0, atol=1e-9)  # round-off
 
 
-def test_expm_and_closed_form_models_agree(fitted, fitted_fast, real_split):
-    # The default (expm) and the closed-form evaluation of the fitted model over a day:
+def test_expm_and_closed_form_models_agree(fitted_expm, fitted_fast, real_split):
+    # The expm and the closed-form (default) evaluation of the fitted model over a day:
     # the same exact discretisation, round-off apart (1e-9 K and kW).
     _, test = real_split
     frame = select_days(test, "2025-07-21", "2025-07-21")
-    a, b = fitted.simulate(frame), fitted_fast.simulate(frame)
+    a, b = fitted_expm.simulate(frame), fitted_fast.simulate(frame)
     np.testing.assert_allclose(a["t_room_c"], b["t_room_c"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(a["q_req_kw"], b["q_req_kw"], rtol=0, atol=1e-9)
-    ol_a, ol_b = fitted.discrete_matrices(), fitted_fast.discrete_matrices()
+    ol_a, ol_b = fitted_expm.discrete_matrices(), fitted_fast.discrete_matrices()
     for name in ("A", "B_q", "B_d", "C_mean", "D_q_mean", "D_d_mean"):
         x, y = getattr(ol_a, name), getattr(ol_b, name)
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * np.abs(x).max())

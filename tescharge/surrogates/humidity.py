@@ -99,6 +99,7 @@ import pandas as pd
 from .. import psychrometrics as psy
 from ..metrics import guideline14
 from .base import Surrogate, bounds_of
+from .trees import TreeEnsemble
 from .data import TRUTH_PREFIX, iso_weeks, require_columns
 
 __all__ = [
@@ -486,6 +487,15 @@ class IndoorHumidityModel(Surrogate):
         return self
 
     # ---------------------------------------------------------------- forecast
+    def _walker_b(self) -> TreeEnsemble:
+        """Model B as numpy arrays (built once per fitted booster): the recursion predicts a
+        few rows per step, where XGBoost's own per-call overhead would dominate."""
+        cached = getattr(self, "_walker_cache", None)
+        if cached is None or cached[0] is not self.booster_b_:
+            cached = (self.booster_b_, TreeEnsemble(self.booster_b_))
+            self._walker_cache = cached
+        return cached[1]
+
     def _recursive(self, frame, t_room, weight):
         """Recursive forecast on every operating period of ``frame`` (full-length arrays, NaN off)."""
         n = len(frame)
@@ -518,7 +528,7 @@ class IndoorHumidityModel(Surrogate):
             act = np.flatnonzero(length > k)
             r = np.array([periods[j][k] for j in act])
             xb = np.column_stack([xa_all[r], hist[act[:, None], m + k - lags[None, :]]])
-            b = np.asarray(self.booster_b_.inplace_predict(xb), float)
+            b = self._walker_b().predict(xb)
             y = np.clip(weight * rh_a[r] + (1.0 - weight) * b, 0.0, 100.0)
             hist[act, m + k] = y
             rh[r] = y

@@ -613,10 +613,10 @@ class ZoneLoadModel(Surrogate):
         Evaluation budget of ``scipy.optimize.least_squares``.
     zoh_method : {"expm", "closed_form"}
         How :meth:`discrete_matrices`, :meth:`simulate` and :meth:`predict` evaluate the
-        exact discretisation: ``scipy.linalg.expm`` of the augmented matrix
-        (:func:`zoh_discretise`, default) or its closed form for two states
-        (:func:`zoh_discretise_2x2`, vectorised, faster). Both give the same matrices to
-        round-off. The calibration always uses the closed form (it re-discretises every
+        exact discretisation: the closed form of the two-state matrix exponential
+        (:func:`zoh_discretise_2x2`, vectorised, default) or ``scipy.linalg.expm`` of the
+        augmented matrix (:func:`zoh_discretise`). Both give the same matrices to
+        round-off (tested); the closed form predicts a day in about half the time. The calibration always uses the closed form (it re-discretises every
         distinct closed loop at every function evaluation).
 
     Attributes
@@ -637,7 +637,7 @@ class ZoneLoadModel(Surrogate):
 
     def __init__(self, step_s: float = 300.0, weight_t: float = 1.0, weight_q: float = 1.0,
                  r_ahu_terms=("startup", "startup_slow", "hours_on"), startup_tau_h: float = 0.25,
-                 max_nfev: int = 300, zoh_method: str = "expm"):
+                 max_nfev: int = 300, zoh_method: str = "closed_form"):
         self.step_s = step_s
         self.weight_t = weight_t
         self.weight_q = weight_q
