@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run test test-all bench report clean
+.PHONY: setup run test test-all bench report validate clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV) || { $(PYTHON) -m pip install --quiet --user virtualenv && $(PYTHON) -m virtualenv $(VENV); }
@@ -28,9 +28,13 @@ test-all: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_emulator.py
+	$(BIN)/python benchmarks/bench_surrogates.py
 
 report: $(STAMP)
 	$(BIN)/python experiments/emulator_report.py
+
+validate: $(STAMP)
+	$(BIN)/python experiments/submodel_validation.py
 
 clean:
 	rm -rf $(VENV) results .pytest_cache build *.egg-info
