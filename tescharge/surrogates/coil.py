@@ -180,7 +180,7 @@ import pandas as pd
 from .. import psychrometrics as psy
 from ..metrics import guideline14
 from .base import Surrogate, bounds_of
-from .data import iso_weeks, require_columns
+from .data import AIR_DENSITY_KG_M3, SHR, SUPPLY_AIR_KGS, SUPPLY_AIR_M3H, iso_weeks, require_columns
 
 __all__ = [
     "SUPPLY_AIR_M3H",
@@ -213,13 +213,9 @@ __all__ = [
     "validation_figures",
 ]
 
-SUPPLY_AIR_M3H = 32820.0
-"""Constant supply air volume of the AHU [m³/h] (paper Table 1)."""
-AIR_DENSITY_KG_M3 = 1.2
-"""Air density used to turn the supply volume into mass flow [kg/m³]."""
-AIR_MASS_FLOW_KGS = SUPPLY_AIR_M3H * AIR_DENSITY_KG_M3 / 3600.0
+AIR_MASS_FLOW_KGS = SUPPLY_AIR_KGS
 """Supply air mass flow with the fan on [kg/s] (10.94)."""
-SHR_DEFAULT = 0.8
+SHR_DEFAULT = SHR
 """Sensible heat ratio of eq. 5 [-] (paper §3.4 Step 2)."""
 RATED_VALVE_PCT = 95.0
 """Valve position from which a row counts as rated operation [%] (paper §3.4 Step 1)."""

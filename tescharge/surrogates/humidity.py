@@ -100,7 +100,7 @@ from .. import psychrometrics as psy
 from ..metrics import guideline14
 from .base import Surrogate, bounds_of
 from .trees import TreeEnsemble
-from .data import TRUTH_PREFIX, iso_weeks, require_columns
+from .data import SUPPLY_AIR_M3H, TRUTH_PREFIX, iso_weeks, require_columns
 
 __all__ = [
     "SUPPLY_AIRFLOW_M3S",
@@ -116,7 +116,7 @@ __all__ = [
     "metrics_table",
 ]
 
-SUPPLY_AIRFLOW_M3S = 32820.0 / 3600.0
+SUPPLY_AIRFLOW_M3S = SUPPLY_AIR_M3H / 3600.0
 """Design supply airflow of the constant-volume AHU [m³/s] (paper Table 1: 32,820 m³/h)."""
 
 INPUT_COLUMNS = ("t_oa_c", "rh_oa_pct", "p_oa_pa", "t_set_c", "fan_on", "t_ra_c")

@@ -160,19 +160,11 @@ from scipy.optimize import least_squares
 from .. import psychrometrics as psy
 from ..metrics import guideline14
 from .base import Surrogate, bounds_of
-from .data import iso_weeks, require_columns
+from .data import AIR_DENSITY_KG_M3, SHR, SUPPLY_AIR_KGS, SUPPLY_AIR_M3H, iso_weeks, require_columns
 
 # ---------------------------------------------------------------------------
 # Constants
 # ---------------------------------------------------------------------------
-SUPPLY_AIR_M3H = 32820.0
-"""Reference AHU supply air flow, constant air volume [m3/h] (paper Table 1)."""
-AIR_DENSITY_KG_M3 = 1.2
-"""Air density that turns the rated volume flow into a mass flow [kg/m3]."""
-SUPPLY_AIR_KGS = SUPPLY_AIR_M3H * AIR_DENSITY_KG_M3 / 3600.0
-"""Supply air mass flow [kg/s] (10.94)."""
-SHR = 0.8
-"""Sensible heat ratio the paper fixes to turn sensible into total coil duty [-] (eq. 5)."""
 BUILDING_SCALE = 5.0
 """Total rated coil capacity over the reference coil's (5 x 194 kW / 194 kW) [-] (paper §4.1)."""
 
