@@ -310,3 +310,26 @@ def test_weather_lacking_a_column_is_refused(week_weather):
 def test_spinup_longer_than_the_period_is_refused(week_weather):
     with pytest.raises(EmulatorError, match="spinup_days=8"):
         emulate(week_weather, 6.0, spinup_days=8)
+
+
+def test_emulator_never_imports_a_surrogate():
+    """DESIGN.md §1: the emulator depends on psychrometrics and weather only."""
+    import ast
+    from pathlib import Path
+
+    import tescharge.emulator as emu
+
+    allowed = {"psychrometrics", "weather", "emulator"}
+    for path in Path(emu.__file__).parent.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.level >= 1:
+                mod = (node.module or "").split(".")[0]
+                if node.level == 2:  # from ..x import
+                    assert mod in allowed or mod == "", (path.name, node.module)
+            elif isinstance(node, ast.Import):
+                for alias in node.names:
+                    assert not alias.name.startswith("tescharge.") or alias.name.split(".")[1] in allowed, (
+                        path.name, alias.name)
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("tescharge."):
+                assert node.module.split(".")[1] in allowed, (path.name, node.module)
