@@ -325,8 +325,9 @@ def test_emulator_never_imports_a_surrogate():
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and node.level >= 1:
                 mod = (node.module or "").split(".")[0]
-                if node.level == 2:  # from ..x import
-                    assert mod in allowed or mod == "", (path.name, node.module)
+                if node.level == 2:  # from ..x import y, or from .. import y
+                    names = [mod] if mod else [a.name.split(".")[0] for a in node.names]
+                    assert all(n in allowed for n in names), (path.name, node.module, names)
             elif isinstance(node, ast.Import):
                 for alias in node.names:
                     assert not alias.name.startswith("tescharge.") or alias.name.split(".")[1] in allowed, (
