@@ -216,7 +216,7 @@ def test_rh_to_w_to_rh(t, rh, p):
 @settings(max_examples=300, deadline=None)
 @given(t=st.floats(-20.0, 60.0), p=pressures)
 def test_saturation_temperature_inverts_saturated_enthalpy(t, p):
-    # the brief's requirement: 1e-9 K over -20...60 °C (numpy Newton)
+    # the documented accuracy of the inverse: 1e-9 K over -20...60 °C (numpy Newton)
     h = ps.saturated_enthalpy_kj_per_kg(t, p)
     assert abs(ps.saturation_temperature_from_enthalpy_c(h, p) - t) < 1e-9
 
