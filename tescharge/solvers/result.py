@@ -1,0 +1,104 @@
+"""One result type for every solver of the day-ahead problem (DESIGN.md §5).
+
+Modelled on scipy's ``OptimizeResult`` and Pyomo's results: why the solver stopped
+(``message``, ``stats``) is kept apart from what was obtained (``status``, ``t0_c``),
+and a number is never presented as optimal when it is not: unless ``status`` is
+``"optimal"``, ``t0_c`` is NaN.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import pandas as pd
+
+STATUSES = ("optimal", "infeasible", "failed")
+
+
+@dataclass
+class Result:
+    """The answer of one solve.
+
+    Attributes
+    ----------
+    t0_c : float
+        Optimal charge setpoint ``T0*`` [°C]; NaN unless ``status == "optimal"``.
+    status : {"optimal", "infeasible", "failed"}
+        ``infeasible``: no ``T0 >= 5 °C`` meets every check (certified by the forward
+        simulation at the lower bound); ``failed``: the solver did not deliver a verified answer.
+    message : str
+        Why the solver stopped (its own words, plus what was checked).
+    mode : str
+        ``"fixed"`` (DESIGN.md §4).
+    method : str
+        ``"ipopt"``, ``"bisection"`` or ``"closed-form"``.
+    iterations : int
+        Ipopt iterations; bisection: forward simulations; closed form: 0.
+    build_s, solve_s : float
+        Time to build the problem (0 when it was already built) and to solve [s].
+    binding : str or None
+        Which limit binds (optimal) or is missed (infeasible): ``"coil"``, ``"floor"`` (``T0 <= T_lim``),
+        ``"end"`` (eq. 14 <= 17 °C) or ``"upper bound"`` (13 °C).
+    binding_step : int or None
+        Index of the coil check (trajectory row) with the least slack; None when ``binding`` is
+        ``"end"`` or ``"upper bound"``.
+    binding_time : Timestamp or None
+        Start time of that step.
+    shortfall_k : float or None
+        Infeasible only: by how much the worst check is missed at the coldest charge (5 °C),
+        ``max(t_out - t_lim, t_out_end - 17)`` [K] (> 0).
+    t_out_end_c : float
+        Outlet at the end of operation (eq. 14, floored) of the trajectory [°C]; its limit is 17 °C.
+    trajectory : DataFrame
+        One row per operating step at the returned charge (at 5 °C when infeasible; empty when
+        failed): ``time, q_tes_kw, t_avg_start_c, t_avg_c`` (the end-of-interval state the check
+        uses), ``t_out_eq13_c, t_out_c, t_lim_c, slack_k, t_room_c, rh_pct, q_coil_kw``.
+        ``t_out_c <= t_lim_c`` is exactly that step's coil check.
+    solver, solver_version : str
+    options : dict
+        Options the solver ran with.
+    stats : dict
+        Raw solver statistics (Ipopt's ``return_status``, ``iter_count``, ... ; bisection's bracket).
+    """
+
+    t0_c: float
+    status: str
+    message: str
+    mode: str
+    method: str
+    iterations: int = 0
+    build_s: float = 0.0
+    solve_s: float = 0.0
+    binding: str | None = None
+    binding_step: int | None = None
+    binding_time: pd.Timestamp | None = None
+    shortfall_k: float | None = None
+    t_out_end_c: float = math.nan
+    trajectory: pd.DataFrame = field(default_factory=pd.DataFrame, repr=False)
+    solver: str = ""
+    solver_version: str = ""
+    options: dict = field(default_factory=dict, repr=False)
+    stats: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        if self.status not in STATUSES:
+            raise ValueError(f"Result: status must be one of {STATUSES}, got {self.status!r}")
+        if self.status == "optimal":
+            if not math.isfinite(self.t0_c):
+                raise ValueError("Result: an optimal result needs a finite t0_c")
+        else:
+            self.t0_c = math.nan
+        if self.status == "infeasible" and not (self.shortfall_k is not None and self.shortfall_k > 0):
+            raise ValueError("Result: an infeasible result needs shortfall_k > 0")
+
+    @property
+    def success(self) -> bool:
+        """``status == "optimal"``."""
+        return self.status == "optimal"
+
+    def summary(self) -> str:
+        """One line: method, status, T0*, binding limit, iterations, times."""
+        where = f" at step {self.binding_step} ({self.binding_time})" if self.binding_step is not None else ""
+        extra = f", shortfall {self.shortfall_k:.4f} K" if self.shortfall_k else ""
+        return (f"{self.method}: {self.status}, T0* = {self.t0_c:.6f} °C, binding {self.binding}{where}{extra}; "
+                f"{self.iterations} it, build {self.build_s:.3f} s, solve {self.solve_s * 1e3:.2f} ms")

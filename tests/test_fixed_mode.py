@@ -1,0 +1,251 @@
+"""The fixed mode end to end: profiles from the fitted submodels, the NLP built once, three solvers.
+
+Models: fitted here on the emulated season's calibration splits (as
+``tescharge.studies.submodel_validation.fit_all`` does, ~17 s), or loaded from
+``$TESCHARGE_MODELS_DIR`` (the ``models/`` folder written by
+``experiments/submodel_validation.py --out DIR``) when that is set.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tescharge.formulation.fixed import (T_END_MAX_C, FixedModeProblem, Submodels, closed_form_t0, day_profiles,
+                                         evaluate, problem_for)
+from tescharge.solvers import Result, solve
+from tescharge.studies.datasets import emulated_season
+from tescharge.surrogates.data import bas_view, select_days, split
+
+# August/September operating days of the emulated season (Seoul TMYx, 6 °C charging, seed 0):
+# 08-01 coil-bound mid-load, 08-05 the high-load feasible day (3,256 kWh; the floor T0 <= T_lim binds),
+# 08-22 and 09-22 coil-bound, 09-03 low load (the 13 °C bound binds).
+DAYS = ("2025-08-01", "2025-08-05", "2025-08-22", "2025-09-03", "2025-09-22")
+INFEASIBLE_DAY = "2025-08-18"  # 4,839 kWh: no charge >= 5 °C meets the coil limit
+
+IPOPT_VS_CLOSED_K = 1e-6  # Ipopt runs with tol 1e-10 on O(1)-scaled variables: far below this
+BISECTION_TOL_K = 1e-4    # the bisection's bracket width; it returns the bracket's feasible end
+CHECK_TOL_K = 1e-7        # round-off of the verifying forward simulation
+
+
+@pytest.fixture(scope="module")
+def frame():
+    return bas_view(emulated_season())
+
+
+@pytest.fixture(scope="module")
+def models(frame):
+    path = os.environ.get("TESCHARGE_MODELS_DIR")
+    if path:
+        return Submodels.load(path)
+    from tescharge.surrogates import IndoorHumidityModel, SmoothCoilLimit, TESModel, ZoneLoadModel
+    from tescharge.surrogates.coil import CoilModel
+
+    coil = CoilModel().fit(split(frame, "coil")[0])
+    return Submodels(IndoorHumidityModel().fit(split(frame, "humidity")[0]),
+                     ZoneLoadModel().fit(split(frame, "zone_load")[0]),
+                     SmoothCoilLimit().fit(coil=coil), TESModel().fit(split(frame, "tes")[0]))
+
+
+@pytest.fixture(scope="module")
+def profiles(models, frame):
+    return {d: day_profiles(models, select_days(frame, d, d)) for d in DAYS + (INFEASIBLE_DAY,)}
+
+
+@pytest.fixture(scope="module")
+def problem(profiles):
+    p = profiles[DAYS[0]]
+    return FixedModeProblem(p.n_steps, p.step_s, p.models)
+
+
+@pytest.fixture(scope="module")
+def solved(problem, profiles):
+    return {d: {m: solve(problem, profiles[d], method=m) for m in ("closed-form", "bisection", "ipopt")}
+            for d in DAYS}
+
+
+def test_profiles_are_the_operating_period_with_units(profiles):
+    p = profiles[DAYS[0]]
+    assert p.n_steps == 120 and p.step_s == 300.0
+    assert p.times[0].hour == 8 and p.times[-1].hour == 17
+    # the tank sees 5 floors' total duty: q_tes = 5 q_coil (q_coil = reference floor q_req / SHR)
+    np.testing.assert_allclose(p.q_tes_kw, 5.0 * p.q_coil_kw, rtol=1e-12)
+    assert np.all(p.q_coil_kw > 0) and np.all((p.rh_pct > 20) & (p.rh_pct < 100))
+
+
+@pytest.mark.parametrize("day", DAYS)
+def test_ipopt_equals_closed_form_and_bisection_its_tolerance(solved, day):
+    r = solved[day]
+    assert all(x.status == "optimal" and x.success for x in r.values()), {m: x.message for m, x in r.items()}
+    cf, bi, ip = r["closed-form"].t0_c, r["bisection"].t0_c, r["ipopt"].t0_c
+    assert abs(ip - cf) <= IPOPT_VS_CLOSED_K
+    assert cf - BISECTION_TOL_K <= bi <= cf + CHECK_TOL_K  # bisection keeps the feasible end
+    assert r["ipopt"].stats["return_status"] == "Solve_Succeeded"
+    assert r["bisection"].iterations <= 20
+
+
+def test_the_days_cover_each_binding_limit(solved):
+    kinds = {solved[d]["closed-form"].binding for d in DAYS}
+    assert {"coil", "floor", "upper bound"} <= kinds
+
+
+@pytest.mark.parametrize("day", DAYS)
+def test_trajectory_satisfies_every_constraint(solved, profiles, day):
+    for method, r in solved[day].items():
+        tr = r.trajectory
+        assert len(tr) == profiles[day].n_steps
+        # each row's two sides of its coil check
+        assert np.all(tr["t_out_c"] <= tr["t_lim_c"] + CHECK_TOL_K), method
+        assert r.t_out_end_c <= T_END_MAX_C + CHECK_TOL_K
+        assert 5.0 <= r.t0_c <= 13.0
+        # the floor: outlet = max(eq. 13 at the end-of-interval state, T0)
+        np.testing.assert_allclose(tr["t_out_c"], np.maximum(tr["t_out_eq13_c"], r.t0_c), atol=0)
+        # energy balance of eq. 12 closes: C (T(N) - T0) = sum Q dt
+        cap = profiles[day].models.tes.capacity_kj_per_k_
+        rise = tr["t_avg_c"].iloc[-1] - r.t0_c
+        assert math.isclose(cap * rise, tr["q_tes_kw"].sum() * 300.0, rel_tol=1e-10)
+        assert tr["t_avg_start_c"].iloc[0] == r.t0_c
+        np.testing.assert_allclose(tr["t_avg_c"].to_numpy()[:-1], tr["t_avg_start_c"].to_numpy()[1:], atol=1e-12)
+
+
+@pytest.mark.parametrize("day", DAYS)
+def test_binding_step_has_no_slack(solved, day):
+    r = solved[day]["ipopt"]
+    if r.binding in ("coil", "floor"):
+        assert abs(r.trajectory["slack_k"].iloc[r.binding_step]) < 1e-6
+        assert r.binding_time == r.trajectory["time"].iloc[r.binding_step]
+    elif r.binding == "upper bound":
+        assert r.t0_c == pytest.approx(13.0, abs=1e-9)
+
+
+def test_nlp_embeds_the_same_coil_limit(problem, profiles):
+    for d in DAYS:
+        p = profiles[d]
+        t_lim = np.asarray(problem.t_lim_fn(problem.parameters(p)), float).ravel()
+        np.testing.assert_allclose(t_lim, p.t_lim_c, atol=1e-10)
+
+
+def test_built_once_resolved_for_several_days(problem, profiles, solved):
+    solver = problem.solver
+    t0s = []
+    for d in DAYS:
+        r = solve(problem, profiles[d])
+        assert r.status == "optimal" and r.build_s == 0.0
+        t0s.append(r.t0_c)
+        assert problem.solver is solver
+    assert len(set(np.round(t0s, 6))) >= 4  # different days, different answers, one nlpsol
+    # the profiles-only entry point builds once and caches
+    a = problem_for(profiles[DAYS[1]])
+    r1, r2 = solve(profiles[DAYS[1]]), solve(profiles[DAYS[2]])
+    assert problem_for(profiles[DAYS[2]]) is a and r2.build_s == 0.0
+    assert r1.t0_c == pytest.approx(solved[DAYS[1]]["closed-form"].t0_c, abs=IPOPT_VS_CLOSED_K)
+
+
+def test_ipopt_from_a_cold_start_finds_the_same_answer(problem, profiles, solved):
+    for d in (DAYS[0], DAYS[1]):
+        r = solve(problem, profiles[d], x0="midpoint")
+        assert r.status == "optimal"
+        assert abs(r.t0_c - solved[d]["closed-form"].t0_c) <= IPOPT_VS_CLOSED_K
+
+
+@pytest.mark.parametrize("case", ["scaled x3", "real day"])
+def test_infeasible_day_is_reported_not_raised(problem, profiles, case):
+    p = profiles[DAYS[0]].scaled(3.0) if case == "scaled x3" else profiles[INFEASIBLE_DAY]
+    assert closed_form_t0(p)[0] < 5.0
+    short = []
+    for m in ("closed-form", "bisection", "ipopt"):
+        r = solve(problem, p, method=m)
+        assert r.status == "infeasible" and not r.success, (m, r.message)
+        assert math.isnan(r.t0_c)
+        assert r.shortfall_k > 0 and r.binding in ("coil", "floor", "end")
+        if r.binding != "end":
+            assert r.binding_step is not None and r.binding_time is not None
+            row = r.trajectory.iloc[r.binding_step]
+            assert row["t_out_c"] - row["t_lim_c"] == pytest.approx(r.shortfall_k, abs=1e-12)
+        assert "infeasible" in r.message
+        short.append(r.shortfall_k)
+    assert max(short) - min(short) < 1e-12  # the same diagnosis: the simulation at T0 = 5 °C
+
+
+def test_failure_is_never_a_number(problem, profiles):
+    r = solve(problem.__class__(problem.n_steps, problem.step_s, problem.models,
+                                ipopt_options={"max_iter": 1}), profiles[DAYS[1]], x0=5.0)
+    assert r.status == "failed" and math.isnan(r.t0_c)
+    assert "Maximum_Iterations_Exceeded" in r.message
+    with pytest.raises(ValueError):
+        Result(float("nan"), "optimal", "", "fixed", "ipopt")
+    with pytest.raises(ValueError):
+        Result(1.0, "infeasible", "", "fixed", "ipopt")
+
+
+def test_wrong_horizon_is_refused(problem, profiles):
+    p = profiles[DAYS[0]]
+    short = FixedModeProblem(p.n_steps - 1, p.step_s, p.models)
+    with pytest.raises(ValueError, match="built for N"):
+        solve(short, p)
+
+
+def _t0_star(p):
+    t0 = closed_form_t0(p)[0]
+    return t0 if t0 >= 5.0 else -math.inf  # infeasible: no answer at all
+
+
+@settings(max_examples=8, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(day=st.sampled_from(DAYS), factor=st.floats(1.0, 1.6), extra=st.floats(0.0, 0.5))
+def test_more_load_never_raises_t0(profiles, day, factor, extra):
+    """Scaling the day's load (tank and coil alike) up never raises T0* (closed form; -inf = infeasible).
+
+    Only T0* itself is monotone: the unbounded closed-form value of an infeasible day need not be
+    (measured: 08-25 at x1.4, where the coil inputs lie outside the smooth limit's envelope and its
+    extrapolated T_lim is not monotone in the load)."""
+    base = profiles[day].scaled(factor)
+    more = profiles[day].scaled(factor * (1.0 + extra))
+    assert _t0_star(more) <= _t0_star(base) + 1e-9
+
+
+def test_end_limit_binding_agrees_across_methods(models, frame):
+    """No tested day is bound by eq. 14; shift its constant so that it binds on a low-load day."""
+    import copy
+
+    tes = copy.deepcopy(models.tes)
+    low = day_profiles(models, select_days(frame, "2025-09-03", "2025-09-03"))
+    ev_end = evaluate(low, 13.0)["t_out_end_eq14_c"]            # eq. 14 (unfloored) at T0 = 13 °C
+    tes.end_coef_ = tes.end_coef_.copy()
+    tes.end_coef_[5] += (T_END_MAX_C - ev_end) + 1.0            # now 1 K over the limit at 13 °C
+    shifted = Submodels(models.humidity, models.zone_load, models.coil_limit, tes, models.coil_form)
+    p = day_profiles(shifted, select_days(frame, "2025-09-03", "2025-09-03"))
+    t0, binding, _ = closed_form_t0(p)
+    assert binding == "end" and 5.0 < t0 < 13.0
+    r = {m: solve(p, method=m) for m in ("closed-form", "bisection", "ipopt")}
+    assert all(x.status == "optimal" and x.binding == "end" for x in r.values()), {m: x.message for m, x in r.items()}
+    assert abs(r["ipopt"].t0_c - t0) <= IPOPT_VS_CLOSED_K
+    assert t0 - BISECTION_TOL_K <= r["bisection"].t0_c <= t0 + CHECK_TOL_K
+    assert r["ipopt"].t_out_end_c == pytest.approx(T_END_MAX_C, abs=1e-6)
+
+
+def test_extrapolated_coil_limit_is_flagged(problem, profiles):
+    """08-18 starts with a 296 kW pull-down, beyond the smooth limit's fitted 171 kW: its T_lim there is
+    an extrapolation, and the Result says so instead of passing the number off as a model value."""
+    p = profiles[INFEASIBLE_DAY]
+    assert not p.coil_in_envelope.all()
+    r = solve(problem, p, method="closed-form")
+    assert not r.trajectory["coil_in_envelope"].iloc[r.binding_step]
+    assert "WARNING" in r.message
+    assert profiles[DAYS[0]].coil_in_envelope.all()
+    assert "WARNING" not in solve(problem, profiles[DAYS[0]]).message
+
+
+def test_bspline_coil_form_gives_the_same_answers(models, frame, solved):
+    """CasADi's native B-spline node (about 13x faster Ipopt solves) equals the SX form inside the envelope."""
+    fast = Submodels(models.humidity, models.zone_load, models.coil_limit, models.tes, coil_form="bspline")
+    for d in DAYS[:3]:
+        p = day_profiles(fast, select_days(frame, d, d))
+        assert p.coil_in_envelope.all()
+        r = solve(p)
+        assert r.status == "optimal"
+        assert abs(r.t0_c - solved[d]["closed-form"].t0_c) <= IPOPT_VS_CLOSED_K
