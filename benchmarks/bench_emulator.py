@@ -15,7 +15,6 @@ import platform
 import statistics
 import tempfile
 import time
-import warnings
 from pathlib import Path
 
 import pandas as pd
@@ -40,9 +39,7 @@ def main(argv=None) -> int:
     steps = None
     for _ in range(args.repeats):
         t0 = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            w = load_weather(args.weather, step_min=1, start=first, end=end)
+        w = load_weather(args.weather, step_min=1, start=first, end=end)
         t1 = time.perf_counter()
         r = emulate(w, 6.0, spinup_days=args.spinup_days)
         t2 = time.perf_counter()

@@ -15,7 +15,6 @@ import os
 import platform
 import statistics
 import time
-import warnings
 
 import numpy as np
 
@@ -44,7 +43,6 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="fits to take the median of (default 3)")
     ap.add_argument("--predict-repeats", type=int, default=20, help="day predictions (default 20)")
     args = ap.parse_args(argv)
-    warnings.simplefilter("ignore", RuntimeWarning)
     bas = bas_view(emulated_season())
     train = select_days(bas, "2025-07-01", "2025-08-11")
     day = select_days(bas, "2025-08-13", "2025-08-13")

@@ -64,9 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def cmd_emulate(args) -> int:
-    from .emulator import EmulatorError, emulate
-    from .emulator.report import season_figures, format_season_figures
-    from .weather import WeatherError, load_weather
+    from .emulator import EmulatorError, emulate_period
+    from .emulator.report import format_season_figures, season_figures
+    from .weather import WeatherError
 
     if args.end < args.start:
         raise CliError(f"--end {args.end.date()} is before --start {args.start.date()}")
@@ -75,18 +75,11 @@ def cmd_emulate(args) -> int:
     if args.out.suffix != ".parquet":
         raise CliError(f"--out must end in .parquet, got {args.out}")
     t_wall = time.perf_counter()
-    first = args.start - pd.Timedelta(days=args.spinup_days)
     try:
-        weather = load_weather(args.weather, step_min=1, start=first, end=args.end)
-    except (WeatherError, OSError) as exc:
+        result = emulate_period(args.weather, args.start, args.end, args.charge_setpoint, seed=args.seed,
+                                spinup_days=args.spinup_days, progress=not args.no_progress)
+    except (WeatherError, EmulatorError, OSError) as exc:
         raise CliError(str(exc)) from exc
-    try:
-        result = emulate(weather, args.charge_setpoint, seed=args.seed, spinup_days=args.spinup_days,
-                         progress=not args.no_progress)
-    except EmulatorError as exc:
-        raise CliError(str(exc)) from exc
-    result.meta.update(weather=str(args.weather), start=str(args.start.date()), end=str(args.end.date()),
-                       charge_setpoint_c=args.charge_setpoint)
     result.to_parquet(args.out)
     wall = time.perf_counter() - t_wall
     figures = season_figures(result)

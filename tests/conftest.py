@@ -1,8 +1,6 @@
 """Shared fixtures: emulations on the real default weather, run once per test session."""
 from __future__ import annotations
 
-import warnings
-
 import pytest
 
 from tescharge.emulator import emulate
@@ -10,9 +8,7 @@ from tescharge.weather import load_weather
 
 
 def _weather(start, end):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # pvlib clear-sky at night
-        return load_weather("seoul-tmyx", step_min=1, start=start, end=end)
+    return load_weather("seoul-tmyx", step_min=1, start=start, end=end)
 
 
 @pytest.fixture(scope="session")

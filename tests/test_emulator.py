@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import hashlib
-from dataclasses import replace
 from datetime import date
 
 import numpy as np
@@ -13,12 +12,12 @@ from hypothesis import strategies as st
 
 from tescharge import psychrometrics as psy
 from tescharge.emulator import BuildingConfig, EmulatorError, emulate
-from tescharge.emulator.bas import trimmed_block_mean
+from tescharge.emulator.bas import majority_vote, trimmed_block_mean
 from tescharge.emulator.coil import rated_coil, valve_flow_fraction
-from tescharge.emulator.config import CoilConfig, HeatPumpConfig, TankConfig
+from tescharge.emulator.config import HeatPumpConfig, TankConfig
 from tescharge.emulator.plant import heat_pump_cop, wet_bulb_c
 from tescharge.emulator.schedule import working_days
-from tescharge.emulator.tank import CP_WATER_J_KGK, StratifiedTank
+from tescharge.emulator.tank import StratifiedTank
 
 CFG = BuildingConfig()
 M_AIR = CFG.floors[CFG.reference_index].supply_air_kgs
@@ -170,6 +169,11 @@ def test_working_days_follow_the_korean_calendar():
 
 
 # --- BAS --------------------------------------------------------------------------------------
+def test_fan_status_is_on_when_three_of_five_minutes_are():
+    flags = np.array([1, 1, 1, 0, 0, 1, 1, 0, 0, 0, 1, 1, 1, 1, 1])
+    assert majority_vote(flags, 5).tolist() == [1, 0, 1]
+
+
 def test_trimmed_mean_drops_one_sample_at_each_end():
     v = np.array([1.0, 2.0, 3.0, 4.0, 100.0, 5.0, 5.0, 5.0, 5.0, -50.0])
     out = trimmed_block_mean(v, 5)

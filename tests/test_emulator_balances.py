@@ -133,14 +133,10 @@ def test_condensate_is_what_the_coils_took_out(season):
 @pytest.mark.slow
 def test_heat_wave_summer_2018_balances_and_stress():
     """Seoul's record 2018 summer: a harder season than the typical year, same conservation."""
-    import warnings
-
     from tescharge.emulator import emulate
     from tescharge.weather import load_weather
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        w = load_weather("seoul-2018", step_min=1, start="2018-06-24", end="2018-08-31")
+    w = load_weather("seoul-2018", step_min=1, start="2018-06-24", end="2018-08-31")
     r = emulate(w, 6.0, spinup_days=7, keep_trace=True)
     tr = r.trace
     e = tr["e_tank_j"].to_numpy()

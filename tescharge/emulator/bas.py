@@ -53,6 +53,13 @@ def block_mean(values: np.ndarray, block: int) -> np.ndarray:
         return np.where(cnt > 0, tot / np.maximum(cnt, 1), np.nan)
 
 
+def majority_vote(flags: np.ndarray, block: int) -> np.ndarray:
+    """1 where more than half of a block's samples are on (3 of 5), else 0 [int8]."""
+    f = np.asarray(flags, float)
+    f = np.concatenate([f, np.zeros((-len(f)) % block)])
+    return (f.reshape(-1, block).sum(axis=1) >= block // 2 + 1).astype(np.int8)
+
+
 def bas_frame(trace: pd.DataFrame, weather: pd.DataFrame, truths: pd.DataFrame,
               cfg: BuildingConfig, rng: np.random.Generator, ref: int) -> pd.DataFrame:
     """The 5-min frame of BAS points, weather and hidden truths (see ``DESIGN.md`` §2)."""
@@ -101,9 +108,8 @@ def bas_frame(trace: pd.DataFrame, weather: pd.DataFrame, truths: pd.DataFrame,
     analog["t_tes_ret_c"] = noisy(trace["t_tes_ret_c"].to_numpy(), sig_t)
     index = trace.index[::block]
     cols = {name: trimmed_block_mean(v, block) for name, v in analog.items()}
-    cols["fan_on"] = (block_mean(fan, block) * block >= (block // 2 + 1) - 1e-9).astype(np.int8)
-    hp_on = (trace["q_hp_kw"].to_numpy() > 0).astype(float)
-    cols["hp_on"] = (block_mean(hp_on, block) * block >= (block // 2 + 1) - 1e-9).astype(np.int8)
+    cols["fan_on"] = majority_vote(fan, block)
+    cols["hp_on"] = majority_vote(trace["q_hp_kw"].to_numpy() > 0, block)
     cols["q_hp_kw"] = block_mean(trace["q_hp_kw"].to_numpy(), block)
     cols["p_hp_kw"] = block_mean(trace["p_hp_kw"].to_numpy(), block)
     cols["t_hp_sup_c"] = block_mean(trace["t_hp_sup_c"].to_numpy(), block)

@@ -109,8 +109,7 @@ def _charge_schedule(charge_setpoint_c, days: list[date], spinup_days: int,
 
 
 def _zone_setpoint(zone_setpoint_c, index: pd.DatetimeIndex) -> np.ndarray:
-    if zone_setpoint_c is None:
-        raise AssertionError
+    """The zone setpoint on the grid [C]: a constant, or a Series forward-filled."""
     if isinstance(zone_setpoint_c, pd.Series):
         s = zone_setpoint_c.sort_index().reindex(index, method="ffill")
         if s.isna().any():
@@ -420,6 +419,36 @@ def emulate(
             "coil_ua_air_kw_k": coil.ua_air_kw_k, "coil_ua_water_design_kw_k": coil.ua_water_design_kw_k}
     return EmulationResult(bas=bas, daily=daily, trace=trace.loc[reported] if keep_trace else None,
                            config=cfg, seed=seed, meta=meta)
+
+
+def emulate_period(weather: str, start, end, charge_setpoint_c=CONVENTIONAL_CHARGE_C, *,
+                   spinup_days: int = 7, seed: int = 0, config: BuildingConfig | None = None,
+                   progress: bool = False) -> EmulationResult:
+    """Load ``weather`` at the emulator's step and run the building over ``start`` .. ``end``
+    (inclusive days), simulating ``spinup_days`` before ``start`` unreported.
+
+    Parameters
+    ----------
+    weather : str or path
+        A :func:`tescharge.weather.load_weather` source.
+    start, end : date-like
+        First and last reported day.
+
+    The run's settings go into ``result.meta`` (and so into the Parquet file's attributes).
+    """
+    from ..weather import load_weather
+
+    cfg = config or BuildingConfig()
+    start, end = pd.Timestamp(start), pd.Timestamp(end)
+    step_min = cfg.step_s / 60.0
+    if step_min != int(step_min):
+        raise EmulatorError(f"step_s={cfg.step_s:g} is not a whole number of minutes")
+    w = load_weather(weather, step_min=int(step_min), start=start - pd.Timedelta(days=spinup_days), end=end)
+    result = emulate(w, charge_setpoint_c, config=cfg, seed=seed, spinup_days=spinup_days, progress=progress)
+    result.meta.update(weather=str(weather), start=str(start.date()), end=str(end.date()),
+                       charge_setpoint_c=charge_setpoint_c if isinstance(charge_setpoint_c, (int, float))
+                       else "per-day table")
+    return result
 
 
 def _trace_frame(idx, floors, rec, rec1, sensors, fan, t_set, t_oa, w_oa, working) -> pd.DataFrame:

@@ -10,7 +10,6 @@ import hashlib
 import json
 import logging
 import os
-import warnings
 from pathlib import Path
 
 import pandas as pd
@@ -43,8 +42,7 @@ def emulated_season(start: str = "2025-07-01", end: str = "2025-09-30", *, weath
     Default: July-September of the Seoul typical year under conventional 6 C charging,
     the paper's summer data. Cached as Parquet under :func:`cache_dir`.
     """
-    from ..emulator import emulate
-    from ..weather import load_weather
+    from ..emulator import emulate_period
 
     args = {"start": str(start), "end": str(end), "weather": str(weather), "charge": float(charge_setpoint_c),
             "seed": int(seed), "spinup": int(spinup_days), "src": _source_digest()}
@@ -52,13 +50,8 @@ def emulated_season(start: str = "2025-07-01", end: str = "2025-09-30", *, weath
     path = cache_dir() / f"emulation_{key}.parquet"
     if use_cache and path.exists():
         return pd.read_parquet(path)
-    first = pd.Timestamp(start) - pd.Timedelta(days=spinup_days)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        w = load_weather(weather, step_min=1, start=first, end=end)
     log.info("emulating %s..%s on %s (cache miss)", start, end, weather)
-    result = emulate(w, charge_setpoint_c, seed=seed, spinup_days=spinup_days)
-    frame = result.bas
+    frame = emulate_period(weather, start, end, charge_setpoint_c, seed=seed, spinup_days=spinup_days).bas
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")

@@ -26,7 +26,6 @@ from __future__ import annotations
 import json
 import math
 import time
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -81,18 +80,13 @@ def run_season(weather: str = "seoul-tmyx", *, quick: bool = False, seed: int = 
     EmulationResult
         With ``meta`` holding the weather, period, seed and wall time [s].
     """
-    from ..emulator import CONVENTIONAL_CHARGE_C, emulate
-    from ..weather import load_weather
+    from ..emulator import CONVENTIONAL_CHARGE_C, emulate_period
 
     start, end, spinup = season_period(weather, quick=quick)
     t0 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # pvlib clear-sky terms at night
-        w = load_weather(weather, step_min=1, start=start - pd.Timedelta(days=spinup), end=end)
-    result = emulate(w, CONVENTIONAL_CHARGE_C, seed=seed, spinup_days=spinup, progress=progress)
-    result.meta.update(weather=str(weather), start=str(start.date()), end=str(end.date()),
-                       charge_setpoint_c=CONVENTIONAL_CHARGE_C, quick=bool(quick),
-                       wall_s=round(time.perf_counter() - t0, 1))
+    result = emulate_period(weather, start, end, CONVENTIONAL_CHARGE_C, seed=seed, spinup_days=spinup,
+                            progress=progress)
+    result.meta.update(quick=bool(quick), wall_s=round(time.perf_counter() - t0, 1))
     return result
 
 

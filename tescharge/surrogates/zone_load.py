@@ -160,7 +160,7 @@ from scipy.optimize import least_squares
 from .. import psychrometrics as psy
 from ..metrics import guideline14
 from .base import Surrogate, bounds_of
-from .data import AIR_DENSITY_KG_M3, SHR, SUPPLY_AIR_KGS, SUPPLY_AIR_M3H, iso_weeks, require_columns
+from .data import SHR, SUPPLY_AIR_KGS, iso_weeks, require_columns
 
 # ---------------------------------------------------------------------------
 # Constants
