@@ -274,7 +274,8 @@ def emulate(
     evening = idx.hour.to_numpy() >= cfg.heat_pump.window_start_hour
     per_day = np.array([schedule[d] for d in days] + [schedule[days[-1]]])
     hp_setpoint = per_day[day_codes + evening.astype(int)]
-    twb = wet_bulb_c(t_oa, rh_oa, p_oa)
+    # COP of a charge at each step's setpoint against that step's outdoor wet bulb.
+    cop_grid = heat_pump_cop(hp_setpoint, wet_bulb_c(t_oa, rh_oa, p_oa), cfg.heat_pump)
     noise_ctrl = rng.normal(0.0, cfg.control.sensor_noise_k, size=(n, nf))
     kp, ti = cfg.control.kp_per_k, cfg.control.ti_s
     hyst = cfg.coil.valve_hysteresis_pct / 100.0
@@ -293,7 +294,7 @@ def emulate(
     rec["t_solair_c"], rec["q_int_air_w"], rec["q_int_mass_w"], rec["g_latent_kgs"] = solair, q_air, q_mass, g_lat
     rec1 = {name: np.empty(n) for name in (
         "t_chws_c", "t_chwr_c", "m_sec_kgs", "t_tes_out_c", "t_tes_ret_c", "q_tes_kw", "m_hp_kgs",
-        "q_hp_kw", "p_hp_kw", "cop_hp", "t_hp_sup_c", "e_adv_j", "e_loss_j")}
+        "q_hp_kw", "p_hp_kw", "t_hp_sup_c", "e_adv_j", "e_loss_j")}
     layers = np.empty((n, cfg.tank.n_nodes))
 
     bar = None
@@ -367,15 +368,14 @@ def emulate(
             hp_latched = False
         sp = hp_setpoint[k]
         t_top = float(tank.t_c[0])
-        m_hp = q_hp = p_hp = cop = 0.0
+        m_hp = q_hp = p_hp = 0.0
         if window[k] and not hp_latched:
             if t_top - sp <= cfg.heat_pump.full_band_k:
                 hp_latched = True
             else:
                 m_hp = min(cfg.heat_pump.capacity_kw / (CP_W * (t_top - sp)), cfg.heat_pump.max_flow_kgs)
                 q_hp = m_hp * CP_W * (t_top - sp)
-                cop = float(heat_pump_cop(sp, twb[k], cfg.heat_pump))
-                p_hp = q_hp / cop
+                p_hp = q_hp / cop_grid[k]
         # 7. tank (its layers recorded at the start of the step, as every state)
         layers[k] = tank.t_c
         _, _, e_adv, e_loss = tank.step(dt, m_sec, t_ret, m_hp, sp, ambient_tank)
@@ -386,7 +386,6 @@ def emulate(
         rec1["m_hp_kgs"][k] = m_hp
         rec1["q_hp_kw"][k] = q_hp
         rec1["p_hp_kw"][k] = p_hp
-        rec1["cop_hp"][k] = cop if q_hp > 0 else np.nan
         rec1["t_hp_sup_c"][k] = sp if q_hp > 0 else np.nan
         rec1["e_adv_j"][k] = e_adv
         rec1["e_loss_j"][k] = e_loss
