@@ -39,6 +39,7 @@ from matplotlib.figure import Figure
 from .. import psychrometrics as psy
 from .. import real_tank
 from ..emulator.report import format_season_figures, season_figures
+from .reporting import json_ready
 
 PAPER_MEAN_POTENTIAL_K = 4.52
 """Mean potential (limit minus actual supply) of the paper's Fig. 15 [K]."""
@@ -658,14 +659,6 @@ class ReportOutputs:
     notes: list
 
 
-def _json_safe(v):
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        return float(v) if math.isfinite(v) else None
-    return v
-
-
 def write_report(result, out_dir, *, real="auto") -> ReportOutputs:
     """Write the figures, ``season_figures.csv``, ``summary.md`` and ``summary.json``.
 
@@ -709,7 +702,7 @@ def write_report(result, out_dir, *, real="auto") -> ReportOutputs:
     table.to_csv(out / "season_figures.csv", index=False)
     files.append(out / "season_figures.csv")
 
-    meta = {k: _json_safe(v) for k, v in result.meta.items()}
+    meta = {k: json_ready(v) for k, v in result.meta.items()}
     run = {"weather": meta.get("weather"), "start": meta.get("start"), "end": meta.get("end"),
            "seed": meta.get("seed", result.seed), "spinup_days": meta.get("spinup_days"),
            "charge_setpoint_c": meta.get("charge_setpoint_c"), "quick": meta.get("quick", False),
@@ -720,7 +713,7 @@ def write_report(result, out_dir, *, real="auto") -> ReportOutputs:
                   "tank_fallback": str(shown.fallback) if shown.fallback is not None else None,
                   "real_tank_day": str(real_day) if real_day is not None else None}
     files += [out / "summary.md", out / "summary.json"]
-    payload = {"run": run, "figures": {k: _json_safe(v) for k, v in fig.items()},
+    payload = {"run": run, "figures": {k: json_ready(v) for k, v in fig.items()},
                "targets": table.to_dict(orient="records"), "days_shown": days_shown, "notes": notes,
                "files": [p.name for p in files]}
     (out / "summary.json").write_text(json.dumps(payload, indent=2, ensure_ascii=False) + "\n")

@@ -14,11 +14,9 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from ..surrogates import coil as coil_mod
@@ -28,6 +26,7 @@ from ..surrogates import zone_load as zone_mod
 from ..surrogates.data import bas_view, split
 from .datasets import emulated_season
 from .plots import comparison_figure
+from .reporting import json_ready
 
 log = logging.getLogger("tescharge.studies.submodel_validation")
 
@@ -61,26 +60,6 @@ LABELS = {
     "smooth_t_lim_max_err_k": "smooth T_lim surrogate against the hybrid, max |error| [K]",
     "real_tank_peak_cvrmse_pct": "real tank outlet at peak, CV(RMSE) [%]",
 }
-
-
-def _jsonable(obj):
-    if isinstance(obj, pd.DataFrame):
-        return {str(i): _jsonable(r.to_dict()) for i, r in obj.iterrows()}
-    if isinstance(obj, pd.Series):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return None if not math.isfinite(float(obj)) else float(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    if isinstance(obj, (pd.Timestamp,)):
-        return obj.isoformat()
-    return obj if isinstance(obj, (int, str, bool, type(None))) else str(obj)
 
 
 def fit_all(frame: pd.DataFrame) -> tuple[dict, dict]:
@@ -153,14 +132,14 @@ def run(out_dir="results/submodel_validation", *, quick: bool = False) -> dict:
     for name, m in models.items():
         m.save(out / "models" / f"{name}.json")
     doc = {
-        **{k: _jsonable(val) for k, val in head.items()},
+        **{k: json_ready(val) for k, val in head.items()},
         "paper": PAPER,
         "targets": TARGETS,
         "meets_target": {k: (None if head.get(k) is None else bool(head[k] <= lim)) for k, lim in TARGETS.items()},
         "fit_s": fit_s,
         "wall_s": time.perf_counter() - t_wall,
         "figures": [str(p.relative_to(out)) for p in figures],
-        "tables": _jsonable(v),
+        "tables": json_ready(v),
     }
     (out / "metrics.json").write_text(json.dumps(doc, indent=1, allow_nan=False))
     (out / "metrics.md").write_text(_markdown(head, v, fit_s))
