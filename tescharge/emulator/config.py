@@ -96,7 +96,8 @@ class FloorConfig:
     return_air_m3h: float = 30900.0
     """Return air flow [m3/h] (*paper*, Table 1)."""
     outdoor_air_fraction: float = 0.15
-    """Minimum outdoor-air fraction of the supply [-]; about 25 m3/h per occupant."""
+    """Minimum outdoor-air fraction of the supply [-]: 4,900 m3/h, about 58 m3/h per occupant at
+    the reference floor's peak density (twice the 29 m3/h of the Korean ventilation rule)."""
     return_air_rise_k: float = 0.4
     """Return air above room air from lights in the ceiling plenum [K]."""
     supply_fan_rise_k: float = 0.5

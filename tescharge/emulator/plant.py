@@ -48,9 +48,9 @@ def heat_pump_cop(t_chw_leaving_c, t_wet_bulb_c, cfg: HeatPumpConfig):
     and :math:`T_{cd}` the leaving condenser water plus the condenser approach;
     the condenser water comes from a cooling tower at the outdoor wet bulb plus
     its approach (not below its minimum) and rises by its range. With
-    :math:`\\eta_{II} = 0.5` this gives COP 5-6 for 6 C chilled water at night
-    and a 3-4 % gain per kelvin of warmer chilled water, the range the paper
-    quotes (its refs. 9, 38).
+    :math:`\\eta_{II} = 0.5` this gives a COP of about 4.5-5 for 6 C chilled
+    water on summer nights and a 3-4 % gain per kelvin of warmer chilled water,
+    the range the paper quotes (its refs. 9, 38).
 
     References
     ----------
