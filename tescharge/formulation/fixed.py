@@ -95,13 +95,21 @@ class Submodels:
 
     @classmethod
     def load(cls, directory, coil_form: str = "sx") -> "Submodels":
-        """Load ``humidity.json, zone_load.json, smooth_coil.json, tes.json`` from ``directory``
-        (as written by ``experiments/submodel_validation.py --out DIR`` under ``DIR/models``)."""
+        """Load ``humidity.json, zone_load.json, smooth_coil.json, tes.json`` (and ``backoffs.json`` when
+        present) from ``directory`` (as written by ``experiments/submodel_validation.py --out DIR`` under
+        ``DIR/models``)."""
         from ..surrogates import IndoorHumidityModel, SmoothCoilLimit, TESModel, ZoneLoadModel
 
+        import json
+
+        from .settings import Backoffs
+
         d = Path(directory)
+        backoffs = None
+        if (d / "backoffs.json").exists():
+            backoffs = Backoffs.from_dict(json.loads((d / "backoffs.json").read_text()))
         return cls(IndoorHumidityModel.load(d / "humidity.json"), ZoneLoadModel.load(d / "zone_load.json"),
-                   SmoothCoilLimit.load(d / "smooth_coil.json"), TESModel.load(d / "tes.json"), coil_form)
+                   SmoothCoilLimit.load(d / "smooth_coil.json"), TESModel.load(d / "tes.json"), coil_form, backoffs)
 
 
 @dataclass

@@ -1,0 +1,124 @@
+"""The quantities a user sweeps or a robust plan backs off, as plain values.
+
+:class:`Settings` are the scalars the day-ahead NLP takes as CasADi parameters
+(so a sensitivity sweep re-solves without rebuilding, and ``dT0*/dp`` comes from
+the NLP's parametric derivatives); :class:`Backoffs` are the robust mode's margins,
+measured from the submodels' validation residuals (quantiles of what the BAS shows,
+never of hidden truths).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+
+from ..surrogates.data import SHR
+from ..surrogates.tes import VOLUME_M3
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Swept quantities of one day-ahead problem (the NLP's scalar parameters).
+
+    Attributes
+    ----------
+    load_scale : float
+        Multiplier on the forecast sensible load [-] (``building.load_scale``).
+    volume_m3 : float
+        Tank water volume [m3] (``tes.volume_m3``); the outlet correlations stay the fitted tank's.
+    ua_scale : float
+        Multiplier on the coil's UA [-] (``coil.ua_scale``), applied through an equivalent duty at
+        the fitted UA (:func:`tescharge.formulation.problem.equivalent_duty`).
+    shr : float
+        Sensible heat ratio that turns sensible into total coil duty [-] (``coil.shr``).
+    comfort_lower_k, comfort_upper_k : float
+        Shaping mode's comfort band below / above the zone setpoint [K] (``comfort.lower_k``,
+        ``comfort.upper_k``).
+    oa_bias_k : float
+        Bias added to the outdoor-temperature forecast [K] (``forecast.oa_bias_k``); it moves the
+        load and the room temperature through the RC model's exact linear response.
+    """
+
+    load_scale: float = 1.0
+    volume_m3: float = VOLUME_M3
+    ua_scale: float = 1.0
+    shr: float = SHR
+    comfort_lower_k: float = 1.0
+    comfort_upper_k: float = 0.5
+    oa_bias_k: float = 0.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"Settings.{f.name} must be a finite number, got {v!r}")
+        for name in ("load_scale", "volume_m3", "ua_scale"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"Settings.{name} must be > 0, got {getattr(self, name)}")
+        if not 0.3 <= self.shr <= 1.0:
+            raise ValueError(f"Settings.shr must lie in [0.3, 1], got {self.shr}")
+        for name in ("comfort_lower_k", "comfort_upper_k"):
+            if not 0.0 <= getattr(self, name) <= 5.0:
+                raise ValueError(f"Settings.{name} must lie in [0, 5] K, got {getattr(self, name)}")
+
+    NAMES = ("load_scale", "volume_m3", "ua_scale", "shr", "comfort_lower_k", "comfort_upper_k", "oa_bias_k")
+
+    def vector(self) -> list[float]:
+        """Values in :attr:`NAMES` order."""
+        return [float(getattr(self, n)) for n in self.NAMES]
+
+    def with_(self, **changes) -> "Settings":
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+
+@dataclass(frozen=True)
+class Backoffs:
+    """Robust mode's margins (DESIGN.md §4), from quantiles of validation residuals.
+
+    Attributes
+    ----------
+    load_factor : float
+        Multiplier >= 1 on the forecast load [-]: the quantile of measured over predicted
+        daily cumulative load (zone-load model, its test split).
+    rh_pct : float
+        Added to the forecast return-air RH [% points]: quantile of (measured - forecast) RH.
+    t_room_k : float
+        Added to the forecast room temperature [K]: quantile of (measured - predicted) room temperature.
+    outlet_k : float
+        Added to the tank outlet before the coil check [K]: quantile of (measured - eq. 13) outlet.
+    quantile : float
+        The quantile the margins were taken at [-].
+    source : str
+        Where they come from (free text, e.g. the calibration data set).
+    """
+
+    load_factor: float = 1.0
+    rh_pct: float = 0.0
+    t_room_k: float = 0.0
+    outlet_k: float = 0.0
+    quantile: float = 0.9
+    source: str = "none"
+
+    def __post_init__(self):
+        for name in ("load_factor", "rh_pct", "t_room_k", "outlet_k", "quantile"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"Backoffs.{name} must be a finite number, got {v!r}")
+        if self.load_factor < 1.0:
+            raise ValueError(f"Backoffs.load_factor must be >= 1, got {self.load_factor}")
+        if min(self.rh_pct, self.t_room_k, self.outlet_k) < 0:
+            raise ValueError("Backoffs: rh_pct, t_room_k and outlet_k must be >= 0 (a margin never helps)")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Backoffs":
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"Backoffs: unknown field(s) {unknown}")
+        return cls(**d)
