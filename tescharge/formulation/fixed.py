@@ -92,6 +92,8 @@ class Submodels:
     piecewise-cubic expression; continues the end pieces outside the envelope) or ``"bspline"``
     (CasADi's native node, faster; clamps to a box slightly larger than the envelope). The
     profiles' ``t_lim_c`` and the NLP always use the same form."""
+    backoffs: object = None
+    """:class:`~tescharge.formulation.settings.Backoffs` measured at calibration (robust mode), or None."""
 
     @classmethod
     def load(cls, directory, coil_form: str = "sx") -> "Submodels":
