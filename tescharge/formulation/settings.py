@@ -78,39 +78,48 @@ class Settings:
 class Backoffs:
     """Robust mode's margins (DESIGN.md §4), from quantiles of validation residuals.
 
+    Every margin is measured on the submodels' test splits from what the BAS records
+    (never hidden truths) and applied in the direction that makes the plan safer.
+    The coil limit is not monotone in RH (it rises with RH in the wet regime at a
+    given sensible duty, falls in the dry one), so the forecast errors of load, room
+    temperature and RH are not backed off one by one: their joint effect on the limit is.
+
     Attributes
     ----------
     load_factor : float
-        Multiplier >= 1 on the forecast load [-]: the quantile of measured over predicted
-        daily cumulative load (zone-load model, its test split).
-    rh_pct : float
-        Added to the forecast return-air RH [% points]: quantile of (measured - forecast) RH.
-    t_room_k : float
-        Added to the forecast room temperature [K]: quantile of (measured - predicted) room temperature.
+        Multiplier >= 1 on the tank's discharge [-]: the quantile, over test days, of measured
+        over predicted daily cumulative sensible load (zone-load model).
+    limit_k : float
+        Subtracted from the coil limit [K]: the quantile, over operating test steps, of
+        ``T_lim,s(forecast inputs) - T_lim,s(measured inputs)`` — how much the planned limit
+        overestimates the limit at the conditions that occurred (duty = measured sensible load / SHR,
+        the measured return-air temperature and RH); floored at 0.
     outlet_k : float
-        Added to the tank outlet before the coil check [K]: quantile of (measured - eq. 13) outlet.
+        Added to the tank outlet before the coil check [K]: the quantile of
+        (measured outlet - eq. 13 at the measured tank average) during operation; floored at 0.
     quantile : float
         The quantile the margins were taken at [-].
     source : str
-        Where they come from (free text, e.g. the calibration data set).
+        Where they come from (free text, e.g. the calibration data set and splits).
     """
 
     load_factor: float = 1.0
-    rh_pct: float = 0.0
-    t_room_k: float = 0.0
+    limit_k: float = 0.0
     outlet_k: float = 0.0
     quantile: float = 0.9
     source: str = "none"
 
     def __post_init__(self):
-        for name in ("load_factor", "rh_pct", "t_room_k", "outlet_k", "quantile"):
+        for name in ("load_factor", "limit_k", "outlet_k", "quantile"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"Backoffs.{name} must be a finite number, got {v!r}")
         if self.load_factor < 1.0:
             raise ValueError(f"Backoffs.load_factor must be >= 1, got {self.load_factor}")
-        if min(self.rh_pct, self.t_room_k, self.outlet_k) < 0:
-            raise ValueError("Backoffs: rh_pct, t_room_k and outlet_k must be >= 0 (a margin never helps)")
+        if min(self.limit_k, self.outlet_k) < 0:
+            raise ValueError("Backoffs: limit_k and outlet_k must be >= 0 (a margin never helps)")
+        if not 0.5 <= self.quantile < 1.0:
+            raise ValueError(f"Backoffs.quantile must lie in [0.5, 1), got {self.quantile}")
 
     def as_dict(self) -> dict:
         return asdict(self)
