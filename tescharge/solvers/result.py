@@ -29,11 +29,12 @@ class Result:
     message : str
         Why the solver stopped (its own words, plus what was checked).
     mode : str
-        ``"fixed"`` (DESIGN.md §4).
+        ``"fixed"``, ``"shaping"`` or ``"robust"`` (DESIGN.md §4).
     method : str
-        ``"ipopt"``, ``"bisection"`` or ``"closed-form"``.
+        One of :data:`tescharge.solvers.METHODS`.
     iterations : int
-        Ipopt iterations; bisection: forward simulations; closed form: 0.
+        NLP/SCA iterations; bisection: forward simulations (fixed, robust) or inner feasibility
+        solves (shaping); closed form: 0.
     build_s, solve_s : float
         Time to build the problem (0 when it was already built) and to solve [s].
     binding : str or None
@@ -79,6 +80,9 @@ class Result:
     solver_version: str = ""
     options: dict = field(default_factory=dict, repr=False)
     stats: dict = field(default_factory=dict, repr=False)
+    solution: dict = field(default_factory=dict, repr=False)
+    """NLP methods: the primal and dual values (``x``, ``lam_g``, ``lam_x``, scaled) and the parameter
+    vector ``p`` — what a warm start of the next solve and the sensitivities read."""
 
     def __post_init__(self):
         if self.status not in STATUSES:

@@ -1,0 +1,364 @@
+r"""The day-ahead problem as one CasADi NLP, built once per configuration (DESIGN.md §4).
+
+A :class:`DayAheadProblem` is built for a mode, a horizon (N steps of Δt), the
+fitted submodels and a number of forecast scenarios; each day — its forecast
+profiles, the swept :class:`~tescharge.formulation.settings.Settings` and the
+robust :class:`~tescharge.formulation.settings.Backoffs` — is the parameter vector,
+so a season or a sweep re-solves without rebuilding.
+
+.. math::
+
+    \max\; T_0 \quad\text{s.t.}\quad
+    T(k+1) = T(k) + Q_{tes}(k)\,\Delta t / C,\quad T(0) = T_0,\\
+    g(T(k+1)) + b_{out} \le T_{lim,s}(\tilde Q(k), T_{room}(k), RH(k)) - b_{lim},\quad
+    T_0 + b_{out} \le T_{lim,s}(\cdot)\ \text{(floor)},\quad k = 0..N-1,\\
+    g_{end}(T(N), T(N) - T_0, LR) \le 17,\qquad 5 \le T_0 \le 13.
+
+Modes
+-----
+``fixed``
+    The paper's problem: loads and air states are the base forecast moved by the settings;
+    only the charge is free. Variables: ``T0`` and the tank states.
+``shaping``
+    The room may float inside a comfort band and the coil duty is a decision. The decisions are
+    **deviations** from the fixed-mode trajectory: a piecewise-constant extra sensible duty
+    ``ΔQ(k)`` and the zone state deviation ``Δx(k)`` it causes through the RC model's exact
+    open-loop ZOH matrices, ``Δx(k+1) = A Δx(k) + B_q ΔQ(k)``, ``Δx(0) = 0``; the step-mean room
+    temperature is ``T_fixed(k) + C_mean Δx(k) + D_q,mean ΔQ(k)``. The model is linear, so
+    ``ΔQ = 0`` reproduces the fixed trajectory exactly, and the band
+    ``[min(T_set - δ⁻, T_fixed), max(T_set + δ⁺, T_fixed)]`` never asks for more than the fixed
+    schedule delivers (the RC model's start-up transient lies above the band): the fixed answer is
+    always feasible, so shaping's ``T0*`` is never below it. RH follows the decided room temperature
+    at the forecast humidity ratio. The duty stays ``>= 0`` and within the coil limit's fitted duty
+    range (or the fixed duty where that exceeds it).
+``robust``
+    The fixed mode with the back-offs (tank discharge x ``load_factor``, ``T_lim - limit_k``,
+    outlet ``+ outlet_k``) and ``n_scenarios`` forecasts sharing one ``T0``, each with its own tank
+    trajectory.
+
+Scaling: temperatures ``z = (T - 10 °C) / 5 K``, duties in 100 kW, residuals in K.
+"""
+from __future__ import annotations
+
+import time
+from functools import cached_property
+
+import numpy as np
+
+from ..surrogates.tes import end_outlet_poly_c, outlet_poly_c, outlet_slope
+from .profiles import PROFILE_FIELDS, DayProfiles, Submodels, backoff_values, profile_expressions
+from .settings import Backoffs, Settings
+
+MODES = ("fixed", "shaping", "robust")
+
+T0_MIN_C = 5.0
+"""Lowest charge setpoint [°C] (DESIGN.md §4)."""
+T0_MAX_C = 13.0
+"""Highest charge setpoint [°C]."""
+T_END_MAX_C = 17.0
+"""Discharge limit: the outlet at the end of operation [°C]."""
+T_REF_C = 10.0
+"""Offset of the scaled temperature decisions [°C]."""
+T_SCALE_K = 5.0
+"""Scale of the temperature decisions [K]."""
+Q_SCALE_KW = 100.0
+"""Unit of the duty decisions [kW]."""
+
+DEFAULT_IPOPT = {"tol": 1e-10, "constr_viol_tol": 1e-10, "acceptable_iter": 0, "linear_solver": "mumps",
+                 "print_level": 0, "sb": "yes", "max_iter": 300}
+"""Ipopt options (``acceptable_iter=0`` turns acceptable termination off)."""
+WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
+              "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
+"""Added for a warm start from the previous day's primal and dual values."""
+
+NLP_SOLVERS = ("ipopt", "sqpmethod")
+"""CasADi's NLP solvers that fit this problem. fatrop does not: its structure detection needs every
+constraint of stage k to depend on stage k's variables only, and ``T0`` enters every stage's floor check
+and the end-of-day check."""
+
+
+def outlet_linear_c(tes, t_avg_c):
+    """Eq. 13 with tangent continuation outside the fitted range (numpy or CasADi)."""
+    c = tes.outlet_coef_
+    lo, hi = tes.input_bounds_["t_avg_c"]
+    if isinstance(t_avg_c, (np.ndarray, float, int, list)):
+        return np.asarray(tes.outlet_c(np.asarray(t_avg_c, float), extrapolate="linear"), float)
+    import casadi as ca
+
+    low = outlet_poly_c(lo, c) + outlet_slope(lo, c) * (t_avg_c - lo)
+    high = outlet_poly_c(hi, c) + outlet_slope(hi, c) * (t_avg_c - hi)
+    return ca.if_else(t_avg_c < lo, low, ca.if_else(t_avg_c > hi, high, outlet_poly_c(t_avg_c, c)))
+
+
+def scale_t(t_c):
+    return (np.asarray(t_c, float) - T_REF_C) / T_SCALE_K
+
+
+def unscale_t(z):
+    return T_REF_C + T_SCALE_K * np.asarray(z, float)
+
+
+class DayAheadProblem:
+    """The day-ahead NLP of one mode for ``n_steps`` steps of ``step_s``, built once.
+
+    Parameters
+    ----------
+    mode : {"fixed", "shaping", "robust"}
+    n_steps : int
+        Operating steps N.
+    step_s : float
+        Δt [s].
+    models : Submodels
+    n_scenarios : int
+        Forecasts sharing one ``T0`` (robust mode; 1 otherwise).
+    feasibility : bool
+        Build the shaping mode's **inner feasibility problem** instead: ``T0`` is fixed by its
+        bounds and the decision minimises the worst check's violation ``s`` [K]; the trial
+        ``T0`` is feasible iff ``s* <= 0``. Bisection in shaping mode solves it per trial.
+    solver : {"ipopt", "sqpmethod"}
+    solver_options : dict, optional
+        Plugin options (Ipopt: merged into :data:`DEFAULT_IPOPT`).
+
+    Attributes
+    ----------
+    nlp : dict
+        ``x, p, f, g`` (CasADi MX) — what :mod:`tescharge.solvers` and the SCA read.
+    lbx, ubx, lbg, ubg : ndarray
+        Bounds; ``lbx[0], ubx[0]`` are the scaled ``T0`` bounds (replace them per solve with
+        :meth:`bounds`).
+    blocks : dict
+        Slices of ``g`` by constraint kind, and of ``x`` by variable kind (``x_blocks``).
+    build_s : float
+    """
+
+    def __init__(self, mode: str, n_steps: int, step_s: float, models: Submodels, *, n_scenarios: int = 1,
+                 feasibility: bool = False, solver: str = "ipopt", solver_options: dict | None = None):
+        import casadi as ca
+
+        if mode not in MODES:
+            raise ValueError(f"DayAheadProblem: mode must be one of {MODES}, got {mode!r}")
+        if solver not in NLP_SOLVERS:
+            raise ValueError(f"DayAheadProblem: solver must be one of {NLP_SOLVERS}, got {solver!r}")
+        if n_scenarios < 1 or (n_scenarios > 1 and mode != "robust"):
+            raise ValueError("DayAheadProblem: several scenarios are the robust mode's")
+        if feasibility and mode != "shaping":
+            raise ValueError("DayAheadProblem: the feasibility problem is the shaping mode's (bisection)")
+        t_start = time.perf_counter()
+        self.mode, self.step_s, self.models = mode, float(step_s), models
+        self.n_steps = n = int(n_steps)
+        self.n_scenarios = s_n = int(n_scenarios)
+        self.feasibility = bool(feasibility)
+        self.solver_name = solver
+        self.solver_options = dict(solver_options or {})
+        tes = models.tes
+
+        # ---- variables
+        x_parts = [("t0", 1)] + [(f"t_tank_{s}", n) for s in range(s_n)]
+        if mode == "shaping":
+            x_parts += [("dx", 2 * n), ("dq", n)]
+        if feasibility:
+            x_parts.append(("slack", 1))
+        self.x_blocks, start = {}, 0
+        for name, size in x_parts:
+            self.x_blocks[name] = slice(start, start + size)
+            start += size
+        x = ca.MX.sym("x", start)
+        n_prof = len(PROFILE_FIELDS) * n
+        p = ca.MX.sym("p", n_prof * s_n + len(Settings.NAMES) + 3)
+        self.p_blocks = {"profiles": slice(0, n_prof * s_n),
+                         "settings": slice(n_prof * s_n, n_prof * s_n + len(Settings.NAMES)),
+                         "backoffs": slice(n_prof * s_n + len(Settings.NAMES), p.numel())}
+        settings = [p[self.p_blocks["settings"]][i] for i in range(len(Settings.NAMES))]
+        back = [p[self.p_blocks["backoffs"]][i] for i in range(3)]
+        z0 = x[0]
+        t0 = T_REF_C + T_SCALE_K * z0
+        slack = x[self.x_blocks["slack"]] if feasibility else 0.0
+        g_out = ca.Function("g_lin", [y := ca.SX.sym("t")], [outlet_linear_c(tes, y)]).map(n)
+
+        blocks = []
+        self._expr = []
+        for s in range(s_n):
+            prof = p[s * n_prof:(s + 1) * n_prof]
+            base = {f: prof[i * n:(i + 1) * n] for i, f in enumerate(PROFILE_FIELDS)}
+            dq = dt_room = 0.0
+            if mode == "shaping":
+                dx = ca.reshape(x[self.x_blocks["dx"]], 2, n)  # columns: Δx(1..N)
+                dq = Q_SCALE_KW * x[self.x_blocks["dq"]]
+                za, zb, zc, zd = self._zone(models, step_s)
+                dx_prev = ca.horzcat(ca.DM.zeros(2, 1), dx[:, :-1])  # Δx(0..N-1)
+                dyn_zone = dx - (ca.mtimes(ca.DM(za), dx_prev) + ca.mtimes(ca.DM(zb), dq.T))
+                dt_room = (ca.mtimes(ca.DM(zc), dx_prev) + ca.mtimes(ca.DM(zd), dq.T)).T
+            e = profile_expressions(models, base, settings, back, dq=dq, dt_room=dt_room)
+            self._expr.append(e)
+            zt = ca.vertcat(z0, x[self.x_blocks[f"t_tank_{s}"]])
+            t = T_REF_C + T_SCALE_K * zt
+            dyn = zt[1:] - zt[:-1] - e["q_tes_kw"] * (self.step_s / (e["capacity_kj_k"] * T_SCALE_K))
+            blocks.append((f"dynamics_{s}", dyn, "eq"))
+            t_lim = e["t_lim_c"]
+            blocks.append((f"coil_{s}", g_out(t[1:].T).T + e["outlet_k"] - t_lim - slack, "le"))
+            if tes.floor_at_start:
+                blocks.append((f"floor_{s}", t0 + e["outlet_k"] - t_lim - slack, "le"))
+            rise_n = t[n] - t0
+            lr = ca.sum1(e["q_tes_kw"]) / n
+            blocks.append((f"end_{s}", end_outlet_poly_c(t[n], rise_n, lr, tes.end_coef_) - T_END_MAX_C - slack,
+                           "le"))
+            if mode == "shaping":
+                blocks.append(("zone_dynamics", ca.reshape(dyn_zone, 2 * n, 1), "eq"))
+                lo_k, up_k = settings[4], settings[5]
+                t_fixed = e["t_room_fixed_c"]
+                hi = ca.fmax(base["t_set_c"] + up_k, t_fixed)
+                lo = ca.fmin(base["t_set_c"] - lo_k, t_fixed)
+                blocks.append(("band_upper", e["t_room_c"] - hi, "le"))
+                blocks.append(("band_lower", lo - e["t_room_c"], "le"))
+                blocks.append(("duty_nonneg", -e["q_req_kw"] / Q_SCALE_KW, "le"))
+                q_hi = models.q_envelope_kw[1]
+                q_eq_fixed = self._eq_fixed(models, e, settings)
+                blocks.append(("duty_envelope", (e["q_coil_eq_kw"] - ca.fmax(q_hi, q_eq_fixed)) / Q_SCALE_KW, "le"))
+        self.blocks, start = {}, 0
+        for name, expr, _ in blocks:
+            self.blocks[name] = slice(start, start + expr.numel())
+            start += expr.numel()
+        g = ca.vertcat(*[b[1] for b in blocks])
+        self.lbg = np.full(start, -np.inf)
+        self.ubg = np.zeros(start)
+        for name, _, kind in blocks:
+            if kind == "eq":
+                self.lbg[self.blocks[name]] = 0.0
+        nx = x.numel()
+        self.lbx = np.full(nx, -np.inf)
+        self.ubx = np.full(nx, np.inf)
+        self.lbx[0], self.ubx[0] = scale_t(T0_MIN_C), scale_t(T0_MAX_C)
+        f = slack if feasibility else -z0
+        self.nlp = {"x": x, "p": p, "f": f, "g": g}
+        self.g_fn = ca.Function("g", [x, p], [g])
+        outs = {k: ca.vertcat(*[ex[k] for ex in self._expr]) for k in ("t_lim_c", "t_room_c", "q_req_kw",
+                                                                          "q_tes_kw", "rh_pct", "q_coil_eq_kw")}
+        self.outputs_fn = ca.Function("outputs", [x, p], list(outs.values()), ["x", "p"], list(outs))
+        # Fixed and robust modes: the coil limit depends on the parameters only, so the solver's NLP takes it
+        # as extra parameters computed once per solve (solver_parameters) instead of evaluating the spline in
+        # every g and Jacobian evaluation; g, the outputs and the sensitivities keep the full form.
+        self.t_lim_fn = None
+        self.solver_nlp = self.nlp
+        if mode != "shaping":
+            t_lims = [ex["t_lim_c"] for ex in self._expr]
+            tl = ca.MX.sym("t_lim", n * s_n)
+            g_fast = ca.graph_substitute(g, t_lims, [tl[i * n:(i + 1) * n] for i in range(s_n)])
+            if not ca.depends_on(g_fast, tl):
+                raise RuntimeError("DayAheadProblem: the coil limit could not be lifted into parameters")
+            self.t_lim_fn = ca.Function("t_lim", [p], [ca.vertcat(*t_lims)])
+            self.solver_nlp = {"x": x, "p": ca.vertcat(p, tl), "f": f, "g": g_fast}
+        self._solvers = {}
+        self.solver = self.nlpsol()
+        self.build_s = time.perf_counter() - t_start
+
+    # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _zone(models, step_s):
+        ol = models.zone_load.discrete_matrices(step_s)
+        return (np.asarray(ol.A, float), np.asarray(ol.B_q, float), np.asarray(ol.C_mean, float),
+                np.asarray(ol.D_q_mean, float))
+
+    @staticmethod
+    def _eq_fixed(models, e, settings):
+        from .profiles import equivalent_duty
+
+        return equivalent_duty(e["q_req_fixed_kw"] / settings[3], settings[2], models.reference_ntu)
+
+    def nlpsol(self, warm: bool = False):
+        """The CasADi solver (cached): the configured plugin, or Ipopt set up for a warm start."""
+        import casadi as ca
+
+        key = ("warm" if warm else "cold")
+        if key in self._solvers:
+            return self._solvers[key]
+        if self.solver_name == "ipopt":
+            opts = {**DEFAULT_IPOPT, **self.solver_options, **(WARM_IPOPT if warm else {})}
+            self.options = opts
+            sol = ca.nlpsol(f"{self.mode}_mode", "ipopt", self.solver_nlp, {"ipopt": opts, "print_time": False})
+        elif self.solver_name == "sqpmethod":
+            opts = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
+                    "print_header": False, "print_iteration": False, "print_status": False,
+                    "max_iter": 200, "tol_pr": 1e-10, "tol_du": 1e-10, "error_on_fail": False,
+                    **self.solver_options}
+            self.options = opts
+            sol = ca.nlpsol(f"{self.mode}_mode_sqp", "sqpmethod", self.solver_nlp, {**opts, "print_time": False})
+        else:  # pragma: no cover - guarded in __init__
+            raise ValueError(self.solver_name)
+        self._solvers[key] = sol
+        return sol
+
+    @cached_property
+    def solver_version(self) -> str:
+        import casadi as ca
+
+        return f"{self.solver_name} via CasADi {ca.__version__}"
+
+    def parameters(self, profiles, settings: Settings | None = None, backoffs: Backoffs | None = None) -> np.ndarray:
+        """The parameter vector of one day (``profiles``: one DayProfiles, or one per scenario)."""
+        scen = list(profiles) if isinstance(profiles, (list, tuple)) else [profiles]
+        if len(scen) != self.n_scenarios:
+            raise ValueError(f"DayAheadProblem: built for {self.n_scenarios} scenario(s), got {len(scen)}")
+        for pr in scen:
+            if pr.n_steps != self.n_steps or abs(pr.step_s - self.step_s) > 1e-9:
+                raise ValueError(f"DayAheadProblem: built for N={self.n_steps}, Δt={self.step_s} s; the day has "
+                                 f"N={pr.n_steps}, Δt={pr.step_s} s")
+            if pr.models is not self.models:
+                raise ValueError("DayAheadProblem: the profiles come from other submodels than the problem's")
+        settings = settings or Settings()
+        return np.concatenate([pr.vector() for pr in scen] + [settings.vector(), backoff_values(backoffs)])
+
+    def initial_guess(self, profiles, t0_c: float, settings: Settings | None = None,
+                      backoffs: Backoffs | None = None, slack_k: float = 0.0) -> np.ndarray:
+        """The forward simulation from ``t0_c`` with no deviation (exactly feasible dynamics)."""
+        scen = list(profiles) if isinstance(profiles, (list, tuple)) else [profiles]
+        x = np.zeros(self.lbx.size)
+        x[0] = scale_t(t0_c)
+        for s, pr in enumerate(scen):
+            d = pr.derived(settings, backoffs if self.mode == "robust" else None)
+            x[self.x_blocks[f"t_tank_{s}"]] = scale_t(t0_c + np.cumsum(d.q_tes_kw) * self.step_s / d.capacity_kj_k)
+        if self.feasibility:
+            x[self.x_blocks["slack"]] = slack_k
+        return x
+
+    def solver_parameters(self, p) -> np.ndarray:
+        """The solver's parameter vector for the problem's parameters ``p`` (with the lifted coil limit)."""
+        if self.t_lim_fn is None:
+            return np.asarray(p, float)
+        return np.concatenate([np.asarray(p, float), np.asarray(self.t_lim_fn(p), float).ravel()])
+
+    def jacobian_g_p_fn(self):
+        """``(x, p) -> ∂g/∂p`` (sparse CasADi Function, cached): what the parametric sensitivities read."""
+        import casadi as ca
+
+        if not hasattr(self, "_jac_g_p"):
+            self._jac_g_p = ca.Function("jac_g_p", [self.nlp["x"], self.nlp["p"]],
+                                        [ca.jacobian(self.nlp["g"], self.nlp["p"])])
+        return self._jac_g_p
+
+    def outputs(self, x, p) -> dict:
+        """Numeric ``t_lim_c, t_room_c, q_req_kw, q_tes_kw, rh_pct, q_coil_eq_kw`` at a point (all scenarios
+        stacked)."""
+        out = self.outputs_fn(x=x, p=p)
+        return {k: np.asarray(v, float).ravel() for k, v in out.items()}
+
+    def violation(self, x, p) -> float:
+        """Worst constraint violation at ``(x, p)`` [K for inequalities, scaled for equalities]."""
+        g = np.asarray(self.g_fn(x, p), float).ravel()
+        return float(max(np.max(g - self.ubg), np.max(self.lbg - g), 0.0))
+
+
+_PROBLEMS: dict = {}
+
+
+def problem_for(mode: str, n_steps: int, step_s: float, models: Submodels, **kwargs) -> DayAheadProblem:
+    """A cached :class:`DayAheadProblem` (built on first use; ``problem.built_now`` tells whether this call
+    built it)."""
+    key = (mode, int(n_steps), float(step_s), id(models),
+           tuple(sorted((k, repr(v)) for k, v in kwargs.items())))
+    prob = _PROBLEMS.get(key)
+    if prob is None or prob.models is not models:
+        prob = _PROBLEMS[key] = DayAheadProblem(mode, n_steps, step_s, models, **kwargs)
+        prob.built_now = True
+    else:
+        prob.built_now = False
+    return prob
