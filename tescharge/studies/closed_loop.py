@@ -1,0 +1,554 @@
+"""Closed loop: apply each day's planned charge (and room trajectory) to the emulator and judge it.
+
+The field test the paper could not do (DESIGN.md §6, study 3). A strategy is a table of
+charge setpoints, one per day (the charge for the night leading into that day), and
+optionally a planned room-temperature trajectory; :func:`run_strategy` plays it on the
+virtual building, :func:`day_metrics` turns the run into one row per day from the
+emulator's hidden truths, and :func:`compare` sets strategies against conventional
+charging day by day.
+
+Conventions
+-----------
+* **Day D's charge** is the heat pump's run in the off-peak window that leads into D,
+  from ``window_start_hour`` (22:00) on D-1 to ``window_end_hour`` (08:00) on D; that is
+  the energy :func:`day_metrics` attributes to D (columns ``charge_kwh``, ``hp_kwh``, ``cop``).
+  The heat pump starts at 22:00 on D-1 (at 480 kW, two hours before midnight are a quarter
+  or more of a night's charge), so the evening of D-1 must be in the result: :func:`run_strategy` keeps the last spin-up day in
+  it (``meta["report_start"]`` names the first judged day).
+* **Fallback.** A day the plan leaves out, or gives as NaN (a failed plan), is charged to
+  :data:`~tescharge.emulator.CONVENTIONAL_CHARGE_C` and marked ``fallback=True``.
+* **Resolution.** With the emulator's 1-min trace (the default of :func:`run_strategy`)
+  every minute counts; from the 5-min BAS frame alone each 5-min point counts 5 min.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping
+from datetime import date, timedelta
+
+import numpy as np
+import pandas as pd
+
+from ..emulator import CONVENTIONAL_CHARGE_C, BuildingConfig, EmulationResult, emulate
+from ..emulator.schedule import ahu_on, working_days
+
+log = logging.getLogger("tescharge.studies.closed_loop")
+
+UNMET_BAND_K = 0.5
+"""A minute is unmet when the room air is more than this above its setpoint [K]."""
+
+DAY_COLUMNS = (
+    "operating", "charge_setpoint_c", "t0_planned_c", "fallback", "t0_actual_c", "t0_outlet_c",
+    "t_tank_end_c", "t_tes_out_max_c", "collapse", "unmet_min", "unmet_max_k", "unmet_any_floor_min",
+    "limit_exceed_min", "limit_margin_min_k", "charge_kwh", "hp_kwh", "cop", "coil_kwh",
+)
+"""Columns of :func:`day_metrics`, in order."""
+
+
+# ---------------------------------------------------------------------------
+# running a strategy
+def _as_date(d) -> date:
+    return pd.Timestamp(d).date()
+
+
+def charge_plan(charge_c, days: list[date], *, config: BuildingConfig | None = None) -> pd.DataFrame:
+    """The charge each day gets: the planned one, or the conventional fallback.
+
+    Parameters
+    ----------
+    charge_c : float or mapping date -> float
+        Planned charge setpoint [C] for the night leading into each day; one value for
+        every day. Missing days and NaN values fall back to
+        :data:`~tescharge.emulator.CONVENTIONAL_CHARGE_C`.
+    days : list of date
+        The days to plan.
+    config : BuildingConfig, optional
+        Gives the tank's charging range (default 5-13 C).
+
+    Returns
+    -------
+    DataFrame
+        Index ``date``; columns ``planned_c`` (NaN where nothing usable was planned),
+        ``applied_c`` [C] and ``fallback`` (bool).
+
+    Raises
+    ------
+    ValueError
+        A planned charge outside the tank's charging range (the message names the day
+        and the value).
+    """
+    cfg = config or BuildingConfig()
+    lo, hi = cfg.tank.min_charge_c, cfg.tank.max_charge_c
+    if isinstance(charge_c, (Mapping, pd.Series)):
+        items = {_as_date(k): (np.nan if v is None else float(v)) for k, v in dict(charge_c).items()}
+        outside = sorted(d for d in items if d not in set(days))
+        if outside:
+            log.warning("charge plan names %d day(s) outside the run, first %s; ignored",
+                        len(outside), outside[0].isoformat())
+    else:
+        items = {d: float(charge_c) for d in days}
+    rows = []
+    for d in days:
+        v = items.get(d, np.nan)
+        if math.isnan(v):
+            rows.append((d, np.nan, CONVENTIONAL_CHARGE_C, True))
+            continue
+        if not (lo <= v <= hi):
+            raise ValueError(f"planned charge {v!r} C for {d.isoformat()} is outside the tank's "
+                             f"{lo:g}-{hi:g} C charging range")
+        rows.append((d, v, v, False))
+    plan = pd.DataFrame(rows, columns=["date", "planned_c", "applied_c", "fallback"]).set_index("date")
+    return plan
+
+
+def zone_setpoint_schedule(planned: pd.Series | None, index: pd.DatetimeIndex, *,
+                           config: BuildingConfig | None = None) -> pd.Series:
+    """The zone setpoint on the emulator's grid [C]: the planned trajectory during
+    operating hours, the default setpoint elsewhere.
+
+    Parameters
+    ----------
+    planned : Series or None
+        Planned room temperature [C] on a tz-aware index (e.g. the 5-min trajectory of a
+        shaping plan, each value labelled at the start of its interval). Each value
+        holds until the next one of the same day; before a day's first value, on days it
+        does not cover, where it is NaN, and outside the AHU's operating hours the
+        default ``config.control.setpoint_c`` applies.
+    index : DatetimeIndex
+        The emulator's grid (tz-aware).
+    config : BuildingConfig, optional
+        Gives the default setpoint and the operating hours.
+
+    Returns
+    -------
+    Series
+        Setpoint [C] on ``index``, named ``t_set_c``.
+
+    Notes
+    -----
+    The emulator's PI loop holds the *return air* (room air plus the plenum rise) at
+    this setpoint, as the real BAS does.
+    """
+    cfg = config or BuildingConfig()
+    default = float(cfg.control.setpoint_c)
+    values = np.full(len(index), default)
+    if planned is not None and len(planned):
+        if not isinstance(planned.index, pd.DatetimeIndex) or planned.index.tz is None:
+            raise ValueError("zone setpoint schedule needs a tz-aware DatetimeIndex")
+        s = planned.sort_index().astype(float)
+        s = s[~s.index.duplicated(keep="last")]
+        pos = s.index.searchsorted(index, side="right") - 1
+        ok = pos >= 0
+        src = s.index[np.maximum(pos, 0)].tz_convert(index.tz)
+        ok &= np.asarray(src.date == index.date)
+        vals = s.to_numpy()[np.maximum(pos, 0)]
+        ok &= np.isfinite(vals)
+        ok &= ahu_on(index, working_days(index), cfg.control.start_hour, cfg.control.stop_hour)
+        values = np.where(ok, vals, default)
+    return pd.Series(values, index=index, name="t_set_c")
+
+
+def run_strategy(weather, start, end, charge_c=CONVENTIONAL_CHARGE_C, *,
+                 zone_setpoint_c: pd.Series | None = None, seed: int = 0, spinup_days: int = 7,
+                 config: BuildingConfig | None = None, keep_trace: bool = True,
+                 progress: bool = False) -> EmulationResult:
+    """Play a charging strategy (and optionally a room trajectory) on the virtual building.
+
+    Parameters
+    ----------
+    weather : str or path
+        A :func:`tescharge.weather.load_weather` source, e.g. ``"seoul-tmyx"``.
+    start, end : date-like
+        First and last judged day (inclusive).
+    charge_c : float or mapping date -> float
+        Planned charge setpoint [C] for the night leading into each day. Days the
+        mapping leaves out, and NaN values (a failed plan), get the conventional
+        :data:`~tescharge.emulator.CONVENTIONAL_CHARGE_C`; ``meta["charge_plan"]`` says so
+        per day (``fallback``).
+    zone_setpoint_c : Series, optional
+        Planned room-temperature trajectory [C] (tz-aware index), applied during
+        operating hours; see :func:`zone_setpoint_schedule`. Default: the fixed setpoint.
+    seed : int
+        Emulator seed (sensor noise, day-to-day occupancy). With the same ``start``,
+        ``end``, ``spinup_days`` and seed every strategy meets the same occupancy and
+        noise (common random numbers).
+    spinup_days : int
+        Days before ``start`` charged conventionally to settle the building (>= 1). The
+        last of them stays in the result, because the charge into ``start`` begins on its
+        evening.
+    config : BuildingConfig, optional
+        The building (default :class:`~tescharge.emulator.BuildingConfig`).
+    keep_trace : bool
+        Keep the emulator's 1-min trace (default), which :func:`day_metrics` uses for
+        minute counts; without it they come from the 5-min BAS frame.
+    progress : bool
+        Show the emulator's progress bar.
+
+    Returns
+    -------
+    EmulationResult
+        Covering ``start - 1 day`` .. ``end``. ``meta`` adds ``report_start``,
+        ``report_end`` (ISO dates), ``charge_plan`` ({ISO date: {planned_c, applied_c,
+        fallback}}), ``fallback_days`` and ``zone_setpoint`` ("default" or "schedule").
+
+    Raises
+    ------
+    ValueError
+        A planned charge outside the tank's 5-13 C range (naming the day and the value),
+        ``spinup_days < 1``, ``end`` before ``start``, or a zone setpoint outside the
+        emulator's 18-32 C.
+    """
+    from ..weather import load_weather
+
+    cfg = config or BuildingConfig()
+    start_d, end_d = _as_date(start), _as_date(end)
+    if end_d < start_d:
+        raise ValueError(f"end {end_d.isoformat()} is before start {start_d.isoformat()}")
+    if spinup_days < 1:
+        raise ValueError(f"spinup_days={spinup_days}: at least one spin-up day is needed, whose "
+                         "evening holds the start of the first planned charge")
+    days = [start_d + timedelta(days=i) for i in range((end_d - start_d).days + 1)]
+    plan = charge_plan(charge_c, days, config=cfg)
+    first_sim = start_d - timedelta(days=spinup_days)
+    schedule = {first_sim + timedelta(days=i): CONVENTIONAL_CHARGE_C for i in range(spinup_days)}
+    schedule.update({d: float(v) for d, v in plan["applied_c"].items()})
+
+    step_min = cfg.step_s / 60.0
+    if step_min != int(step_min):
+        raise ValueError(f"step_s={cfg.step_s:g} is not a whole number of minutes")
+    w = load_weather(weather, step_min=int(step_min), start=pd.Timestamp(first_sim), end=pd.Timestamp(end_d))
+    t_set = None
+    if zone_setpoint_c is not None:
+        t_set = zone_setpoint_schedule(zone_setpoint_c, w.index, config=cfg)
+    # The emulator reports from the last spin-up day on (its evening starts the first charge).
+    result = emulate(w, schedule, config=cfg, zone_setpoint_c=t_set, seed=seed,
+                     spinup_days=spinup_days - 1, keep_trace=keep_trace, progress=progress)
+    result.meta.update(
+        weather=str(weather), start=str(days[0] - timedelta(days=1)), end=end_d.isoformat(),
+        report_start=start_d.isoformat(), report_end=end_d.isoformat(), spinup_days_total=spinup_days,
+        charge_setpoint_c="per-day table",
+        charge_plan={d.isoformat(): {"planned_c": None if math.isnan(r.planned_c) else float(r.planned_c),
+                                     "applied_c": float(r.applied_c), "fallback": bool(r.fallback)}
+                     for d, r in plan.iterrows()},
+        fallback_days=int(plan["fallback"].sum()),
+        zone_setpoint="default" if zone_setpoint_c is None else "schedule",
+    )
+    return result
+
+
+# ---------------------------------------------------------------------------
+# judging one run
+def _day_number(index: pd.DatetimeIndex) -> np.ndarray:
+    """Local calendar day of each sample as an integer (days since 1970-01-01) [-]."""
+    return index.tz_localize(None).to_numpy().astype("datetime64[D]").astype(np.int64)
+
+
+def _night_label(index: pd.DatetimeIndex, cfg: BuildingConfig) -> np.ndarray:
+    """For each sample in the off-peak window, the day (as :func:`_day_number`) whose charge
+    it belongs to; -1 outside the window."""
+    hp = cfg.heat_pump
+    h = index.hour + index.minute / 60.0 + index.second / 3600.0
+    day = _day_number(index)
+    if hp.window_start_hour > hp.window_end_hour:  # wraps past midnight: evening -> next day
+        inside = (h >= hp.window_start_hour) | (h < hp.window_end_hour)
+        label = np.where(h >= hp.window_start_hour, day + 1, day)
+    else:
+        inside = (h >= hp.window_start_hour) & (h < hp.window_end_hour)
+        label = day
+    return np.where(inside, label, -1)
+
+
+def _window_covered(index: pd.DatetimeIndex, d: date, cfg: BuildingConfig, step: pd.Timedelta) -> bool:
+    """Whether the samples cover the whole charging window leading into day ``d``."""
+    hp = cfg.heat_pump
+    day0 = pd.Timestamp(d).tz_localize(index.tz)
+    opens = day0 + pd.Timedelta(hours=hp.window_start_hour)
+    if hp.window_start_hour > hp.window_end_hour:
+        opens -= pd.Timedelta(days=1)
+    closes = day0 + pd.Timedelta(hours=hp.window_end_hour)
+    return bool(index[0] <= opens and index[-1] >= closes - step)
+
+
+def _planned_map(result: EmulationResult, planned_charge_c):
+    """Per day: (planned [C] or NaN, applied [C] or NaN, fallback)."""
+    meta_plan = result.meta.get("charge_plan") or {}
+    applied = {_as_date(k): v["applied_c"] for k, v in meta_plan.items()}
+    if planned_charge_c is None:
+        planned = {_as_date(k): (np.nan if v["planned_c"] is None else v["planned_c"]) for k, v in meta_plan.items()}
+        fallback = {_as_date(k): bool(v["fallback"]) for k, v in meta_plan.items()}
+        if not meta_plan and isinstance(result.meta.get("charge_setpoint_c"), (int, float)):
+            applied = {"*": float(result.meta["charge_setpoint_c"])}
+        return planned, applied, fallback
+    if isinstance(planned_charge_c, (Mapping, pd.Series)):
+        planned = {_as_date(k): (np.nan if v is None else float(v)) for k, v in dict(planned_charge_c).items()}
+    else:
+        planned = {"*": float(planned_charge_c)}
+    return planned, applied, None
+
+
+def day_metrics(result: EmulationResult, planned_charge_c=None) -> pd.DataFrame:
+    """One row per judged day of a run: comfort, coil limit, tank, heat pump.
+
+    Parameters
+    ----------
+    result : EmulationResult
+        From :func:`run_strategy` (judged days ``meta["report_start"]`` ..
+        ``meta["report_end"]``) or from the emulator directly (every day in
+        ``result.daily``).
+    planned_charge_c : float or mapping date -> float, optional
+        The plan to record in ``t0_planned_c``; a day it leaves out or gives as NaN is
+        ``fallback``. Default: the plan :func:`run_strategy` stored in ``meta``.
+
+    Returns
+    -------
+    DataFrame
+        Index ``date`` (calendar days, tz-naive), columns :data:`DAY_COLUMNS`:
+
+        ``operating``
+            The AHUs ran that day (working day).
+        ``charge_setpoint_c``
+            Charge setpoint applied for the night into the day [C] (NaN if unknown).
+        ``t0_planned_c``, ``fallback``
+            The plan's value [C] (NaN: none or failed) and whether the conventional
+            charge replaced it.
+        ``t0_actual_c``
+            Tank mean temperature at the first operating minute [C] (the emulator's
+            ``daily.t_tes_start_c``, i.e. ``true_t_tes_avg_c``); ``t0_outlet_c`` the tank
+            outlet (bottom) water then [C].
+        ``t_tank_end_c``
+            Tank mean temperature at the last operating minute [C]
+            (``daily.t_tes_end_c``, the season report's ``mean_t_tes_end_c``);
+            ``t_tes_out_max_c`` the highest tank outlet in operation [C].
+        ``collapse``
+            Stratification collapsed by the end of operation (``daily.collapsed``: the
+            bottom sensor within 2 K of the top one while the top is above 12 C).
+        ``unmet_min``
+            Minutes with the AHU running and the reference floor's *true room air*
+            (trace ``t_room_c__<ref>`` / BAS ``true_t_room_c``) more than
+            :data:`UNMET_BAND_K` above the setpoint in force (``t_set_c``) [min];
+            ``unmet_max_k`` the largest excess over the setpoint [K] (0 if none);
+            ``unmet_any_floor_min`` the minutes in which any floor is unmet (trace only).
+            The emulator's ``daily.unmet_minutes_reference`` counts the *return* air
+            instead, which reads 0.4 K (the plenum rise) above the room.
+        ``limit_exceed_min``
+            Minutes with the AHU running and the coil's water inlet (the chilled-water
+            supply leaving the plate heat exchanger, ``t_chws_c``) above the coil's true
+            limit temperature ``true_t_lim_c`` [min]; ``limit_margin_min_k`` the smallest
+            ``true_t_lim_c - t_chws_c`` in operation [K] (negative: exceeded).
+        ``charge_kwh``, ``hp_kwh``, ``cop``
+            Heat removed from the tank [kWh_th], heat-pump electricity [kWh_el] and
+            their ratio, the mean COP [-], of the charge *leading into* the day: the
+            off-peak window from 22:00 the evening before to 08:00 of the day. NaN when
+            the data do not cover that whole window (the first day of a plain
+            emulator run).
+        ``coil_kwh``
+            Cooling delivered by all floors' coils that day [kWh] (``daily.coil_energy_kwh``).
+
+    Notes
+    -----
+    Resolution: with ``result.trace`` the 1-min, noise-free trace (the coil inlet
+    ``t_chws_c`` and room air at 1 min, ``true_t_lim_c`` - a 5-min mean in the BAS frame -
+    held over its 5 minutes); without it the 5-min BAS frame, where the coil inlet is the
+    BAS sensor (trimmed mean of noisy samples, about 0.05 K noise) and every point counts
+    5 min. ``attrs["resolution"]`` says which.
+    """
+    cfg = result.config
+    daily = result.daily
+    bas = result.bas
+    ref = cfg.reference_floor
+    names = [f.name for f in cfg.floors]
+    trace = result.trace
+    tz = bas.index.tz
+    if trace is not None:
+        frame = trace
+        step_min = cfg.step_s / 60.0
+        on = frame["fan_on"].to_numpy().astype(bool)
+        t_set = frame["t_set_c"].to_numpy()
+        t_room = frame[f"t_room_c__{ref}"].to_numpy()
+        excess_any = np.stack([frame[f"t_room_c__{nm}"].to_numpy() - t_set for nm in names], axis=1)
+        unmet_any = (excess_any > UNMET_BAND_K).any(axis=1) & on
+        t_chws = frame["t_chws_c"].to_numpy()
+        t_lim = bas["true_t_lim_c"].reindex(frame.index, method="ffill").to_numpy()
+        p_hp, q_hp = frame["p_hp_kw"].to_numpy(), frame["q_hp_kw"].to_numpy()
+        resolution = f"{step_min:g} min (trace)"
+    else:
+        frame = bas
+        step_min = float(cfg.bas.output_step_min)
+        on = frame["fan_on"].to_numpy().astype(bool)
+        t_set = frame["t_set_c"].to_numpy()
+        t_room = frame["true_t_room_c"].to_numpy()
+        unmet_any = None
+        t_chws = frame["t_chws_c"].to_numpy()
+        t_lim = frame["true_t_lim_c"].to_numpy()
+        p_hp, q_hp = frame["p_hp_kw"].to_numpy(), frame["q_hp_kw"].to_numpy()
+        resolution = f"{step_min:g} min (BAS)"
+    idx = frame.index
+    step = pd.Timedelta(minutes=step_min)
+    dt_h = step_min / 60.0
+    excess = t_room - t_set
+    unmet = (excess > UNMET_BAND_K) & on
+    with np.errstate(invalid="ignore"):
+        margin = t_lim - t_chws
+        exceed = on & np.isfinite(t_lim) & (margin < 0)
+    night = _night_label(idx, cfg)
+    day_of = _day_number(idx)
+
+    if "report_start" in result.meta:
+        first, last = _as_date(result.meta["report_start"]), _as_date(result.meta["report_end"])
+        days = [d for d in daily.index if first <= d <= last]
+    else:
+        days = list(daily.index)
+    planned, applied, fallback = _planned_map(result, planned_charge_c)
+
+    rows = []
+    for d in days:
+        code = np.datetime64(d, "D").astype(np.int64)
+        sel = day_of == code
+        dsel = sel & on
+        drow = daily.loc[d]
+        row = {"date": d, "operating": bool(drow["operating"])}
+        row["charge_setpoint_c"] = float(applied.get(d, applied.get("*", np.nan)))
+        p = planned.get(d, planned.get("*", np.nan))
+        row["t0_planned_c"] = float(p)
+        row["fallback"] = bool(fallback[d]) if fallback is not None and d in fallback else bool(
+            planned and math.isnan(float(p)))
+        if dsel.any():
+            first_on = np.flatnonzero(dsel)[0]
+            row["t0_actual_c"] = float(drow["t_tes_start_c"])
+            row["t0_outlet_c"] = float(trace["t_tes_out_c"].iloc[first_on]) if trace is not None else float(
+                bas["true_t_tes_out_c"].iloc[first_on])
+        else:
+            row["t0_actual_c"] = row["t0_outlet_c"] = np.nan
+        row["t_tank_end_c"] = float(drow["t_tes_end_c"])
+        row["t_tes_out_max_c"] = float(drow["t_tes_out_max_c"])
+        row["collapse"] = bool(drow["collapsed"])
+        row["unmet_min"] = float(unmet[sel].sum() * step_min)
+        row["unmet_max_k"] = float(max(np.max(excess[dsel]), 0.0)) if dsel.any() else 0.0
+        row["unmet_any_floor_min"] = float(unmet_any[sel].sum() * step_min) if unmet_any is not None else np.nan
+        row["limit_exceed_min"] = float(exceed[sel].sum() * step_min)
+        m = margin[dsel]
+        m = m[np.isfinite(m)]
+        row["limit_margin_min_k"] = float(m.min()) if m.size else np.nan
+        nsel = night == code
+        if _window_covered(idx, d, cfg, step):
+            row["charge_kwh"] = float(q_hp[nsel].sum() * dt_h)
+            row["hp_kwh"] = float(p_hp[nsel].sum() * dt_h)
+            row["cop"] = row["charge_kwh"] / row["hp_kwh"] if row["hp_kwh"] > 0 else np.nan
+        else:
+            row["charge_kwh"] = row["hp_kwh"] = row["cop"] = np.nan
+        row["coil_kwh"] = float(drow["coil_energy_kwh"])
+        rows.append(row)
+    out = pd.DataFrame(rows, columns=["date", *DAY_COLUMNS]).set_index("date")
+    out["operating"] = out["operating"].astype(bool)
+    out["fallback"] = out["fallback"].astype(bool)
+    out["collapse"] = out["collapse"].astype(bool)
+    out.attrs["resolution"] = resolution
+    out.attrs["reference_floor"] = ref
+    out.attrs["timezone"] = str(tz)
+    return out
+
+
+# ---------------------------------------------------------------------------
+# comparing strategies
+PER_DAY_QUANTITIES = ("unmet_min", "limit_exceed_min", "hp_kwh", "cop", "charge_setpoint_c", "t0_actual_c",
+                      "t_tank_end_c", "collapse", "fallback")
+"""Day metrics that :func:`compare` puts side by side, one column per strategy."""
+
+
+def _f(v):
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    v = float(v)
+    return None if not math.isfinite(v) else v
+
+
+def compare(metrics_by_strategy: dict[str, pd.DataFrame], baseline: str = "conventional", *,
+            tolerance_min: float = 0.0) -> tuple[pd.DataFrame, dict]:
+    """Strategies against the baseline, day by day and over the period.
+
+    Parameters
+    ----------
+    metrics_by_strategy : dict name -> DataFrame
+        :func:`day_metrics` of each strategy (same days, same seed, for a fair
+        comparison); must include ``baseline``.
+    baseline : str
+        The reference strategy (conventional charging).
+    tolerance_min : float
+        A day is *worse* when a strategy's ``unmet_min`` exceeds the baseline's on that
+        day by more than this [min] (default 0: any extra minute).
+
+    Returns
+    -------
+    per_day : DataFrame
+        Index ``date`` (the days all strategies have); ``operating`` (baseline's), then per
+        strategy ``s`` the columns ``<q>_<s>`` for ``q`` in :data:`PER_DAY_QUANTITIES` and
+        ``worse_<s>`` (bool).
+    summary : dict
+        Per strategy ``s`` (the baseline included):
+
+        * ``days_<s>``: operating days compared; comfort figures count over these;
+        * ``unmet_minutes_<s>``, ``limit_exceed_minutes_<s>`` [min], totals;
+        * ``days_worse_than_<baseline>_<s>`` and ``share_days_no_worse_<s>`` (fraction of
+          the operating days, 0-1);
+        * ``hp_electricity_kwh_<s>`` [kWh_el], over every compared day whose charge is
+          known for both (weekends' charges included), and ``hp_saving_pct_<s>`` [%],
+          ``100 (1 - E_s / E_baseline)`` over those days;
+        * ``mean_cop_<s>`` [-]: total heat removed / total electricity;
+        * ``collapse_days_<s>``, ``fallback_days_<s>``;
+        * ``worse_days_<s>``: a list, one dict per worse day with its date, the strategy's
+          and the baseline's unmet minutes, largest excess, limit-exceed minutes, charge,
+          start-of-operation and end-of-day tank temperatures, collapse and fallback, so
+          that a report can say which days and why.
+
+        ``baseline``, ``strategies`` and ``tolerance_min`` are recorded too.
+    """
+    if baseline not in metrics_by_strategy:
+        raise ValueError(f"baseline {baseline!r} is not among the strategies {sorted(metrics_by_strategy)}")
+    base = metrics_by_strategy[baseline]
+    days = base.index
+    for s, m in metrics_by_strategy.items():
+        days = days.intersection(m.index)
+    days = days.sort_values()
+    dropped = {s: len(m.index.difference(days)) for s, m in metrics_by_strategy.items()}
+    if any(dropped.values()):
+        log.warning("compare: days not common to all strategies left out: %s", dropped)
+    b = base.loc[days]
+    op = b["operating"].to_numpy().astype(bool)
+    per_day = pd.DataFrame({"operating": op}, index=pd.Index(days, name="date"))
+    summary: dict = {"baseline": baseline, "strategies": list(metrics_by_strategy), "tolerance_min": tolerance_min}
+    b_hp = b["hp_kwh"].to_numpy(float)
+    for s, m in metrics_by_strategy.items():
+        m = m.loc[days]
+        for q in PER_DAY_QUANTITIES:
+            per_day[f"{q}_{s}"] = m[q].to_numpy()
+        worse = (m["unmet_min"].to_numpy(float) > b["unmet_min"].to_numpy(float) + tolerance_min) & op
+        per_day[f"worse_{s}"] = worse
+        n_op = int(op.sum())
+        summary[f"days_{s}"] = n_op
+        summary[f"unmet_minutes_{s}"] = float(m["unmet_min"].to_numpy(float)[op].sum())
+        summary[f"limit_exceed_minutes_{s}"] = float(m["limit_exceed_min"].to_numpy(float)[op].sum())
+        summary[f"days_worse_than_{baseline}_{s}"] = int(worse.sum())
+        summary[f"share_days_no_worse_{s}"] = float(1.0 - worse.sum() / n_op) if n_op else float("nan")
+        hp = m["hp_kwh"].to_numpy(float)
+        known = np.isfinite(hp) & np.isfinite(b_hp)
+        e_s, e_b = float(hp[known].sum()), float(b_hp[known].sum())
+        summary[f"hp_electricity_kwh_{s}"] = e_s
+        summary[f"hp_saving_pct_{s}"] = 100.0 * (1.0 - e_s / e_b) if e_b > 0 else float("nan")
+        heat = float(m["charge_kwh"].to_numpy(float)[known].sum())
+        summary[f"mean_cop_{s}"] = heat / e_s if e_s > 0 else float("nan")
+        summary[f"collapse_days_{s}"] = int(m["collapse"].to_numpy(bool)[op].sum())
+        summary[f"fallback_days_{s}"] = int(m["fallback"].to_numpy(bool).sum())
+        summary[f"worse_days_{s}"] = [
+            {"date": d.isoformat() if hasattr(d, "isoformat") else str(d),
+             "unmet_min": _f(m.at[d, "unmet_min"]), "unmet_min_baseline": _f(b.at[d, "unmet_min"]),
+             "unmet_max_k": _f(m.at[d, "unmet_max_k"]), "unmet_max_k_baseline": _f(b.at[d, "unmet_max_k"]),
+             "limit_exceed_min": _f(m.at[d, "limit_exceed_min"]),
+             "limit_exceed_min_baseline": _f(b.at[d, "limit_exceed_min"]),
+             "limit_margin_min_k": _f(m.at[d, "limit_margin_min_k"]),
+             "charge_setpoint_c": _f(m.at[d, "charge_setpoint_c"]),
+             "t0_actual_c": _f(m.at[d, "t0_actual_c"]), "t0_actual_c_baseline": _f(b.at[d, "t0_actual_c"]),
+             "t_tank_end_c": _f(m.at[d, "t_tank_end_c"]), "collapse": bool(m.at[d, "collapse"]),
+             "fallback": bool(m.at[d, "fallback"])}
+            for d, w in zip(days, worse) if w]
+    return per_day, summary
