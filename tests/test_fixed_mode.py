@@ -15,10 +15,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tescharge.formulation.fixed import (T_END_MAX_C, FixedModeProblem, Submodels, closed_form_t0, day_profiles,
-                                         evaluate, problem_for)
+from tescharge.formulation import DayAheadProblem, Submodels, closed_form_t0, day_profiles, evaluate, problem_for
+from tescharge.formulation.problem import T_END_MAX_C
 from tescharge.solvers import Result, solve
-from tescharge.studies.datasets import emulated_season
+from tescharge.planning.datasets import emulated_season
 from tescharge.surrogates.data import bas_view, select_days, split
 
 # August/September operating days of the emulated season (Seoul TMYx, 6 °C charging, seed 0):
@@ -59,12 +59,12 @@ def profiles(models, frame):
 @pytest.fixture(scope="module")
 def problem(profiles):
     p = profiles[DAYS[0]]
-    return FixedModeProblem(p.n_steps, p.step_s, p.models)
+    return DayAheadProblem("fixed", p.n_steps, p.step_s, p.models)
 
 
 @pytest.fixture(scope="module")
 def solved(problem, profiles):
-    return {d: {m: solve(problem, profiles[d], method=m) for m in ("closed-form", "bisection", "ipopt")}
+    return {d: {m: solve(profiles[d], problem, method=m) for m in ("closed-form", "bisection", "ipopt")}
             for d in DAYS}
 
 
@@ -133,21 +133,22 @@ def test_built_once_resolved_for_several_days(problem, profiles, solved):
     solver = problem.solver
     t0s = []
     for d in DAYS:
-        r = solve(problem, profiles[d])
+        r = solve(profiles[d], problem)
         assert r.status == "optimal" and r.build_s == 0.0
         t0s.append(r.t0_c)
         assert problem.solver is solver
     assert len(set(np.round(t0s, 6))) >= 4  # different days, different answers, one nlpsol
     # the profiles-only entry point builds once and caches
-    a = problem_for(profiles[DAYS[1]])
+    p1 = profiles[DAYS[1]]
+    a = problem_for("fixed", p1.n_steps, p1.step_s, p1.models)
     r1, r2 = solve(profiles[DAYS[1]]), solve(profiles[DAYS[2]])
-    assert problem_for(profiles[DAYS[2]]) is a and r2.build_s == 0.0
+    assert problem_for("fixed", p1.n_steps, p1.step_s, p1.models) is a and r2.build_s == 0.0
     assert r1.t0_c == pytest.approx(solved[DAYS[1]]["closed-form"].t0_c, abs=IPOPT_VS_CLOSED_K)
 
 
 def test_ipopt_from_a_cold_start_finds_the_same_answer(problem, profiles, solved):
     for d in (DAYS[0], DAYS[1]):
-        r = solve(problem, profiles[d], x0="midpoint")
+        r = solve(profiles[d], problem, x0="midpoint")
         assert r.status == "optimal"
         assert abs(r.t0_c - solved[d]["closed-form"].t0_c) <= IPOPT_VS_CLOSED_K
 
@@ -158,7 +159,7 @@ def test_infeasible_day_is_reported_not_raised(problem, profiles, case):
     assert closed_form_t0(p)[0] < 5.0
     short = []
     for m in ("closed-form", "bisection", "ipopt"):
-        r = solve(problem, p, method=m)
+        r = solve(p, problem, method=m)
         assert r.status == "infeasible" and not r.success, (m, r.message)
         assert math.isnan(r.t0_c)
         assert r.shortfall_k > 0 and r.binding in ("coil", "floor", "end")
@@ -172,8 +173,9 @@ def test_infeasible_day_is_reported_not_raised(problem, profiles, case):
 
 
 def test_failure_is_never_a_number(problem, profiles):
-    r = solve(problem.__class__(problem.n_steps, problem.step_s, problem.models,
-                                ipopt_options={"max_iter": 1}), profiles[DAYS[1]], x0=5.0)
+    one_iteration = DayAheadProblem("fixed", problem.n_steps, problem.step_s, problem.models,
+                                    solver_options={"max_iter": 1})
+    r = solve(profiles[DAYS[1]], one_iteration, x0=5.0)
     assert r.status == "failed" and math.isnan(r.t0_c)
     assert "Maximum_Iterations_Exceeded" in r.message
     with pytest.raises(ValueError):
@@ -184,9 +186,9 @@ def test_failure_is_never_a_number(problem, profiles):
 
 def test_wrong_horizon_is_refused(problem, profiles):
     p = profiles[DAYS[0]]
-    short = FixedModeProblem(p.n_steps - 1, p.step_s, p.models)
+    short = DayAheadProblem("fixed", p.n_steps - 1, p.step_s, p.models)
     with pytest.raises(ValueError, match="built for N"):
-        solve(short, p)
+        solve(p, short)
 
 
 def _t0_star(p):
@@ -233,11 +235,11 @@ def test_extrapolated_coil_limit_is_flagged(problem, profiles):
     an extrapolation, and the Result says so instead of passing the number off as a model value."""
     p = profiles[INFEASIBLE_DAY]
     assert not p.coil_in_envelope.all()
-    r = solve(problem, p, method="closed-form")
+    r = solve(p, problem, method="closed-form")
     assert not r.trajectory["coil_in_envelope"].iloc[r.binding_step]
     assert "WARNING" in r.message
     assert profiles[DAYS[0]].coil_in_envelope.all()
-    assert "WARNING" not in solve(problem, profiles[DAYS[0]]).message
+    assert "WARNING" not in solve(profiles[DAYS[0]], problem).message
 
 
 def test_bspline_coil_form_gives_the_same_answers(models, frame, solved):

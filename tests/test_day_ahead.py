@@ -1,0 +1,231 @@
+"""The shaping and robust modes, the swept settings, the sensitivities and warm starts.
+
+Models: the session's fitted submodels (``conftest.submodels``), CasADi's B-spline coil form.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tescharge import psychrometrics as psy
+from tescharge.formulation import Backoffs, DayAheadProblem, Settings, closed_form_t0, day_profiles
+from tescharge.solvers import sensitivities, solve
+from tescharge.surrogates.data import select_days
+
+DAYS = ("2025-08-01", "2025-08-05", "2025-08-22", "2025-09-03", "2025-09-22")
+INFEASIBLE_DAY = "2025-08-18"
+BISECTION_TOL_K = 1e-4
+IPOPT_VS_CLOSED_K = 1e-6
+CHECK_TOL_K = 1e-7
+
+
+@pytest.fixture(scope="module")
+def models(submodels):
+    return submodels
+
+
+@pytest.fixture(scope="module")
+def profiles(models, season_bas):
+    return {d: day_profiles(models, select_days(season_bas, d, d)) for d in DAYS + (INFEASIBLE_DAY,)}
+
+
+@pytest.fixture(scope="module")
+def shaped(profiles):
+    return {d: {m: solve(profiles[d], mode=m) for m in ("fixed", "shaping")} for d in DAYS}
+
+
+def test_rh_follows_the_room_at_the_forecast_moisture(profiles, models, season_bas):
+    """At the base forecast, RH recomputed from the humidity ratio equals the humidity model's RH."""
+    d = DAYS[0]
+    frame = select_days(season_bas, d, d)
+    zone = models.zone_load.predict(frame)
+    hum = models.humidity.forecast(frame, t_room_c=zone["t_room_c"])
+    np.testing.assert_allclose(profiles[d].rh_pct, hum["rh_ra_pct"].to_numpy(), atol=1e-9)
+    # and a cooler room at the same moisture is more humid
+    p = profiles[d]
+    assert np.all(psy.relative_humidity_pct(p.t_room_c - 1.0, p.w_room, p.p_pa) > p.rh_pct)
+
+
+@pytest.mark.parametrize("day", DAYS)
+def test_shaping_is_never_below_fixed(shaped, day):
+    f, s = shaped[day]["fixed"], shaped[day]["shaping"]
+    assert f.status == s.status == "optimal", (f.message, s.message)
+    assert s.t0_c >= f.t0_c - IPOPT_VS_CLOSED_K
+
+
+def test_shaping_gains_on_a_coil_bound_day(shaped):
+    gains = [shaped[d]["shaping"].t0_c - shaped[d]["fixed"].t0_c for d in DAYS]
+    assert max(gains) > 0.3  # measured: +0.93 K on 08-01
+
+
+@pytest.mark.parametrize("day", DAYS)
+def test_shaping_trajectory_keeps_every_constraint(shaped, profiles, day):
+    r = shaped[day]["shaping"]
+    tr = r.trajectory
+    s = Settings()
+    assert np.all(tr["t_out_c"] <= tr["t_lim_c"] + CHECK_TOL_K)
+    assert np.all(tr["t_room_c"] <= tr["t_room_hi_c"] + CHECK_TOL_K)
+    assert np.all(tr["t_room_c"] >= tr["t_room_lo_c"] - CHECK_TOL_K)
+    assert np.all(tr["q_req_kw"] >= -CHECK_TOL_K)
+    assert r.t_out_end_c <= 17.0 + CHECK_TOL_K
+    # the band is the comfort band widened only where the fixed trajectory lies outside it
+    p = profiles[day]
+    np.testing.assert_allclose(tr["t_room_hi_c"], np.maximum(p.t_set_c + s.comfort_upper_k, p.t_room_c))
+    # the tank's energy balance closes on the decided duties
+    cap = p.models.tes.capacity_kj_per_k_
+    assert math.isclose(cap * (tr["t_avg_c"].iloc[-1] - r.t0_c), tr["q_tes_kw"].sum() * p.step_s, rel_tol=1e-9)
+
+
+def test_shaping_with_no_band_is_the_fixed_mode(profiles):
+    """A zero-width band pins the room to the fixed trajectory where that lies inside the band: shaping can then
+    only trade duty where the fixed room is outside the setpoint ± 0 band, never below fixed."""
+    p = profiles[DAYS[0]]
+    s = Settings(comfort_lower_k=0.0, comfort_upper_k=0.0)
+    r0 = solve(p, mode="shaping", settings=s)
+    rf = solve(p, mode="fixed", settings=s)
+    r1 = solve(p, mode="shaping")
+    assert rf.t0_c - 1e-6 <= r0.t0_c <= r1.t0_c + 1e-6
+
+
+def test_shaping_bisection_with_inner_feasibility_agrees_with_ipopt(shaped, profiles):
+    d = DAYS[0]
+    b = solve(profiles[d], mode="shaping", method="bisection")
+    ip = shaped[d]["shaping"]
+    assert b.status == "optimal", b.message
+    assert ip.t0_c - BISECTION_TOL_K - 1e-6 <= b.t0_c <= ip.t0_c + 1e-6
+    assert b.stats["inner"].startswith("Ipopt feasibility")
+    assert np.all(b.trajectory["t_out_c"] <= b.trajectory["t_lim_c"] + CHECK_TOL_K)
+
+
+def test_shaping_infeasible_day_is_reported(profiles):
+    r = solve(profiles[INFEASIBLE_DAY], mode="shaping")
+    assert r.status == "infeasible" and math.isnan(r.t0_c) and r.shortfall_k > 0
+    rf = solve(profiles[INFEASIBLE_DAY], mode="fixed")
+    assert r.shortfall_k <= rf.shortfall_k + 1e-9  # shaping can only shrink the shortfall
+
+
+def test_closed_form_refused_in_shaping(profiles):
+    with pytest.raises(ValueError, match="closed form"):
+        solve(profiles[DAYS[0]], mode="shaping", method="closed-form")
+
+
+# ---------------------------------------------------------------------------------------------- robust
+BACKOFFS = Backoffs(load_factor=1.1, limit_k=0.4, outlet_k=0.2, source="test")
+
+
+@pytest.mark.parametrize("day", DAYS)
+def test_robust_closed_form_ipopt_and_bisection_agree_and_never_exceed_fixed(profiles, shaped, day):
+    p = profiles[day]
+    r = {m: solve(p, mode="robust", method=m, backoffs=BACKOFFS) for m in ("closed-form", "bisection", "ipopt")}
+    cf = r["closed-form"]
+    assert len({x.status for x in r.values()}) == 1, {m: x.message for m, x in r.items()}
+    if cf.status == "infeasible":  # 08-05: fixed 5.31 °C, the margins push it below 5 °C
+        assert shaped[day]["fixed"].t0_c < 5.0 + BACKOFFS.limit_k + BACKOFFS.outlet_k
+        assert max(x.shortfall_k for x in r.values()) - min(x.shortfall_k for x in r.values()) < 1e-12
+        return
+    assert abs(r["ipopt"].t0_c - cf.t0_c) <= IPOPT_VS_CLOSED_K
+    assert cf.t0_c - BISECTION_TOL_K <= r["bisection"].t0_c <= cf.t0_c + CHECK_TOL_K
+    assert cf.t0_c <= shaped[day]["fixed"].t0_c + 1e-12
+    tr = cf.trajectory
+    assert np.all(tr["t_out_c"] <= tr["t_lim_c"] + CHECK_TOL_K)
+
+
+def test_robust_scenarios_share_one_charge(profiles):
+    p = profiles[DAYS[0]]
+    scen = [p, p.scaled(1.05), p.with_(t_room_c=p.t_room_c - 0.3)]
+    one = [solve(s, mode="robust", method="closed-form", backoffs=BACKOFFS).t0_c for s in scen]
+    r = solve(scen, mode="robust", backoffs=BACKOFFS)
+    rc = solve(scen, mode="robust", method="closed-form", backoffs=BACKOFFS)
+    assert r.status == "optimal", r.message
+    assert abs(r.t0_c - min(one)) <= IPOPT_VS_CLOSED_K and abs(rc.t0_c - min(one)) <= 1e-12
+    assert set(r.trajectory["scenario"]) == {0, 1, 2}
+    with pytest.raises(ValueError, match="robust"):
+        solve(scen, mode="fixed")
+
+
+def test_robust_uses_the_models_backoffs_by_default(profiles, models):
+    r = solve(profiles[DAYS[0]], mode="robust", method="closed-form")
+    expected = closed_form_t0(profiles[DAYS[0]], backoffs=models.backoffs or Backoffs())[0]
+    assert r.t0_c == pytest.approx(min(max(expected, 5.0), 13.0), abs=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------- settings
+def test_settings_refuse_bad_values():
+    for bad in ({"load_scale": 0.0}, {"shr": 1.5}, {"comfort_upper_k": -1.0}, {"volume_m3": float("nan")}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            Settings(**bad)
+    with pytest.raises(ValueError, match="load_factor"):
+        Backoffs(load_factor=0.9)
+
+
+def _t0(p, **kw):
+    t0 = closed_form_t0(p, settings=Settings(**kw))[0]
+    return min(t0, 13.0) if t0 >= 5.0 else -math.inf
+
+
+@settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(day=st.sampled_from(DAYS), ls=st.floats(0.6, 1.4), more=st.floats(0.0, 0.4))
+def test_more_load_never_raises_t0(profiles, day, ls, more):
+    assert _t0(profiles[day], load_scale=ls * (1 + more)) <= _t0(profiles[day], load_scale=ls) + 1e-9
+
+
+@settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(day=st.sampled_from(DAYS), vol=st.floats(150.0, 400.0), more=st.floats(0.0, 150.0))
+def test_a_larger_tank_never_lowers_t0(profiles, day, vol, more):
+    assert _t0(profiles[day], volume_m3=vol + more) >= _t0(profiles[day], volume_m3=vol) - 1e-9
+
+
+@settings(max_examples=4, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(up=st.floats(0.0, 1.0), more=st.floats(0.1, 1.0))
+def test_a_wider_band_never_lowers_shaping_t0(profiles, up, more):
+    p = profiles[DAYS[0]]
+    a = solve(p, mode="shaping", settings=Settings(comfort_upper_k=up))
+    b = solve(p, mode="shaping", settings=Settings(comfort_upper_k=up + more))
+    assert a.status == b.status == "optimal"
+    assert b.t0_c >= a.t0_c - 1e-6
+
+
+# ---------------------------------------------------------------------------------------------- sensitivities
+FD_STEPS = {"load_scale": 1e-4, "volume_m3": 0.1, "ua_scale": 1e-4, "shr": 1e-4, "oa_bias_k": 1e-3,
+            "comfort_upper_k": 1e-4, "comfort_lower_k": 1e-4}
+
+
+@pytest.mark.parametrize("mode", ["fixed", "shaping"])
+def test_sensitivities_match_finite_differences(profiles, mode):
+    p = profiles[DAYS[0]]
+    base = Settings()
+    r = solve(p, mode=mode)
+    sens = sensitivities(r, p, base)
+    names = ("load_scale", "volume_m3", "ua_scale", "shr", "oa_bias_k") + (
+        ("comfort_upper_k",) if mode == "shaping" else ())
+    for n in names:
+        h = FD_STEPS[n]
+        up = solve(p, mode=mode, settings=base.with_(**{n: getattr(base, n) + h})).t0_c
+        dn = solve(p, mode=mode, settings=base.with_(**{n: getattr(base, n) - h})).t0_c
+        fd = (up - dn) / (2 * h)
+        assert sens[n] == pytest.approx(fd, rel=1e-3, abs=1e-5), (n, sens[n], fd)
+    assert sens["load_scale"] < 0 < sens["volume_m3"]
+
+
+# ---------------------------------------------------------------------------------------------- warm starts
+def test_warm_start_gives_the_same_answer_in_fewer_iterations(profiles):
+    for mode in ("fixed", "shaping"):
+        prev = solve(profiles[DAYS[2]], mode=mode)
+        cold = solve(profiles[DAYS[0]], mode=mode)
+        warm = solve(profiles[DAYS[0]], mode=mode, warm_start=prev)
+        assert warm.status == cold.status == "optimal"
+        assert warm.stats["warm_start"] and not cold.stats["warm_start"]
+        assert abs(warm.t0_c - cold.t0_c) <= 1e-6
+        assert warm.iterations <= cold.iterations
+
+
+def test_fallback_answers_a_failed_solve(profiles, models):
+    p = profiles[DAYS[0]]
+    one = DayAheadProblem("fixed", p.n_steps, p.step_s, models, solver_options={"max_iter": 1})
+    assert solve(p, one, x0=5.0).status == "failed"
+    r = solve(p, one, x0=5.0, fallback="bisection")
+    assert r.status == "optimal" and r.method == "bisection" and "failed" in r.message
