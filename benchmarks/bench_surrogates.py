@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from tescharge.studies.datasets import emulated_season
+from tescharge.planning.datasets import emulated_season
 from tescharge.surrogates import coil as coil_mod
 from tescharge.surrogates import humidity as hum_mod
 from tescharge.surrogates import tes as tes_mod

@@ -7,7 +7,7 @@ at every step (Oh, Kim & Kim, 2026), posed as one nonlinear program.
 Data flow, one way::
 
     weather, psychrometrics -> emulator        (the virtual building; judges)
-    psychrometrics -> surrogates -> formulation -> solvers -> studies -> cli
+    psychrometrics -> surrogates -> formulation -> solvers -> planning -> studies -> cli
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -20,4 +20,13 @@ except PackageNotFoundError:  # pragma: no cover - source tree without install
 TIMEZONE = "Asia/Seoul"
 """Every time index in the package is tz-aware in this zone."""
 
-__all__ = ["TIMEZONE", "__version__"]
+
+
+def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul-tmyx", overrides=None, **kwargs):
+    """Plan one day's charge: see :func:`tescharge.planning.plan.plan` (imported on first use)."""
+    from .planning.plan import plan as _plan
+
+    return _plan(date, mode=mode, method=method, weather=weather, overrides=overrides, **kwargs)
+
+
+__all__ = ["TIMEZONE", "__version__", "plan"]

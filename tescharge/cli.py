@@ -60,7 +60,43 @@ def build_parser() -> argparse.ArgumentParser:
     emu.add_argument("--out", type=Path, required=True, metavar="FILE.parquet", help="output file")
     emu.add_argument("--no-progress", action="store_true", help="no progress bar")
     emu.set_defaults(func=cmd_emulate)
+
+    pl = sub.add_parser(
+        "plan",
+        help="plan one day: the warmest charge tonight that keeps tomorrow's tank outlet below the coil limit",
+        description="Plan one day from its forecast with the submodels calibrated on the emulator (cached): "
+        "writes DIR/plan.json and DIR/trajectory.csv and prints a summary. Configuration keys (see "
+        "tescharge/data/plan_defaults.toml) come from --config and --set.",
+    )
+    pl.add_argument("--date", type=_date, required=True, help="the day to serve, YYYY-MM-DD")
+    pl.add_argument("--mode", default="fixed", choices=("fixed", "shaping", "robust"), help="default fixed")
+    pl.add_argument("--method", default="ipopt", choices=("ipopt", "bisection", "closed-form", "sca", "sqpmethod"),
+                    help="default ipopt")
+    pl.add_argument("--weather", default="seoul-tmyx", help="weather source (default seoul-tmyx)")
+    pl.add_argument("--config", type=Path, metavar="FILE.toml", help="configuration keys (TOML)")
+    pl.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                    help="override one configuration key, e.g. --set comfort.upper_k=1.0 (repeatable)")
+    pl.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    pl.set_defaults(func=cmd_plan)
     return parser
+
+
+def cmd_plan(args) -> int:
+    from .planning.config import ConfigError, load_config
+    from .planning.plan import plan, summary_text, write_plan
+
+    try:
+        load_config(args.config, args.overrides)
+        result = plan(args.date, mode=args.mode, method=args.method, weather=args.weather,
+                      overrides=args.overrides, config=args.config)
+    except ConfigError as exc:
+        raise CliError(str(exc)) from exc
+    except ValueError as exc:  # dates outside the weather, bad weather files: named by the readers
+        raise CliError(str(exc)) from exc
+    plan_path, traj_path = write_plan(result, args.out)
+    print(summary_text(result))
+    print(f"wrote {plan_path} and {traj_path}")
+    return 0 if result.status != "failed" else 1
 
 
 def cmd_emulate(args) -> int:

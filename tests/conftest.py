@@ -27,3 +27,27 @@ def week(week_weather):
 def season():
     """July-August (the paper's 62-day window) with a week of spin-up and the trace."""
     return emulate(_weather("2025-06-24", "2025-08-31"), 6.0, spinup_days=7, keep_trace=True, seed=0)
+
+
+@pytest.fixture(scope="session")
+def season_bas():
+    """The cached emulated July-September BAS view (conventional 6 °C charging, seed 0)."""
+    from tescharge.planning.datasets import emulated_season
+    from tescharge.surrogates.data import bas_view
+
+    return bas_view(emulated_season())
+
+
+@pytest.fixture(scope="session")
+def submodels():
+    """The calibrated submodels (B-spline coil form): ``$TESCHARGE_MODELS_DIR`` when set, else the
+    on-disk calibration cache (fitted on first use, about 15 s)."""
+    import os
+
+    from tescharge.formulation import Submodels
+    from tescharge.planning.calibration import calibrated_submodels
+
+    path = os.environ.get("TESCHARGE_MODELS_DIR")
+    if path:
+        return Submodels.load(path, coil_form="bspline")
+    return calibrated_submodels(coil_form="bspline")

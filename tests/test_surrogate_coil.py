@@ -38,7 +38,7 @@ from tescharge.surrogates.data import bas_view, split
 # --------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def coil_split():
-    from tescharge.studies.datasets import emulated_season
+    from tescharge.planning.datasets import emulated_season
 
     frame = emulated_season()
     train, _ = split(bas_view(frame), "coil")

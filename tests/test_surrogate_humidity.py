@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tescharge import psychrometrics as psy
-from tescharge.studies.datasets import emulated_season
+from tescharge.planning.datasets import emulated_season
 from tescharge.surrogates.base import NotFittedError
 from tescharge.surrogates.data import bas_view, operating_days, split
 from tescharge.surrogates.humidity import (FEATURES_A, INPUT_COLUMNS, IndoorHumidityModel,

@@ -25,7 +25,7 @@ EPS = np.finfo(float).eps
 # ---------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def tes_split():
-    from tescharge.studies.datasets import emulated_season
+    from tescharge.planning.datasets import emulated_season
 
     frame = emulated_season()
     train, test = split(frame, "tes")

@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from tescharge import psychrometrics as psy
-from tescharge.studies.datasets import emulated_season
+from tescharge.planning.datasets import emulated_season
 from tescharge.surrogates.base import NotFittedError
 from tescharge.surrogates.data import bas_view, select_days, split
 from tescharge.surrogates.zone_load import (

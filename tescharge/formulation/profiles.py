@@ -282,6 +282,21 @@ class DayProfiles:
         """The same day with the load (and its bias response) multiplied by ``load_factor``."""
         return self.with_(q_req_kw=self.q_req_kw * load_factor, dq_dbias_kw_k=self.dq_dbias_kw_k * load_factor)
 
+    def coarsen(self, step_s: float) -> "DayProfiles":
+        """The same window at a coarser step that is a whole multiple of this one: block means of every
+        profile (loads keep their energy), times at each block's start, the zone matrices rediscretised."""
+        k = float(step_s) / self.step_s
+        if k < 1 or abs(k - round(k)) > 1e-9:
+            raise ValueError(f"DayProfiles.coarsen: {step_s:g} s is not a whole multiple of the {self.step_s:g} s step")
+        k = int(round(k))
+        if k == 1:
+            return self
+        if self.n_steps % k:
+            raise ValueError(f"DayProfiles.coarsen: {self.n_steps} steps of {self.step_s:g} s do not divide into "
+                             f"{step_s:g} s steps")
+        kw = {f: getattr(self, f).reshape(-1, k).mean(axis=1) for f in PROFILE_FIELDS}
+        return DayProfiles(self.times[::k], float(step_s), models=self.models, **kw)
+
     def resample(self, n_steps: int) -> "DayProfiles":
         """The same operating window cut into ``n_steps`` equal steps (profiles linearly interpolated
         at the new step midpoints; the zone matrices rediscretised). For solve time against N."""
@@ -390,7 +405,7 @@ def derive(profiles: DayProfiles, settings: Settings, backoffs: Backoffs | None 
                    in_envelope(profiles.models, e["q_coil_eq_kw"], e["t_room_c"], e["rh_pct"]))
 
 
-def day_profiles(models: Submodels, day_frame: pd.DataFrame) -> DayProfiles:
+def day_profiles(models: Submodels, day_frame: pd.DataFrame, t_room0_c: float | None = None) -> DayProfiles:
     """The base forecast of one day from its forecast inputs.
 
     Parameters
@@ -400,6 +415,9 @@ def day_profiles(models: Submodels, day_frame: pd.DataFrame) -> DayProfiles:
         One calendar day at the zone model's step (the whole day: the RC model runs from
         midnight); only the forecast inputs are read (the RC model's inputs and the humidity
         model's ``t_oa_c, rh_oa_pct, p_oa_pa, t_set_c, fan_on``).
+    t_room0_c : float, optional
+        Room temperature at the frame's first step [°C]; default the frame's first ``t_ra_c``
+        (a forecast frame has none: see :func:`tescharge.planning.plan.plan_profiles`).
 
     Returns
     -------
@@ -414,10 +432,10 @@ def day_profiles(models: Submodels, day_frame: pd.DataFrame) -> DayProfiles:
     idx = np.flatnonzero(on)
     if np.any(np.diff(idx) != 1):
         raise ValueError(f"day_profiles: the operating steps of {day_frame.index[0].date()} are not consecutive")
-    zone = models.zone_load.predict(day_frame)
+    zone = models.zone_load.predict(day_frame, t_room0=t_room0_c)
     biased = day_frame.copy()
     biased["t_oa_c"] = biased["t_oa_c"] + OA_BIAS_PROBE_K
-    zone_b = models.zone_load.predict(biased)
+    zone_b = models.zone_load.predict(biased, t_room0=t_room0_c)
     hum = models.humidity.forecast(day_frame, t_room_c=zone["t_room_c"])
     step_s = float(pd.Timedelta(day_frame.index[1] - day_frame.index[0]).total_seconds())
     q = zone["q_req_kw"].to_numpy(float)

@@ -19,12 +19,13 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..planning.calibration import fit_submodels
+from ..planning.datasets import emulated_season
 from ..surrogates import coil as coil_mod
 from ..surrogates import humidity as hum_mod
 from ..surrogates import tes as tes_mod
 from ..surrogates import zone_load as zone_mod
 from ..surrogates.data import bas_view, split
-from .datasets import emulated_season
 from .plots import comparison_figure
 from .reporting import json_ready
 
@@ -63,23 +64,14 @@ LABELS = {
 
 
 def fit_all(frame: pd.DataFrame) -> tuple[dict, dict]:
-    """Fit the four submodels on their calibration splits of the BAS view.
+    """Fit the four submodels on their calibration splits of the BAS view
+    (:func:`tescharge.planning.calibration.fit_submodels`), plus the wet-only coil variant.
 
     Returns ``(models, fit_seconds)``.
     """
-    bas = bas_view(frame)
-    models, seconds = {}, {}
-    for name, make in (("humidity", hum_mod.IndoorHumidityModel), ("zone_load", zone_mod.ZoneLoadModel),
-                       ("coil", coil_mod.CoilModel), ("tes", tes_mod.TESModel)):
-        t = time.perf_counter()
-        models[name] = make().fit(split(bas, name)[0])
-        seconds[name] = time.perf_counter() - t
-        log.info("fitted %s in %.1f s", name, seconds[name])
-    t = time.perf_counter()
-    models["smooth_coil"] = coil_mod.SmoothCoilLimit().fit(coil=models["coil"])
-    seconds["smooth_coil"] = time.perf_counter() - t
+    models, seconds = fit_submodels(frame)
     # The wet-only variant shows what modelling the dry regime is worth.
-    models["coil_wet_only"] = coil_mod.HybridCoilModel(regimes="wet").fit(split(bas, "coil")[0])
+    models["coil_wet_only"] = coil_mod.HybridCoilModel(regimes="wet").fit(split(bas_view(frame), "coil")[0])
     return models, seconds
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
-log = logging.getLogger("tescharge.datasets")
+log = logging.getLogger("tescharge.planning.datasets")
 
 _PKG = Path(__file__).resolve().parents[1]
 
@@ -34,19 +34,34 @@ def _source_digest() -> str:
     return h.hexdigest()[:16]
 
 
+def emulation_key(start: str = "2025-07-01", end: str = "2025-09-30", *, weather: str = "seoul-tmyx",
+                  charge_setpoint_c: float = 6.0, seed: int = 0, spinup_days: int = 7) -> tuple[dict, str]:
+    """The inputs of one emulated data set and their digest (the cache key of :func:`emulated_season`).
+
+    Returns
+    -------
+    (dict, str)
+        The arguments with the emulator/weather source digest under ``"src"``, and the
+        20-hex-digit key.
+    """
+    args = {"start": str(start), "end": str(end), "weather": str(weather), "charge": float(charge_setpoint_c),
+            "seed": int(seed), "spinup": int(spinup_days), "src": _source_digest()}
+    return args, hashlib.sha256(json.dumps(args, sort_keys=True).encode()).hexdigest()[:20]
+
+
 def emulated_season(start: str = "2025-07-01", end: str = "2025-09-30", *, weather: str = "seoul-tmyx",
                     charge_setpoint_c: float = 6.0, seed: int = 0, spinup_days: int = 7,
                     use_cache: bool = True) -> pd.DataFrame:
     """The emulator's 5-min frame (BAS points, weather, truths) over ``start``..``end``.
 
     Default: July-September of the Seoul typical year under conventional 6 C charging,
-    the paper's summer data. Cached as Parquet under :func:`cache_dir`.
+    the paper's summer data. Cached as Parquet under :func:`cache_dir`, keyed by
+    :func:`emulation_key`.
     """
     from ..emulator import emulate_period
 
-    args = {"start": str(start), "end": str(end), "weather": str(weather), "charge": float(charge_setpoint_c),
-            "seed": int(seed), "spinup": int(spinup_days), "src": _source_digest()}
-    key = hashlib.sha256(json.dumps(args, sort_keys=True).encode()).hexdigest()[:20]
+    _, key = emulation_key(start, end, weather=weather, charge_setpoint_c=charge_setpoint_c, seed=seed,
+                           spinup_days=spinup_days)
     path = cache_dir() / f"emulation_{key}.parquet"
     if use_cache and path.exists():
         return pd.read_parquet(path)

@@ -1,0 +1,410 @@
+"""The four submodels calibrated on the emulated summer, with their robust back-offs, cached.
+
+:func:`calibrated_submodels` is what a plan needs before it can solve a day: the
+day-ahead problem's :class:`~tescharge.formulation.profiles.Submodels` fitted on the BAS view
+of the emulated July-September (:func:`~tescharge.planning.datasets.emulated_season`),
+each on its calibration split (:data:`tescharge.surrogates.data.SPLITS`), and the
+robust mode's :class:`~tescharge.formulation.settings.Backoffs` measured on the
+test splits. One calibration takes 15-20 s (fits about 13 s, back-offs about 4 s);
+the result is written to the cache folder (:func:`~tescharge.planning.datasets.cache_dir`)
+and kept in memory, so later calls load it from disk in about 0.3 s, or return the same
+object in the same process (and with it any CasADi problem already built for it).
+
+Cache layout: ``<cache_dir>/surrogates_<key>/`` with ``humidity.json``,
+``zone_load.json``, ``smooth_coil.json``, ``tes.json`` (:meth:`Surrogate.save`),
+``backoffs.json`` (:meth:`Backoffs.as_dict`) and ``meta.json`` (fit times, the key's
+inputs, the package version, the back-offs' sample sizes). ``key`` digests the
+emulated data set's inputs (:func:`~tescharge.planning.datasets.emulation_key`,
+which covers the emulator's and the weather reader's sources), the sources of
+``tescharge/surrogates/*.py``, ``tescharge/formulation/settings.py``,
+``tescharge/formulation/profiles.py`` (the day forecast and the coil-limit expressions
+the back-offs go through) and this module, the quantile and the coil form. A folder
+is written under a temporary name and renamed into place, so two processes racing
+never leave a half-written folder under the final name; a folder that is incomplete
+or unreadable anyway (e.g. a file deleted by hand) is rebuilt.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import shutil
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import psychrometrics as psy
+from ..formulation.profiles import PROFILE_FIELDS, Submodels, day_profiles, derive, in_envelope, profile_expressions
+from ..formulation.settings import Backoffs, Settings
+from ..surrogates import coil as coil_mod
+from ..surrogates import humidity as hum_mod
+from ..surrogates import tes as tes_mod
+from ..surrogates import zone_load as zone_mod
+from ..surrogates.data import bas_view, operating_days, select_days, split
+from .datasets import cache_dir, emulated_season, emulation_key
+
+log = logging.getLogger("tescharge.planning")
+
+_PKG = Path(__file__).resolve().parents[1]
+
+COIL_FORMS = ("sx", "bspline")
+"""Forms of the coil limit's CasADi function (:attr:`Submodels.coil_form`)."""
+
+MODEL_FILES = ("humidity.json", "zone_load.json", "smooth_coil.json", "tes.json")
+"""The fitted submodels' files in a cache folder (the names :meth:`Submodels.load` reads)."""
+CACHE_FILES = MODEL_FILES + ("backoffs.json", "meta.json")
+"""Every file of a complete cache folder."""
+
+BACKOFF_SPLITS = {"load_factor": "zone_load", "limit_k": "coil", "outlet_k": "tes"}
+"""The submodel whose test split (:data:`tescharge.surrogates.data.SPLITS`) each back-off is measured on."""
+
+_MEMO: dict[str, Submodels] = {}
+
+
+# ---------------------------------------------------------------------------------------------
+# fitting
+# ---------------------------------------------------------------------------------------------
+def fit_submodels(frame: pd.DataFrame) -> tuple[dict, dict]:
+    """Fit the four submodels on their calibration splits of the BAS view of ``frame``.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        An emulated season (:func:`~tescharge.planning.datasets.emulated_season`); its hidden
+        ``true_`` columns are dropped first (:func:`~tescharge.surrogates.data.bas_view`).
+
+    Returns
+    -------
+    (dict, dict)
+        ``models``: ``humidity`` (:class:`IndoorHumidityModel`), ``zone_load``
+        (:class:`ZoneLoadModel`), ``coil`` (:class:`HybridCoilModel`), ``tes``
+        (:class:`TESModel`), each fitted on ``split(bas, name)[0]``, and ``smooth_coil``
+        (:class:`SmoothCoilLimit` fitted to the hybrid coil); ``seconds``: the fit time of
+        each [s].
+    """
+    bas = bas_view(frame)
+    models, seconds = {}, {}
+    for name, make in (("humidity", hum_mod.IndoorHumidityModel), ("zone_load", zone_mod.ZoneLoadModel),
+                       ("coil", coil_mod.CoilModel), ("tes", tes_mod.TESModel)):
+        t = time.perf_counter()
+        models[name] = make().fit(split(bas, name)[0])
+        seconds[name] = time.perf_counter() - t
+        log.info("fitted %s in %.1f s", name, seconds[name])
+    t = time.perf_counter()
+    models["smooth_coil"] = coil_mod.SmoothCoilLimit().fit(coil=models["coil"])
+    seconds["smooth_coil"] = time.perf_counter() - t
+    return models, seconds
+
+
+# ---------------------------------------------------------------------------------------------
+# back-offs
+# ---------------------------------------------------------------------------------------------
+def _measured_load_kw(frame: pd.DataFrame) -> np.ndarray:
+    return zone_mod.measured_sensible_load_kw(frame["t_ra_c"], frame["t_sa_c"], frame["rh_ra_pct"],
+                                              frame["p_oa_pa"], frame["fan_on"])
+
+
+def _limit_at_measured(models: Submodels, steps: pd.DataFrame, settings: Settings) -> tuple[np.ndarray, np.ndarray]:
+    """The smoothed coil limit [°C] at the measured operating steps (sensible load from the BAS,
+    return-air temperature and RH), through the same expressions as the plan's, and whether each
+    step lies inside the limit's envelope."""
+    n = len(steps)
+    p = steps["p_oa_pa"].to_numpy(float)
+    t_ra = steps["t_ra_c"].to_numpy(float)
+    base = dict.fromkeys(PROFILE_FIELDS, np.zeros(n))
+    base.update(q_req_kw=_measured_load_kw(steps), t_room_c=t_ra, p_pa=p,
+                w_room=psy.humidity_ratio(t_ra, steps["rh_ra_pct"].to_numpy(float), p),
+                t_set_c=steps["t_set_c"].to_numpy(float))
+    e = profile_expressions(models, base, settings.vector(), (1.0, 0.0, 0.0))
+    return np.asarray(e["t_lim_c"], float), in_envelope(models, e["q_coil_eq_kw"], e["t_room_c"], e["rh_pct"])
+
+
+def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0.9) -> tuple[Backoffs, dict]:
+    r"""The robust mode's margins from the submodels' test splits, BAS columns only.
+
+    Each margin is a quantile of a forecast error on the test split named in
+    :data:`BACKOFF_SPLITS` (days after the calibration splits of every submodel involved:
+    the zone-load model is trained on 1-14 July, the others up to 11 August), floored so
+    that it never helps. Day forecasts are made as the plan makes them,
+    :func:`~tescharge.formulation.profiles.day_profiles` on one calendar day (the RC model from
+    midnight, started at that midnight's measured return air; the humidity model's recursive
+    forecast driven by the RC room temperature), with the day's weather and schedule as
+    measured, i.e. a perfect weather forecast.
+
+    * ``load_factor`` [-] — zone-load test split, one value per operating day:
+      :math:`\max(1, q_\alpha(E_{meas}/E_{pred}))` with :math:`E` the day's sensible energy over
+      its operating steps, measured from the BAS
+      (:func:`~tescharge.surrogates.zone_load.measured_sensible_load_kw`) and predicted by the
+      RC model (``q_req_kw``).
+    * ``limit_k`` [K] — coil test split, one value per operating step:
+      :math:`\max(0, q_\alpha(T_{lim,s}(\hat Q/SHR, \hat T_{room}, \widehat{RH}) -
+      T_{lim,s}(Q_{meas}/SHR, T_{RA}, RH_{RA})))`, how much the planned limit (at the forecast
+      duty, room temperature and RH) overestimates the limit at what happened (measured
+      sensible load, return-air temperature and RH), both through the same smoothed
+      limit, coil form and expressions the NLP uses
+      (:func:`~tescharge.formulation.profiles.profile_expressions` at default
+      :class:`~tescharge.formulation.settings.Settings`, no back-offs).
+    * ``outlet_k`` [K] — TES test split, one value per operating step with flow through the
+      tank: :math:`\max(0, q_\alpha(T_{out,meas} - g(T_{avg,meas})))`, the BAS outlet
+      ``t_tes_sup_c`` minus eq. 13 (tangent continuation outside its fitted range, as in the
+      NLP) at the measured layer mean, without the ``floor_at_start`` floor.
+
+    Parameters
+    ----------
+    models : Submodels
+        Fitted (its ``coil_form`` is the one the limit is evaluated with).
+    frame : DataFrame
+        The emulated season the models were calibrated on; ``true_`` columns are dropped.
+    quantile : float
+        The quantile :math:`\alpha` [-], in [0.5, 1).
+
+    Returns
+    -------
+    (Backoffs, dict)
+        The margins, and diagnostics: per margin the raw quantile (before the floor), the
+        number of days / steps, the split's dates, and for ``limit_k`` the share of steps
+        whose forecast or measured coil inputs lie outside the smooth limit's envelope.
+    """
+    if not 0.5 <= quantile < 1.0:
+        raise ValueError(f"measure_backoffs: quantile must lie in [0.5, 1), got {quantile}")
+    bas = bas_view(frame)
+    step_h = float(models.zone_load.step_s) / 3600.0
+    info = {}
+
+    # load factor: daily sensible energy, measured over predicted
+    test = split(bas, BACKOFF_SPLITS["load_factor"])[1]
+    ratios = []
+    for d in operating_days(test):
+        day = select_days(test, str(d), str(d))
+        on = day["fan_on"].to_numpy(float) > 0.5
+        pred = models.zone_load.predict(day)["q_req_kw"].to_numpy(float)
+        e_pred = float(pred[on].sum() * step_h)
+        e_meas = float(_measured_load_kw(day)[on].sum() * step_h)
+        if e_pred > 0:
+            ratios.append(e_meas / e_pred)
+    if not ratios:
+        raise ValueError("measure_backoffs: no operating day with a positive predicted load in the zone-load "
+                         "test split")
+    q_load = float(np.quantile(ratios, quantile))
+    info["load_factor"] = {"raw": q_load, "n_days": len(ratios), "mean_ratio": float(np.mean(ratios)),
+                           "split": _split_dates(BACKOFF_SPLITS["load_factor"])}
+
+    # coil limit: planned inputs against the measured ones, step by step
+    test = split(bas, BACKOFF_SPLITS["limit_k"])[1]
+    settings = Settings()
+    diffs, outside, n_days = [], 0, 0
+    for d in operating_days(test):
+        day = select_days(test, str(d), str(d))
+        on = day["fan_on"].to_numpy(float) > 0.5
+        plan = derive(day_profiles(models, day), settings)
+        lim_meas, inside_meas = _limit_at_measured(models, day.loc[on], settings)
+        diffs.append(plan.t_lim_c - lim_meas)
+        outside += int((~(plan.coil_in_envelope & inside_meas)).sum())
+        n_days += 1
+    if not diffs:
+        raise ValueError("measure_backoffs: no operating day in the coil test split")
+    diffs = np.concatenate(diffs)
+    q_lim = float(np.quantile(diffs, quantile))
+    info["limit_k"] = {"raw": q_lim, "n_days": n_days, "n_steps": int(diffs.size),
+                       "mean_k": float(diffs.mean()), "outside_envelope_share": outside / diffs.size,
+                       "split": _split_dates(BACKOFF_SPLITS["limit_k"])}
+
+    # tank outlet: BAS outlet against eq. 13 at the BAS layer mean
+    test = split(bas, BACKOFF_SPLITS["outlet_k"])[1]
+    res = []
+    tes_days = models.tes.days(test)
+    for d in tes_days:
+        v = d["valid"]
+        res.append(d["t_out_c"][v] - models.tes.outlet_c(d["t_avg_c"][v], extrapolate="linear"))
+    if not res:
+        raise ValueError("measure_backoffs: no usable operating day in the TES test split")
+    res = np.concatenate(res)
+    q_out = float(np.quantile(res, quantile))
+    info["outlet_k"] = {"raw": q_out, "n_days": len(tes_days), "n_steps": int(res.size),
+                        "mean_k": float(res.mean()), "split": _split_dates(BACKOFF_SPLITS["outlet_k"])}
+
+    source = (f"emulated season {bas.index[0].date()}..{bas.index[-1].date()} (BAS columns); test splits: "
+              + ", ".join(f"{m} {k} {info[m]['split'][0]}..{info[m]['split'][1]}"
+                          for m, k in BACKOFF_SPLITS.items()))
+    backoffs = Backoffs(load_factor=max(1.0, q_load), limit_k=max(0.0, q_lim), outlet_k=max(0.0, q_out),
+                        quantile=float(quantile), source=source)
+    return backoffs, info
+
+
+def _split_dates(model: str) -> list[str]:
+    from ..surrogates.data import SPLITS
+
+    return list(SPLITS[model]["test"])
+
+
+# ---------------------------------------------------------------------------------------------
+# the cache
+# ---------------------------------------------------------------------------------------------
+def _sources_digest() -> str:
+    files = sorted((_PKG / "surrogates").glob("*.py"))
+    files += [_PKG / "formulation" / "settings.py", _PKG / "formulation" / "profiles.py", Path(__file__).resolve()]
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(_PKG)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def calibration_key(weather: str = "seoul-tmyx", *, coil_form: str = "bspline",
+                    quantile: float = 0.9) -> tuple[dict, str]:
+    """The inputs of one calibration and their digest (the cache folder is ``surrogates_<key>``).
+
+    Returns
+    -------
+    (dict, str)
+        ``emulation`` (:func:`~tescharge.planning.datasets.emulation_key`'s inputs),
+        ``emulation_key``, ``sources`` (digest of the surrogates', settings', profiles'
+        and this module's sources), ``quantile``, ``coil_form``; and the 20-hex-digit key.
+    """
+    _check_args(coil_form, quantile)
+    emu_args, emu_key = emulation_key(weather=weather)
+    inputs = {"emulation": emu_args, "emulation_key": emu_key, "sources": _sources_digest(),
+              "quantile": float(quantile), "coil_form": str(coil_form)}
+    return inputs, hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:20]
+
+
+def _check_args(coil_form, quantile):
+    if coil_form not in COIL_FORMS:
+        raise ValueError(f"coil_form must be one of {COIL_FORMS}, got {coil_form!r}")
+    if not isinstance(quantile, (int, float)) or not 0.5 <= float(quantile) < 1.0:
+        raise ValueError(f"quantile must be a number in [0.5, 1), got {quantile!r}")
+
+
+def _complete(folder: Path) -> bool:
+    return folder.is_dir() and all((folder / f).is_file() for f in CACHE_FILES)
+
+
+def _load(folder: Path, coil_form: str, key: str) -> Submodels | None:
+    """The cached Submodels, or None (logged) when the folder is absent, incomplete or unreadable."""
+    if not folder.exists():
+        return None
+    missing = [f for f in CACHE_FILES if not (folder / f).is_file()]
+    if missing:
+        log.warning("cache folder %s lacks %s: rebuilding it", folder.name, missing)
+        return None
+    try:
+        meta = json.loads((folder / "meta.json").read_text())
+        if meta.get("key") != key:
+            raise ValueError(f"meta.json names key {meta.get('key')!r}")
+        models = Submodels.load(folder, coil_form)
+        if models.backoffs is None:
+            raise ValueError("no back-offs")
+    except Exception as exc:  # noqa: BLE001 - any unreadable file means: rebuild
+        log.warning("cache folder %s is unreadable (%s: %s): rebuilding it", folder.name, type(exc).__name__, exc)
+        return None
+    return models
+
+
+def _write(folder: Path, fitted: dict, backoffs: Backoffs, meta: dict) -> None:
+    """Write the six files under a temporary name, then rename the folder into place."""
+    root = folder.parent
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f"{folder.name}.tmp-", dir=root))
+    try:
+        os.chmod(tmp, 0o755)  # mkdtemp makes it private; the cache is an ordinary folder
+        for name, fname in zip(("humidity", "zone_load", "smooth_coil", "tes"), MODEL_FILES):
+            fitted[name].save(tmp / fname)
+        (tmp / "backoffs.json").write_text(json.dumps(backoffs.as_dict(), indent=1))
+        (tmp / "meta.json").write_text(json.dumps(meta, indent=1, default=str))
+        try:
+            os.rename(tmp, folder)
+        except OSError:
+            if _complete(folder):  # another process finished first: keep its folder
+                log.info("cache folder %s appeared meanwhile: keeping it", folder.name)
+                return
+            # an incomplete folder holds the name: move it aside, then take the name
+            trash = root / f"{folder.name}.broken-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+            try:
+                os.rename(folder, trash)
+            except FileNotFoundError:
+                pass
+            try:
+                os.rename(tmp, folder)
+            except OSError:
+                if not _complete(folder):
+                    raise
+            shutil.rmtree(trash, ignore_errors=True)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def clear_memo() -> None:
+    """Forget the Submodels kept in this process (the disk cache stays)."""
+    _MEMO.clear()
+
+
+def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspline", use_cache: bool = True,
+                         quantile: float = 0.9) -> Submodels:
+    """The day-ahead problem's submodels calibrated on the emulated summer, with their back-offs.
+
+    Parameters
+    ----------
+    weather : str
+        Weather source of the emulated season (:func:`~tescharge.planning.datasets.emulated_season`:
+        July-September under conventional 6 °C charging).
+    coil_form : {"bspline", "sx"}
+        Form of the coil limit's CasADi function (:attr:`Submodels.coil_form`); the ``limit_k``
+        back-off is measured through it.
+    use_cache : bool
+        Read and write the calibrated models on disk (``surrogates_<key>`` under
+        :func:`~tescharge.planning.datasets.cache_dir`) and keep them in memory. False fits
+        afresh and stores nothing (the emulated data set keeps its own cache).
+    quantile : float
+        Quantile of the back-offs [-], in [0.5, 1) (:func:`measure_backoffs`).
+
+    Returns
+    -------
+    Submodels
+        ``humidity, zone_load, coil_limit`` (the smoothed limit), ``tes``, ``coil_form`` and
+        ``backoffs`` (:class:`~tescharge.formulation.settings.Backoffs`, see
+        :func:`measure_backoffs` for each margin). With the cache, the same arguments return
+        the same object within a process.
+
+    Raises
+    ------
+    ValueError
+        Unknown ``coil_form``; ``quantile`` outside [0.5, 1).
+    """
+    inputs, key = calibration_key(weather, coil_form=coil_form, quantile=quantile)
+    folder = cache_dir() / f"surrogates_{key}"
+    if use_cache:
+        if key in _MEMO:
+            return _MEMO[key]
+        t = time.perf_counter()
+        models = _load(folder, coil_form, key)
+        if models is not None:
+            log.info("calibrated submodels loaded from cache %s in %.2f s", folder.name, time.perf_counter() - t)
+            _MEMO[key] = models
+            return models
+    log.info("calibrating the submodels on %s (%s)", weather, "cache miss" if use_cache else "cache off")
+    t_all = time.perf_counter()
+    frame = emulated_season(weather=weather)
+    fitted, seconds = fit_submodels(frame)
+    models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
+                       coil_form=coil_form)
+    t = time.perf_counter()
+    models.backoffs, info = measure_backoffs(models, frame, quantile)
+    seconds["backoffs"] = time.perf_counter() - t
+    seconds["total"] = time.perf_counter() - t_all
+    log.info("calibrated in %.1f s; back-offs %s", seconds["total"], models.backoffs)
+    if use_cache:
+        from .. import __version__
+
+        meta = {"key": key, "inputs": inputs, "fit_s": seconds, "backoffs": info, "version": __version__,
+                "created": pd.Timestamp.now(tz="UTC").isoformat()}
+        try:
+            _write(folder, fitted, models.backoffs, meta)
+        except OSError as exc:  # an unwritable cache costs the next call a fit, not this plan
+            log.warning("could not write the cache folder %s (%s): continuing without it", folder, exc)
+        _MEMO[key] = models
+    return models

@@ -1,0 +1,153 @@
+"""Tomorrow's charge from tomorrow's forecast: ``tescharge.plan(date, ...)``.
+
+The pipeline: the day's forecast inputs (:func:`~tescharge.planning.forecast.forecast_day_frame`,
+perfect by default, a seeded day-ahead error model as an option), the submodels calibrated on
+the emulator's data under conventional operation (:func:`~tescharge.planning.calibration.calibrated_submodels`,
+cached on disk and rebuilt when their inputs change), the day's profiles, then the solve.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..formulation import MODES, day_profiles
+from ..solvers import METHODS, Result, solve
+from .config import ConfigError, PlanConfig, load_config
+
+log = logging.getLogger("tescharge.planning")
+
+TRAJECTORY_COLUMNS = ("time", "q_tes_kw", "t_avg_c", "t_out_c", "t_lim_c", "t_room_c", "q_coil_kw")
+"""The columns ``trajectory.csv`` starts with (the rest of the Result's trajectory follows)."""
+PLAN_FIELDS = ("t0_c", "status", "mode", "method", "iterations", "build_s", "solve_s", "binding_step",
+               "binding_time", "shortfall_k", "message")
+
+
+def midnight_room_c(models, date, weather: str, cfg: PlanConfig) -> float:
+    """The room temperature the RC model starts the day from [°C]: the end of the previous day simulated from
+    its forecast (started at that day's mean outdoor temperature); the day's own mean outdoor temperature when
+    the weather file has no previous day."""
+    from .forecast import forecast_day_frame
+
+    day = pd.Timestamp(date).normalize()
+    try:
+        prev = forecast_day_frame((day - pd.Timedelta(days=1)).date(), weather, error=cfg["forecast.error"],
+                                  seed=cfg["forecast.seed"])
+    except ValueError:
+        return float(forecast_day_frame(day.date(), weather)["t_oa_c"].mean())
+    sim = models.zone_load.predict(prev, t_room0=float(prev["t_oa_c"].mean()))
+    return float(sim["t_room_c"].iloc[-1])
+
+
+def plan_profiles(date, weather: str = "seoul-tmyx", config: PlanConfig | None = None, models=None):
+    """The day's :class:`~tescharge.formulation.DayProfiles` at the configured step (and the models)."""
+    from .calibration import calibrated_submodels
+    from .forecast import forecast_day_frame
+
+    cfg = config or load_config()
+    models = models or calibrated_submodels(weather)
+    frame = forecast_day_frame(date, weather, error=cfg["forecast.error"], seed=cfg["forecast.seed"])
+    prof = day_profiles(models, frame, t_room0_c=midnight_room_c(models, date, weather, cfg))
+    step_s = 60.0 * cfg.step_min
+    if step_s != prof.step_s:
+        try:
+            prof = prof.coarsen(step_s)
+        except ValueError as exc:
+            raise ConfigError(f"horizon.step_min={cfg.step_min}: {exc}") from None
+    return prof, models
+
+
+def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul-tmyx", overrides=None, *,
+         config=None, models=None) -> Result:
+    """Plan one day: the warmest charge [°C] tonight so that tomorrow the tank's outlet meets the coil limit.
+
+    Parameters
+    ----------
+    date : date-like
+        The day to serve (the charge is for the night before it).
+    mode : {"fixed", "shaping", "robust"}
+    method : one of :data:`tescharge.solvers.METHODS`
+    weather : str
+        A :func:`tescharge.weather.load_weather` source; the submodels are calibrated on the
+        emulator's July-September under that weather.
+    overrides : mapping or sequence of "key=value", optional
+        Configuration keys (:mod:`tescharge.planning.config`), e.g. ``{"comfort.upper_k": 1.0}``.
+    config : path, optional
+        A TOML file of configuration keys.
+    models : Submodels, optional
+        Use these instead of the cached calibration.
+
+    Returns
+    -------
+    Result
+        With ``stats["plan"]``: the date, weather and the configuration used.
+    """
+    if mode not in MODES:
+        raise ValueError(f"plan: mode must be one of {MODES}, got {mode!r}")
+    if method not in METHODS:
+        raise ValueError(f"plan: method must be one of {METHODS}, got {method!r}")
+    cfg = load_config(config, overrides)
+    prof, models = plan_profiles(date, weather, cfg, models)
+    fallback = None if cfg["solver.fallback"] == "none" else cfg["solver.fallback"]
+    res = solve(prof, mode=mode, method=method, settings=cfg.settings(), fallback=fallback)
+    res.stats["plan"] = {"date": str(pd.Timestamp(date).date()), "weather": str(weather), "config": dict(cfg.values)}
+    log.info("plan %s: %s", res.stats["plan"]["date"], res.summary())
+    return res
+
+
+def _json_value(v):
+    if v is None:
+        return None
+    if isinstance(v, (pd.Timestamp,)):
+        return v.isoformat()
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return None if not math.isfinite(float(v)) else float(v)
+    return v
+
+
+def write_plan(result: Result, out_dir) -> tuple[Path, Path]:
+    """``out_dir/plan.json`` (:data:`PLAN_FIELDS`, plus the binding limit, the end outlet, the solver and the
+    configuration) and ``out_dir/trajectory.csv`` (:data:`TRAJECTORY_COLUMNS` first). Returns both paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    record = {f: _json_value(getattr(result, f)) for f in PLAN_FIELDS}
+    record.update(binding=result.binding, t_out_end_c=_json_value(result.t_out_end_c), solver=result.solver,
+                  solver_version=result.solver_version, **{k: v for k, v in result.stats.get("plan", {}).items()})
+    plan_path = out / "plan.json"
+    tmp = plan_path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(record, indent=2, default=str) + "\n", encoding="utf-8")
+    tmp.replace(plan_path)
+    traj = result.trajectory
+    traj_path = out / "trajectory.csv"
+    if len(traj):
+        cols = [c for c in TRAJECTORY_COLUMNS if c in traj.columns] + [c for c in traj.columns
+                                                                       if c not in TRAJECTORY_COLUMNS]
+        traj = traj[cols].copy()
+        traj["time"] = pd.DatetimeIndex(traj["time"]).strftime("%Y-%m-%dT%H:%M:%S%z")
+    else:
+        traj = pd.DataFrame(columns=list(TRAJECTORY_COLUMNS))
+    traj.to_csv(traj_path, index=False, float_format="%.6f")
+    return plan_path, traj_path
+
+
+def summary_text(result: Result) -> str:
+    """A few lines for a person: the charge, why it stops there, and how it was found."""
+    p = result.stats.get("plan", {})
+    head = f"{p.get('date', '?')} ({p.get('weather', '?')}), {result.mode} mode, {result.method}"
+    if result.status == "optimal":
+        where = f" at {result.binding_time:%H:%M}" if result.binding_time is not None else ""
+        body = f"charge tonight to {result.t0_c:.2f} °C; binding: {result.binding}{where}"
+    elif result.status == "infeasible":
+        where = f" at {result.binding_time:%H:%M}" if result.binding_time is not None else ""
+        body = (f"INFEASIBLE: even a 5 °C charge misses the {result.binding} limit by {result.shortfall_k:.2f} K"
+                f"{where}; charge to 5 °C and expect the coil to fall short")
+    else:
+        body = f"FAILED: {result.message}"
+    return (f"{head}\n  {body}\n  {result.iterations} iterations, build {result.build_s:.3f} s, "
+            f"solve {result.solve_s * 1e3:.1f} ms")

@@ -1,0 +1,212 @@
+"""The calibrated submodels: disk cache (hit, miss, corrupted folder), memo, back-offs.
+
+The emulated season is not re-emulated: the real cache's ``emulation_*.parquet`` is
+linked into a temporary cache folder. One fit runs here (the miss, about 13-20 s); the
+rebuild of a folder missing a file is stubbed.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import shutil
+
+import numpy as np
+import pytest
+
+from tescharge.formulation.profiles import day_profiles
+from tescharge.formulation.settings import Backoffs
+from tescharge.planning import calibration as cal
+from tescharge.planning import datasets
+from tescharge.planning.forecast import forecast_day_frame
+from tescharge.surrogates.data import bas_view, select_days
+
+LOGGER = "tescharge.planning"
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    """A temporary cache folder holding (a link to) the real cached emulated season."""
+    _, key = datasets.emulation_key()
+    real = datasets.cache_dir() / f"emulation_{key}.parquet"
+    if not real.exists():  # build it once in the real cache, where the other tests find it too
+        datasets.emulated_season()
+    tmp = tmp_path_factory.mktemp("tescharge_cache")
+    os.symlink(real, tmp / real.name)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("TESCHARGE_CACHE_DIR", str(tmp))
+        cal.clear_memo()
+        yield tmp
+    cal.clear_memo()
+
+
+@pytest.fixture(scope="module")
+def cold(cache):
+    """The first call: a cache miss that fits and writes the folder."""
+    logger = logging.getLogger(LOGGER)
+    records = []
+    handler = logging.Handler(level=logging.INFO)
+    handler.emit = records.append
+    old = logger.level
+    logger.setLevel(logging.INFO)
+    logger.addHandler(handler)
+    try:
+        models = cal.calibrated_submodels()
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(old)
+    _, key = cal.calibration_key()
+    return models, cache / f"surrogates_{key}", [r.getMessage() for r in records]
+
+
+def _warm(caplog):
+    cal.clear_memo()
+    with caplog.at_level(logging.INFO, logger=LOGGER):
+        caplog.clear()
+        models = cal.calibrated_submodels()
+    return models, [r.getMessage() for r in caplog.records if r.name == LOGGER]
+
+
+def test_miss_writes_the_six_files(cold):
+    _, folder, messages = cold
+    assert any("cache miss" in m for m in messages)
+    assert sorted(p.name for p in folder.iterdir()) == sorted(cal.CACHE_FILES)
+    meta = json.loads((folder / "meta.json").read_text())
+    assert meta["key"] == folder.name.removeprefix("surrogates_")
+    assert meta["inputs"]["quantile"] == 0.9 and meta["inputs"]["coil_form"] == "bspline"
+    assert {"humidity", "zone_load", "coil", "tes", "smooth_coil", "backoffs", "total"} <= set(meta["fit_s"])
+    assert meta["version"]
+    # nothing half-written is left next to it
+    assert not [p for p in folder.parent.iterdir() if ".tmp-" in p.name or ".broken-" in p.name]
+
+
+def test_hit_loads_equal_models_from_disk(cold, caplog):
+    fitted, folder, _ = cold
+    mtime = (folder / "meta.json").stat().st_mtime_ns
+    loaded, messages = _warm(caplog)
+    assert any("loaded from cache" in m for m in messages), messages
+    assert not any("calibrating" in m for m in messages)
+    assert (folder / "meta.json").stat().st_mtime_ns == mtime  # read, not rewritten
+    assert loaded is not fitted
+    # same coefficients, exactly (JSON keeps every float's digits)
+    assert loaded.zone_load.params_ == pytest.approx(fitted.zone_load.params_, rel=1e-15)
+    assert loaded.zone_load.r_ahu_coef_ == pytest.approx(fitted.zone_load.r_ahu_coef_, rel=1e-15)
+    np.testing.assert_array_equal(loaded.tes.outlet_coef_, fitted.tes.outlet_coef_)
+    np.testing.assert_array_equal(loaded.tes.end_coef_, fitted.tes.end_coef_)
+    np.testing.assert_array_equal(loaded.coil_limit.coefs_, fitted.coil_limit.coefs_)
+    assert loaded.humidity.weight_ == fitted.humidity.weight_
+    assert loaded.backoffs == fitted.backoffs
+    assert loaded.coil_form == fitted.coil_form == "bspline"
+    # the boosters too: the same day forecast
+    day = select_days(bas_view(datasets.emulated_season()), "2025-08-20", "2025-08-20")
+    a, b = day_profiles(fitted, day), day_profiles(loaded, day)
+    np.testing.assert_allclose(a.w_room, b.w_room, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.q_req_kw, b.q_req_kw, rtol=0, atol=1e-9)
+
+
+def test_memo_returns_the_same_object(cold, caplog):
+    first, _ = _warm(caplog)
+    assert cal.calibrated_submodels() is first
+    assert cal.calibrated_submodels(quantile=0.9, coil_form="bspline") is first
+
+
+def test_backoffs_finite_and_signed(cold):
+    b = cold[0].backoffs
+    assert isinstance(b, Backoffs)
+    for name in ("load_factor", "limit_k", "outlet_k", "quantile"):
+        assert math.isfinite(getattr(b, name))
+    assert b.load_factor >= 1.0 and b.limit_k >= 0.0 and b.outlet_k >= 0.0
+    assert b.quantile == 0.9
+    # plausible sizes on the emulated summer (measured: 1.06, 1.47 K, 1.16 K)
+    assert b.load_factor < 1.5 and b.limit_k < 5.0 and b.outlet_k < 5.0
+    assert "zone_load" in b.source and "2025-08-12" in b.source
+
+
+def test_backoffs_grow_with_the_quantile(cold):
+    models = cold[0]
+    frame = datasets.emulated_season()
+    hi, info = cal.measure_backoffs(models, frame, 0.95)
+    lo = models.backoffs
+    assert hi.load_factor >= lo.load_factor and hi.limit_k >= lo.limit_k and hi.outlet_k >= lo.outlet_k
+    assert info["limit_k"]["n_steps"] > 1000 and info["load_factor"]["n_days"] >= 15
+    # the median error of the day's load is small: the RC model is unbiased on its test days
+    assert abs(info["load_factor"]["mean_ratio"] - 1.0) < 0.1
+
+
+def test_key_depends_on_quantile_and_form():
+    base = cal.calibration_key()[1]
+    assert cal.calibration_key(quantile=0.8)[1] != base
+    assert cal.calibration_key(coil_form="sx")[1] != base
+    assert cal.calibration_key()[1] == base
+    assert cal.calibration_key(weather="seoul-2018")[1] != base
+
+
+@pytest.mark.parametrize("kwargs, word", [({"coil_form": "spline"}, "coil_form"), ({"quantile": 1.0}, "quantile"),
+                                          ({"quantile": 0.2}, "quantile")])
+def test_bad_arguments(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        cal.calibrated_submodels(**kwargs)
+
+
+def test_unreadable_folder_is_refused(cold, tmp_path):
+    _, folder, _ = cold
+    bad = tmp_path / folder.name
+    shutil.copytree(folder, bad)
+    (bad / "backoffs.json").write_text("{not json")
+    key = folder.name.removeprefix("surrogates_")
+    assert cal._load(bad, "bspline", key) is None
+    assert cal._load(folder, "bspline", "another-key") is None
+    assert cal._load(folder, "bspline", key) is not None
+
+
+def test_second_writer_keeps_the_first_folder(cold, tmp_path):
+    models, folder, _ = cold
+    fitted = {"humidity": models.humidity, "zone_load": models.zone_load, "smooth_coil": models.coil_limit,
+              "tes": models.tes}
+    target = tmp_path / folder.name
+    cal._write(target, fitted, models.backoffs, {"key": "x", "writer": 1})
+    cal._write(target, fitted, models.backoffs, {"key": "x", "writer": 2})  # loses the race
+    assert json.loads((target / "meta.json").read_text())["writer"] == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == [folder.name]
+
+
+def test_forecast_frame_is_what_day_profiles_reads(cold):
+    """The forecast frame (plus the midnight room temperature the RC model starts from) gives the
+    same day forecast as the BAS day, up to the outdoor sensor's noise."""
+    models = cold[0]
+    day = select_days(bas_view(datasets.emulated_season()), "2025-08-20", "2025-08-20")
+    fc = forecast_day_frame("2025-08-20")
+    fc["t_ra_c"] = day["t_ra_c"].to_numpy()
+    a, b = day_profiles(models, day), day_profiles(models, fc)
+    assert a.n_steps == b.n_steps == 120
+    assert np.max(np.abs(a.q_req_kw - b.q_req_kw)) < 2.0          # kW; noise 0.06 K on t_oa
+    assert np.max(np.abs(a.t_room_c - b.t_room_c)) < 0.05         # K
+
+
+def test_missing_file_is_rebuilt(cold, caplog, monkeypatch):
+    """Delete one model file: the next call warns, calibrates again and restores the folder.
+
+    The refit is stubbed with the first fit's models (the cache's handling is under test, not
+    the fit, which the miss above already ran)."""
+    first, folder, _ = cold
+    fitted = {"humidity": first.humidity, "zone_load": first.zone_load, "smooth_coil": first.coil_limit,
+              "tes": first.tes}
+    calls = []
+    monkeypatch.setattr(cal, "fit_submodels", lambda frame: calls.append(len(frame)) or (fitted, {"stub": 0.0}))
+    monkeypatch.setattr(cal, "measure_backoffs", lambda models, frame, q: (first.backoffs, {"stub": True}))
+    (folder / "tes.json").unlink()
+    cal.clear_memo()
+    with caplog.at_level(logging.INFO, logger=LOGGER):
+        models = cal.calibrated_submodels()
+    messages = [r.getMessage() for r in caplog.records if r.name == LOGGER]
+    assert any("lacks" in m and "tes.json" in m for m in messages)
+    assert any("cache miss" in m for m in messages)
+    assert len(calls) == 1
+    assert sorted(p.name for p in folder.iterdir()) == sorted(cal.CACHE_FILES)
+    assert json.loads((folder / "meta.json").read_text())["backoffs"] == {"stub": True}  # the new folder
+    assert models.backoffs == first.backoffs
+    assert not [p for p in folder.parent.iterdir() if ".tmp-" in p.name or ".broken-" in p.name]
+    # and it loads again
+    cal.clear_memo()
+    assert cal.calibrated_submodels().tes.outlet_coef_.tolist() == first.tes.outlet_coef_.tolist()
