@@ -1,4 +1,4 @@
-r"""The day-ahead problem in its **fixed** mode (DESIGN.md §4): the paper's problem.
+r"""The fixed mode numerically (DESIGN.md §4): forward simulation and closed form of the paper's problem.
 
 The setpoint schedule is given, so the day's loads and air states come from the
 submodels (zone load RC model, indoor humidity model), and only ``T0`` — the
@@ -31,16 +31,15 @@ Conventions (read before comparing with other code)
   solve the same problem.
 * **Eq. 14** uses ``LR = sum_k Q_tes(k) Δt / (N Δt)`` = the mean discharge [kW]
   (``TESModel.simulate_day``) and ``ΔT = T_avg(N) - T0``.
-* **Loads.** ``q_tes_kw`` (the tank's discharge) is the building coil load
-  ``building_load_kw(q_req, shr=SHR)`` = reference-floor sensible load / SHR ×
-  5 floors; ``q_coil_kw`` (the coil limit's duty) is the reference floor's total
-  duty ``q_req / SHR``.
+* **Loads** (:mod:`tescharge.formulation.profiles`): ``q_tes_kw`` (the tank's
+  discharge) is the building coil load = reference-floor sensible load / SHR × 5
+  floors; the coil limit takes the reference floor's total duty ``q_req / SHR`` at
+  the equivalent duty of the fitted UA.
+* **Robust mode, one forecast**: the same functions with the back-offs
+  (:class:`~tescharge.formulation.settings.Backoffs`): discharge × ``load_factor``,
+  ``T_lim - limit_k``, outlet ``+ outlet_k``.
 
-Scaling of the NLP
-------------------
-Decision vector ``z = (T_avg(0..N) - 10 °C) / 5 K`` (T0 = 5..13 °C ↔ z0 = -1..0.6);
-duties enter the parameter vector in units of 100 kW; constraint residuals are in K;
-the objective is ``-z0``. Bounds on ``T0`` are variable bounds, not constraints.
+The NLP of every mode is :class:`tescharge.formulation.problem.DayAheadProblem`.
 """
 from __future__ import annotations
 

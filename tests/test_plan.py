@@ -1,0 +1,103 @@
+"""The public contract: ``tescharge.plan()``, its configuration and ``tescharge plan``."""
+from __future__ import annotations
+
+import json
+import math
+
+import pandas as pd
+import pytest
+
+import tescharge
+from tescharge.cli import main
+from tescharge.planning.config import ConfigError, load_config
+from tescharge.planning.plan import PLAN_FIELDS, TRAJECTORY_COLUMNS
+
+DAY = "2025-08-01"
+
+
+@pytest.fixture(scope="module")
+def models(submodels):
+    return submodels
+
+
+def test_plan_fixed_and_shaping(models):
+    f = tescharge.plan(DAY, models=models)
+    s = tescharge.plan(DAY, mode="shaping", models=models)
+    assert f.status == s.status == "optimal"
+    assert 5.0 <= f.t0_c <= s.t0_c + 1e-6 <= 13.0 + 1e-6
+    assert f.stats["plan"]["date"] == DAY and f.stats["plan"]["config"]["horizon.step_min"] == 5
+    closed = tescharge.plan(DAY, method="closed-form", models=models)
+    assert abs(closed.t0_c - f.t0_c) <= 1e-6
+
+
+def test_overrides_move_the_answer_the_right_way(models):
+    base = tescharge.plan(DAY, models=models).t0_c
+    assert tescharge.plan(DAY, overrides={"building.load_scale": 1.2}, models=models).t0_c < base
+    assert tescharge.plan(DAY, overrides={"tes.volume_m3": 400.0}, models=models).t0_c > base
+    coarse = tescharge.plan(DAY, overrides={"horizon.step_min": 15}, models=models)
+    assert coarse.status == "optimal" and len(coarse.trajectory) == 40
+    assert abs(coarse.t0_c - base) < 0.5
+
+
+def test_realistic_forecast_is_seeded(models):
+    a = tescharge.plan(DAY, overrides={"forecast.error": "realistic", "forecast.seed": 3}, models=models)
+    b = tescharge.plan(DAY, overrides={"forecast.error": "realistic", "forecast.seed": 3}, models=models)
+    c = tescharge.plan(DAY, overrides={"forecast.error": "realistic", "forecast.seed": 4}, models=models)
+    assert a.t0_c == b.t0_c and a.t0_c != c.t0_c
+
+
+@pytest.mark.parametrize("overrides, match", [
+    ({"comfort.upperk": 1.0}, "unknown key 'comfort.upperk'"),
+    ({"coil.shr": "abc"}, "coil.shr must be a float"),
+    ({"coil.shr": 2.0}, "coil.shr"),
+    ({"horizon.step_min": 7}, "horizon.step_min"),
+    ({"forecast.error": "psychic"}, "forecast.error must be one of"),
+    (["tes.volume_m3"], "expected key=value"),
+])
+def test_bad_configuration_is_named(overrides, match):
+    with pytest.raises(ConfigError, match=match):
+        load_config(overrides=overrides)
+
+
+def test_config_file_overrides_defaults(tmp_path):
+    f = tmp_path / "site.toml"
+    f.write_text("[comfort]\nupper_k = 1.5\n[tes]\nvolume_m3 = 300\n")
+    cfg = load_config(f, ["comfort.upper_k=2.0"])
+    assert cfg["tes.volume_m3"] == 300.0 and cfg["comfort.upper_k"] == 2.0
+    (tmp_path / "bad.toml").write_text("[tes\n")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_config(tmp_path / "bad.toml")
+
+
+def test_cli_plan_writes_the_contract(tmp_path, capsys):
+    rc = main(["plan", "--date", DAY, "--mode", "shaping", "--set", "comfort.upper_k=1.0", "--out", str(tmp_path)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "charge tonight to" in out and "plan.json" in out
+    record = json.loads((tmp_path / "plan.json").read_text())
+    assert set(PLAN_FIELDS) <= set(record)
+    assert record["status"] == "optimal" and record["mode"] == "shaping" and 5 <= record["t0_c"] <= 13
+    assert record["config"]["comfort.upper_k"] == 1.0
+    traj = pd.read_csv(tmp_path / "trajectory.csv")
+    assert list(traj.columns[:len(TRAJECTORY_COLUMNS)]) == list(TRAJECTORY_COLUMNS)
+    assert (traj["t_out_c"] <= traj["t_lim_c"] + 1e-6).all()
+    assert pd.Timestamp(traj["time"].iloc[0]).tz is not None
+
+
+def test_cli_refuses_bad_keys_and_dates(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["plan", "--date", DAY, "--set", "tes.volume=3", "--out", str(tmp_path)])
+    assert e.value.code == 2 and "unknown key 'tes.volume'" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        main(["plan", "--date", "2031-08-01", "--out", str(tmp_path)])
+    assert e.value.code == 2 and "2031-08-01" in capsys.readouterr().err
+
+
+def test_infeasible_plan_is_written_not_raised(tmp_path, models):
+    from tescharge.planning.plan import write_plan
+
+    r = tescharge.plan(DAY, overrides={"building.load_scale": 3.0}, models=models)
+    assert r.status == "infeasible" and math.isnan(r.t0_c) and r.shortfall_k > 0
+    write_plan(r, tmp_path)
+    record = json.loads((tmp_path / "plan.json").read_text())
+    assert record["t0_c"] is None and record["status"] == "infeasible" and record["shortfall_k"] > 0
