@@ -1,14 +1,12 @@
 """The fixed mode end to end: profiles from the fitted submodels, the NLP built once, three solvers.
 
-Models: fitted here on the emulated season's calibration splits (as
-``tescharge.studies.submodel_validation.fit_all`` does, ~17 s), or loaded from
-``$TESCHARGE_MODELS_DIR`` (the ``models/`` folder written by
-``experiments/submodel_validation.py --out DIR``) when that is set.
+Models: the session's calibrated submodels (``conftest.submodels``) with the coil limit's
+piecewise-cubic CasADi form; the last test compares the B-spline form.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
-import os
 
 import numpy as np
 import pytest
@@ -17,9 +15,9 @@ from hypothesis import strategies as st
 
 from tescharge.formulation import DayAheadProblem, Submodels, closed_form_t0, day_profiles, evaluate, problem_for
 from tescharge.formulation.problem import T_END_MAX_C
-from tescharge.solvers import Result, solve
 from tescharge.planning.datasets import emulated_season
-from tescharge.surrogates.data import bas_view, select_days, split
+from tescharge.solvers import Result, solve
+from tescharge.surrogates.data import bas_view, select_days
 
 # August/September operating days of the emulated season (Seoul TMYx, 6 °C charging, seed 0):
 # 08-01 coil-bound mid-load, 08-05 the high-load feasible day (3,256 kWh; the floor T0 <= T_lim binds),
@@ -38,17 +36,9 @@ def frame():
 
 
 @pytest.fixture(scope="module")
-def models(frame):
-    path = os.environ.get("TESCHARGE_MODELS_DIR")
-    if path:
-        return Submodels.load(path)
-    from tescharge.surrogates import IndoorHumidityModel, SmoothCoilLimit, TESModel, ZoneLoadModel
-    from tescharge.surrogates.coil import CoilModel
-
-    coil = CoilModel().fit(split(frame, "coil")[0])
-    return Submodels(IndoorHumidityModel().fit(split(frame, "humidity")[0]),
-                     ZoneLoadModel().fit(split(frame, "zone_load")[0]),
-                     SmoothCoilLimit().fit(coil=coil), TESModel().fit(split(frame, "tes")[0]))
+def models(submodels):
+    """The session's calibrated submodels with the coil limit's piecewise-cubic ("sx") form."""
+    return dataclasses.replace(submodels, coil_form="sx")
 
 
 @pytest.fixture(scope="module")

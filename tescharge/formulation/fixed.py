@@ -48,7 +48,7 @@ import pandas as pd
 
 from ..surrogates.tes import end_outlet_poly_c
 from .problem import T0_MAX_C, T0_MIN_C, T_END_MAX_C, outlet_linear_c  # noqa: F401  (re-exported)
-from .profiles import Derived, DayProfiles, Submodels, coil_limit_c, day_profiles  # noqa: F401  (re-exported)
+from .profiles import DayProfiles, Derived, Submodels, coil_limit_c, day_profiles  # noqa: F401  (re-exported)
 from .settings import Backoffs, Settings
 
 

@@ -46,7 +46,7 @@ from functools import cached_property
 import numpy as np
 
 from ..surrogates.tes import end_outlet_poly_c, outlet_poly_c, outlet_slope
-from .profiles import PROFILE_FIELDS, DayProfiles, Submodels, backoff_values, profile_expressions
+from .profiles import PROFILE_FIELDS, Submodels, backoff_values, profile_expressions
 from .settings import Backoffs, Settings
 
 MODES = ("fixed", "shaping", "robust")

@@ -74,7 +74,7 @@ class Submodels:
     backoffs: object = None
 
     @classmethod
-    def load(cls, directory, coil_form: str = "sx") -> "Submodels":
+    def load(cls, directory, coil_form: str = "sx") -> Submodels:
         """Load ``humidity.json, zone_load.json, smooth_coil.json, tes.json`` (and ``backoffs.json`` when
         present) from ``directory`` (as written by ``experiments/submodel_validation.py --out DIR`` under
         ``DIR/models``)."""
@@ -225,7 +225,7 @@ class DayProfiles:
 
     @property
     def n_steps(self) -> int:
-        return int(len(self.times))
+        return len(self.times)
 
     @property
     def date(self):
@@ -235,13 +235,13 @@ class DayProfiles:
         """The NLP's per-day parameter block (:data:`PROFILE_FIELDS` stacked, 7 N values)."""
         return np.concatenate([getattr(self, f) for f in PROFILE_FIELDS])
 
-    def derived(self, settings: Settings | None = None, backoffs: Backoffs | None = None) -> "Derived":
+    def derived(self, settings: Settings | None = None, backoffs: Backoffs | None = None) -> Derived:
         """Every constraint's inputs at ``settings`` (default :class:`Settings`) and ``backoffs``."""
         return derive(self, settings or Settings(), backoffs)
 
     # the default-settings view, for readers of the fixed mode
     @cached_property
-    def _default(self) -> "Derived":
+    def _default(self) -> Derived:
         return self.derived()
 
     @property
@@ -268,7 +268,7 @@ class DayProfiles:
     def coil_in_envelope(self) -> np.ndarray:
         return self._default.coil_in_envelope
 
-    def with_(self, **arrays) -> "DayProfiles":
+    def with_(self, **arrays) -> DayProfiles:
         """A copy with some base profiles replaced (same times, step and models)."""
         kw = {f: getattr(self, f) for f in PROFILE_FIELDS}
         unknown = sorted(set(arrays) - set(kw))
@@ -278,11 +278,11 @@ class DayProfiles:
         return DayProfiles(self.times, self.step_s, models=self.models, zone_a=self.zone_a, zone_b_q=self.zone_b_q,
                            zone_c_mean=self.zone_c_mean, zone_d_q_mean=self.zone_d_q_mean, **kw)
 
-    def scaled(self, load_factor: float) -> "DayProfiles":
+    def scaled(self, load_factor: float) -> DayProfiles:
         """The same day with the load (and its bias response) multiplied by ``load_factor``."""
         return self.with_(q_req_kw=self.q_req_kw * load_factor, dq_dbias_kw_k=self.dq_dbias_kw_k * load_factor)
 
-    def coarsen(self, step_s: float) -> "DayProfiles":
+    def coarsen(self, step_s: float) -> DayProfiles:
         """The same window at a coarser step that is a whole multiple of this one: block means of every
         profile (loads keep their energy), times at each block's start, the zone matrices rediscretised."""
         k = float(step_s) / self.step_s
@@ -297,7 +297,7 @@ class DayProfiles:
         kw = {f: getattr(self, f).reshape(-1, k).mean(axis=1) for f in PROFILE_FIELDS}
         return DayProfiles(self.times[::k], float(step_s), models=self.models, **kw)
 
-    def resample(self, n_steps: int) -> "DayProfiles":
+    def resample(self, n_steps: int) -> DayProfiles:
         """The same operating window cut into ``n_steps`` equal steps (profiles linearly interpolated
         at the new step midpoints; the zone matrices rediscretised). For solve time against N."""
         n_steps = int(n_steps)

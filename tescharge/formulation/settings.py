@@ -66,7 +66,7 @@ class Settings:
         """Values in :attr:`NAMES` order."""
         return [float(getattr(self, n)) for n in self.NAMES]
 
-    def with_(self, **changes) -> "Settings":
+    def with_(self, **changes) -> Settings:
         return replace(self, **changes)
 
     def as_dict(self) -> dict:
@@ -125,7 +125,7 @@ class Backoffs:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Backoffs":
+    def from_dict(cls, d: dict) -> Backoffs:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - known)
         if unknown:

@@ -30,7 +30,7 @@ from .nlp import sensitivities
 from .result import Result
 from .verify import FEASIBILITY_TOL_K, scenarios_of
 
-__all__ = ["Result", "solve", "sensitivities", "METHODS", "FEASIBILITY_TOL_K"]
+__all__ = ["FEASIBILITY_TOL_K", "METHODS", "Result", "sensitivities", "solve"]
 
 METHODS = ("ipopt", "bisection", "closed-form", "sca", "sqpmethod")
 NLP_METHODS = ("ipopt", "sqpmethod")

@@ -8,12 +8,20 @@ import numpy as np
 import pandas as pd
 
 from ..formulation.fixed import closed_form_t0
-from ..formulation.problem import (T0_MAX_C, T0_MIN_C, T_END_MAX_C, T_REF_C, T_SCALE_K, DayAheadProblem,
-                                   outlet_linear_c, problem_for, scale_t, unscale_t)
+from ..formulation.problem import (
+    T0_MAX_C,
+    T0_MIN_C,
+    T_END_MAX_C,
+    T_SCALE_K,
+    DayAheadProblem,
+    outlet_linear_c,
+    problem_for,
+    scale_t,
+    unscale_t,
+)
 from ..formulation.settings import Settings
 from .result import Result
-from .verify import (FEASIBILITY_TOL_K, binding_of, envelope_note, finish_numeric, infeasible_result,
-                     scenarios_of)
+from .verify import FEASIBILITY_TOL_K, binding_of, envelope_note, finish_numeric, infeasible_result, scenarios_of
 
 SUCCESS = {"ipopt": ("Solve_Succeeded",), "sqpmethod": ("Solve_Succeeded",)}
 
@@ -177,7 +185,7 @@ def certify_shaping_infeasible(profiles, settings, msg, method, common) -> Resul
             what, step, when = "coil", k, traj["time"].iloc[k]
         else:
             what, step, when = "end", None, None
-        return infeasible_result(traj, what, step, when, s_star, T0_MIN_C, msg + f"; least worst violation over "
+        return infeasible_result(traj, what, step, when, s_star, T0_MIN_C, msg + "; least worst violation over "
                                  "the duty schedules at 5 °C", "shaping", method, t_out_end_c=t_end, **common)
     return Result(np.nan, "failed", f"{msg} (not presented as optimal; the feasibility problem at 5 °C gives "
                   f"s* = {s_star:.3g} K, {st.get('return_status')})", "shaping", method, **common)

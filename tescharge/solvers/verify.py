@@ -47,7 +47,7 @@ def binding_of(traj: pd.DataFrame, end_slack_k: float, t0_c: float, floor: bool,
     slack = traj["slack_k"].to_numpy(float)
     k = int(np.argmin(slack))
     cands = [(float(slack[k]), "coil", k), (float(end_slack_k), "end", None), (t0_max_c - t0_c, "upper bound", None)]
-    s, what, step = min(cands, key=lambda c: c[0])
+    _, what, step = min(cands, key=lambda c: c[0])
     if what == "coil" and floor and traj["t_out_eq13_c"].iloc[k] < t0_c:
         what = "floor"
     return what, step, (traj["time"].iloc[step] if step is not None else None)
