@@ -26,14 +26,24 @@ equalities hold, which the NLP's initial guess does exactly). ``ε`` (``prox``, 
 term that only picks the least-norm step among ties (shaping's duty schedules are not unique); with
 ``prox=0`` the subproblem is an LP.
 
-*Globalisation.* Merit ``φ(x) = f(x) + ρ·v(x)``, ``v`` = worst violation (inequalities [K] and equality
-residuals). Predicted decrease ``pred = -c^T d + ρ (v(x̄) - t)``, actual ``ared = φ(x̄) - φ(x̄ + d)``; the
-step is accepted when ``ared >= η pred`` (η = 1e-4); the radius shrinks to ``¼‖d‖∞`` when the ratio
-``ared/pred < ¼`` and doubles (to ``Δ_max``) when it exceeds ¾ on a step at the boundary.
+*Globalisation.* Merit ``φ(x) = f(x) + μ·v(x)``, ``v`` = worst violation (inequalities [K] and equality
+residuals), an exact ℓ∞ penalty. The subproblem's elastic weight ``ρ`` (``rho``, 1e3) is large so ``t`` is used
+only when the linearisation cannot be met in the trust region; the merit's ``μ`` starts at ``rho_merit0`` (1)
+and is raised (at most to ``ρ``) whenever the step does not predict a decrease of ``f + μ v``
+(Nocedal & Wright, eq. 18.36) — a merit weighted with ``ρ = 1e3`` would reject every step whose O(Δ²)
+linearisation error raises the violation, and the shaping mode would crawl at a tiny radius. Predicted
+decrease ``pred = -c^T d + μ (v(x̄) - t)``, actual ``ared = φ(x̄) - φ(x̄ + d)``; the step is accepted when
+``ared >= η pred`` (η = 1e-4). A rejected step that raised the violation gets one **second-order correction**
+(the same subproblem with ``g(x̄)`` replaced by ``g(x̄ + d) - J(x̄) d``, against the Maratos effect of the
+curved coil check). The radius shrinks to ``¼‖d‖∞`` when ``ared/pred < ¼`` and doubles (to ``Δ_max``) when
+it exceeds ¾ on a step at the boundary.
 
 *Convergence.* ``‖d‖∞ < step_tol`` (1e-10, scaled) and ``v(x̄) < viol_tol`` (1e-9) — or, at a feasible
-iterate, a subproblem that predicts no decrease (``pred <= 1e-14``: no first-order improving direction,
-``x̄`` is a stationary point of the linearisation); at most ``max_iter`` (100) subproblems.
+iterate, a subproblem that predicts no decrease (``-c^T d <= 1e-14``: no first-order improving direction,
+``x̄`` is a stationary point of the linearisation); at most ``max_iter`` (100) iterations (each one or two
+Clarabel calls). It also stops, without an answer, when the linearised checks admit no decrease of a positive
+violation (``infeasible_stationary``) or when at ``T0 = 5 °C`` the violation fell by < 1 % over ``stall_iter``
+(10) iterations (``stalled_at_lower_bound``) — the caller then certifies infeasibility independently.
 
 *DPP.* The linearisation point enters as parameters only: the bound offsets ``l_x - x̄, u_x - x̄``, the
 constraint values ``g(x̄) - u`` / ``l - g(x̄)``, the Jacobian's nonzeros ``vals`` (fixed pattern, scattered
@@ -51,24 +61,27 @@ slack is certified infeasible (:func:`~tescharge.solvers.verify.infeasible_numer
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 
 from ..formulation.problem import T0_MAX_C, T0_MIN_C, DayAheadProblem, problem_for, scale_t, unscale_t
 from ..formulation.settings import Settings
 from .result import Result
-from .verify import FEASIBILITY_TOL_K, finish_numeric, infeasible_numeric, scenarios_of
+from .verify import finish_numeric, infeasible_numeric, scenarios_of
 
 DEFAULT_OPTIONS = {
     "max_iter": 100,        # subproblems (Clarabel calls)
     "step_tol": 1e-10,      # ‖d‖∞ at convergence (scaled units)
     "viol_tol": 1e-9,       # worst violation at convergence [K]
-    "rho": 1e3,             # exact-penalty weight of the elastic slack (per K, objective in scaled units)
+    "rho": 1e3,             # weight of the subproblems' elastic slack (per K; objective in scaled units)
+    "rho_merit0": 1.0,      # initial exact-penalty weight of the merit (raised as needed, at most rho)
     "prox": 1e-8,           # ε of the proximal term (tie-break); 0 = LP subproblems
     "radius0": 0.2,         # initial trust radius (scaled: 1 K)
     "radius_max": 2.0,      # largest radius (scaled: 10 K)
     "radius_min": 1e-13,    # below this the run stops (failed unless converged)
     "eta": 1e-4,            # acceptance threshold of ared / pred
+    "stall_iter": 10,       # stop when at T0 = 5 °C the violation fell < 1 % over this many iterations
     "soc": True,            # second-order correction of a rejected step that raised the violation
     "x0": "closed-form",    # start: as the NLP (fixed_start_c), "midpoint" or a charge [°C]
 }
@@ -166,11 +179,14 @@ class SCAModel:
         obj = self.c @ d + self.rho * t + 0.5 * self.prox * cp.sum_squares(d)
         self.d, self.t = d, t
         self.cvx = cp.Problem(cp.Minimize(obj), cons)
-        if not self.cvx.is_dpp():  # pragma: no cover - guarded by the construction
+        self.is_dpp = bool(self.cvx.is_dpp())
+        if not self.is_dpp:  # pragma: no cover - guarded by the construction
             raise RuntimeError("SCA: the subproblem is not DPP")
         self.setup_s = time.perf_counter() - t_start
         self.compile_times: list[float] = []   # cvxpy compilation time of every Clarabel call
         self.n_calls = 0
+        self.n_canonicalisations = 0   # cvxpy canonicalisations (1: the first solve; DPP re-solves add none)
+        self.n_inaccurate = 0
 
     # ------------------------------------------------------------------ numerics
     def linearise(self, x, p):
@@ -208,14 +224,22 @@ class SCAModel:
         self.d_hi.value = self.ubx[self.bx_hi] - x[self.bx_hi]
         self.radius.value, self.rho.value, self.prox.value = radius, rho, prox
         t = time.perf_counter()
+        cache = getattr(self.cvx, "_cache", None)
+        before = getattr(cache, "param_prog", None)
         try:
-            self.cvx.solve(solver=cp.CLARABEL, warm_start=True, **solver_opts)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # "Solution may be inaccurate": counted below
+                self.cvx.solve(solver=cp.CLARABEL, warm_start=True, **solver_opts)
         except cp.error.SolverError as exc:
             self.n_calls += 1
             return None, None, f"SolverError: {exc}", time.perf_counter() - t
         self.n_calls += 1
+        if getattr(getattr(self.cvx, "_cache", None), "param_prog", None) is not before:
+            self.n_canonicalisations += 1
         self.compile_times.append(float(self.cvx.compilation_time or 0.0))
         status = self.cvx.status
+        if status == cp.OPTIMAL_INACCURATE:
+            self.n_inaccurate += 1
         if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.d.value is None:
             return None, None, status, time.perf_counter() - t
         return np.asarray(self.d.value, float).ravel(), float(self.t.value), status, time.perf_counter() - t
@@ -237,22 +261,33 @@ def run_sca(model: SCAModel, p, x0, opts: dict) -> dict:
     """The SCA iterations from ``x0``; returns the final iterate and the run's record."""
     x = np.array(x0, float)
     rho, prox = float(opts["rho"]), float(opts["prox"])
+    mu = float(opts["rho_merit0"])          # merit penalty (adaptive, <= rho)
+    sigma = 0.1
     radius = float(opts["radius0"])
     solver_opts = {**CLARABEL_OPTIONS, **opts.get("clarabel", {})}
+
+    def f_of(z):
+        return float(model.f_fn(z, p))
+
     g, jnz = model.linearise(x, p)
     v = model.violation(g, x)
-    phi = float(model.f_fn(x, p)) + rho * v
-    hist = {"radius": [], "step": [], "violation": [], "ratio": [], "t": [], "accepted": []}
+    fx = f_of(x)
+    hist = {k: [] for k in ("radius", "step", "violation", "ratio", "t", "accepted", "t0", "mu")}
     status, why, t_last, it = "max_iter", "iteration limit", np.nan, 0
     t_qp = 0.0
     n_soc = n_soc_ok = 0
+
+    def record(step, t_el, ratio, accepted):
+        hist["radius"].append(radius); hist["step"].append(step); hist["violation"].append(v)
+        hist["t"].append(t_el); hist["ratio"].append(ratio); hist["accepted"].append(bool(accepted))
+        hist["t0"].append(float(unscale_t(x[0]))); hist["mu"].append(mu)
+
     for it in range(1, int(opts["max_iter"]) + 1):
         d, t_el, st, dt = model.subproblem(x, g, jnz, radius, rho, prox, solver_opts)
         t_qp += dt
         if d is None:
             # a numerically hard subproblem: shrink and retry
-            hist["radius"].append(radius); hist["step"].append(np.nan); hist["violation"].append(v)
-            hist["ratio"].append(np.nan); hist["t"].append(np.nan); hist["accepted"].append(False)
+            record(np.nan, np.nan, np.nan, False)
             radius *= 0.25
             if radius < opts["radius_min"]:
                 status, why = "subproblem_failed", f"Clarabel: {st}"
@@ -260,48 +295,49 @@ def run_sca(model: SCAModel, p, x0, opts: dict) -> dict:
             continue
         step = float(np.max(np.abs(d)))
         t_last = t_el
-        pred = float(-model.c @ d) + rho * (v - t_el)
-        hist["radius"].append(radius); hist["step"].append(step); hist["violation"].append(v); hist["t"].append(t_el)
-        if v < opts["viol_tol"] and (step < opts["step_tol"] or pred <= 1e-14):
-            hist["ratio"].append(np.nan); hist["accepted"].append(False)
+        dlin = float(-model.c @ d)             # predicted objective decrease
+        dviol = v - t_el                       # predicted violation decrease
+        if v < opts["viol_tol"] and (step < opts["step_tol"] or dlin + rho * max(dviol, 0.0) <= 1e-14):
+            record(step, t_el, np.nan, False)
             status = "converged"
             why = "step below tolerance" if step < opts["step_tol"] else "no predicted decrease (stationary)"
             break
-        if v >= opts["viol_tol"] and pred <= 1e-14 * max(1.0, rho * v):
-            hist["ratio"].append(np.nan); hist["accepted"].append(False)
+        if v >= opts["viol_tol"] and dlin + rho * dviol <= 1e-14 * max(1.0, rho * v):
+            record(step, t_el, np.nan, False)
             status, why = "infeasible_stationary", "the linearised checks admit no decrease of the violation"
             break
+        # merit penalty: large enough that the step predicts a decrease of f + mu v (Nocedal & Wright 18.36)
+        if dviol > 1e-12 and dlin + mu * dviol < sigma * mu * dviol:
+            mu = min(rho, max(2.0 * mu, -dlin / ((1.0 - sigma) * dviol)))
+        pred = dlin + mu * dviol
+        phi = fx + mu * v
         x_new = x + d
         g_new, jnz_new = model.linearise(x_new, p)
         v_new = model.violation(g_new, x_new)
-        phi_new = float(model.f_fn(x_new, p)) + rho * v_new
-        ared = phi - phi_new
+        f_new = f_of(x_new)
+        ared = phi - (f_new + mu * v_new)
         ratio = ared / pred if pred > 0 else (1.0 if ared >= 0 else -1.0)
-        soc_used = False
         if ratio < opts["eta"] and v_new > v and opts["soc"]:
             # second-order correction (Maratos effect: the step to the linearised active checks overshoots
             # their curvature): same linearisation, constraint values shifted by the step's model error
             g_soc = g_new - model.jac_times(jnz, d)
-            d2, t2, st2, dt2 = model.subproblem(x, g_soc, jnz, radius, rho, prox, solver_opts)
+            d2, t2, _, dt2 = model.subproblem(x, g_soc, jnz, radius, rho, prox, solver_opts)
             t_qp += dt2
             n_soc += 1
             if d2 is not None:
                 x2 = x + d2
                 g2, jnz2 = model.linearise(x2, p)
                 v2 = model.violation(g2, x2)
-                phi2 = float(model.f_fn(x2, p)) + rho * v2
-                ratio2 = (phi - phi2) / pred if pred > 0 else -1.0
+                f2 = f_of(x2)
+                ratio2 = (phi - (f2 + mu * v2)) / pred if pred > 0 else -1.0
                 if ratio2 >= opts["eta"]:
-                    x_new, g_new, jnz_new, v_new, phi_new, ratio, soc_used = x2, g2, jnz2, v2, phi2, ratio2, True
+                    x_new, g_new, jnz_new, v_new, f_new, ratio = x2, g2, jnz2, v2, f2, ratio2
                     t_last = t2
                     n_soc_ok += 1
-        hist["ratio"].append(ratio)
         accept = ratio >= opts["eta"]
-        hist["accepted"].append(bool(accept))
+        record(step, t_el, ratio, accept)
         if accept:
-            x, g, jnz, v, phi = x_new, g_new, jnz_new, v_new, phi_new
-        if soc_used:
-            continue
+            x, g, jnz, v, fx = x_new, g_new, jnz_new, v_new, f_new
         if ratio < 0.25:
             radius = 0.25 * step
         elif ratio > 0.75 and step >= 0.99 * radius:
@@ -309,8 +345,16 @@ def run_sca(model: SCAModel, p, x0, opts: dict) -> dict:
         if radius < opts["radius_min"]:
             status, why = "radius_min", "trust radius below its minimum"
             break
+        # stalled at the coldest charge with the checks still violated: stop and let the caller certify
+        # (forward simulation / the feasibility NLP at 5 °C) — this never turns into an optimal answer
+        k = int(opts["stall_iter"])
+        vh = hist["violation"]
+        if (k and x[0] <= model.lbx[0] + 1e-12 and v > opts["viol_tol"] and len(vh) > k
+                and vh[-k - 1] - v < 1e-2 * vh[-k - 1]):
+            status, why = "stalled_at_lower_bound", f"violation {v:.3g} at T0 = 5 °C decreased < 1 % in {k} iterations"
+            break
     return {"x": x, "violation": v, "elastic_k": t_last, "status": status, "why": why, "iterations": it,
-            "history": hist, "subproblem_s": t_qp, "soc_tried": n_soc, "soc_accepted": n_soc_ok}
+            "history": hist, "subproblem_s": t_qp, "soc_tried": n_soc, "soc_accepted": n_soc_ok, "mu": mu}
 
 
 def _versions() -> str:
@@ -364,7 +408,7 @@ def solve_sca(profiles, *, mode: str, settings: Settings, backoffs, problem: Day
     else:
         guess = float(x0)
     guess_x = problem.initial_guess(profiles, guess, settings, bo)
-    calls0 = model.n_calls
+    calls0, canon0, inacc0 = model.n_calls, model.n_canonicalisations, model.n_inaccurate
     ncomp0 = len(model.compile_times)
     run = run_sca(model, p, guess_x, opts)
     solve_s = time.perf_counter() - t_start
@@ -376,27 +420,34 @@ def solve_sca(profiles, *, mode: str, settings: Settings, backoffs, problem: Day
         "clarabel_calls": model.n_calls - calls0, "clarabel_calls_total": model.n_calls,
         "trust_radius_history": list(run["history"]["radius"]),
         "trust_radius_history_len": len(run["history"]["radius"]),
-        "step_history": list(run["history"]["step"]), "violation_history": list(run["history"]["violation"]),
+        "step_history": list(run["history"]["step"]), "t0_history": list(run["history"]["t0"]),
+        "ratio_history": list(run["history"]["ratio"]), "accepted_history": list(run["history"]["accepted"]),
+        "violation_history": list(run["history"]["violation"]), "merit_penalty": run["mu"],
         "final_violation": run["violation"], "elastic_k": run["elastic_k"], "t0_last_iterate_c": t0_c,
         "x0_c": guess, "subproblem_s": run["subproblem_s"], "soc_tried": run["soc_tried"],
         "soc_accepted": run["soc_accepted"],
         "compile_s_first_build": model.compile_times[0] if model.compile_times else np.nan,
         "compile_s_this_solve": comp,
         "compile_s_max_this_solve": max(comp) if comp else np.nan,
+        "compile_s_later_median": float(np.median(model.compile_times[1:])) if len(model.compile_times) > 1
+        else np.nan,
+        "canonicalisations_this_solve": model.n_canonicalisations - canon0,
+        "canonicalisations_total": model.n_canonicalisations,
+        "clarabel_inaccurate": model.n_inaccurate - inacc0,
         "model_built_now": model.built_now, "model_setup_s": model.setup_s,
         "nonlinear_rows": int(model.nonlinear_rows.sum()), "rows": model.m, "jacobian_nnz": model.nnz,
-        "is_dpp": True,
+        "is_dpp": model.is_dpp,
     }
-    common = dict(iterations=run["iterations"], build_s=build_s, solve_s=solve_s, solver="sca",
-                  solver_version=_versions(), options={**opts, "clarabel": {**CLARABEL_OPTIONS,
-                                                                             **opts.get("clarabel", {})}},
-                  stats=stats, solution={"x": x, "p": p})
+    common = {"iterations": run["iterations"], "build_s": build_s, "solve_s": solve_s, "solver": "sca",
+              "solver_version": _versions(),
+              "options": {**opts, "clarabel": {**CLARABEL_OPTIONS, **opts.get("clarabel", {})}},
+              "stats": stats, "solution": {"x": x, "p": p}}
     converged = run["status"] == "converged"
     # infeasible: the run sits at the coldest charge with a positive elastic slack (the linearised checks
     # cannot all be met there)
     at_floor = x[0] <= scale_t(T0_MIN_C) + 1e-9
     elastic_left = run["violation"] > opts["viol_tol"] and np.isfinite(run["elastic_k"]) and run["elastic_k"] > 0
-    msg = f"sca: {run['status']} ({run['why']}) after {run['iterations']} subproblems"
+    msg = f"sca: {run['status']} ({run['why']}) after {run['iterations']} iterations"
     if mode != "shaping":
         if converged:
             return finish_numeric(profiles, t0_c, mode=mode, method="sca", settings=settings, backoffs=bo,
