@@ -65,8 +65,10 @@ Q_SCALE_KW = 100.0
 """Unit of the duty decisions [kW]."""
 
 DEFAULT_IPOPT = {"tol": 1e-10, "constr_viol_tol": 1e-10, "acceptable_iter": 0, "linear_solver": "mumps",
-                 "print_level": 0, "sb": "yes", "max_iter": 300}
-"""Ipopt options (``acceptable_iter=0`` turns acceptable termination off)."""
+                 "mu_strategy": "adaptive", "print_level": 0, "sb": "yes", "max_iter": 300}
+"""Ipopt options (``acceptable_iter=0`` turns acceptable termination off). The adaptive barrier update
+(``benchmarks/bench_nlp_lessons.py``, measured on 5 August days): 18 -> 5 iterations in the fixed mode,
+26 -> 17 in shaping, same answers to 1e-9 K."""
 WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
               "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
 """Added for a warm start from the previous day's primal and dual values."""
@@ -247,6 +249,9 @@ class DayAheadProblem:
                 raise RuntimeError("DayAheadProblem: the coil limit could not be lifted into parameters")
             self.t_lim_fn = ca.Function("t_lim", [p], [ca.vertcat(*t_lims)])
             self.solver_nlp = {"x": x, "p": ca.vertcat(p, tl), "f": f, "g": g_fast}
+        # With the spline lifted out, the solver's NLP is plain arithmetic: expanded to SX its derivatives are
+        # cheaper (CasADi's native B-spline node has no SX form, so the shaping NLP stays MX).
+        self.expand = mode != "shaping"
         self._solvers = {}
         self.solver = self.nlpsol()
         self.build_s = time.perf_counter() - t_start
@@ -274,14 +279,16 @@ class DayAheadProblem:
         if self.solver_name == "ipopt":
             opts = {**DEFAULT_IPOPT, **self.solver_options, **(WARM_IPOPT if warm else {})}
             self.options = opts
-            sol = ca.nlpsol(f"{self.mode}_mode", "ipopt", self.solver_nlp, {"ipopt": opts, "print_time": False})
+            sol = ca.nlpsol(f"{self.mode}_mode", "ipopt", self.solver_nlp,
+                            {"ipopt": opts, "print_time": False, "expand": self.expand})
         elif self.solver_name == "sqpmethod":
             opts = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
                     "print_header": False, "print_iteration": False, "print_status": False,
                     "max_iter": 200, "tol_pr": 1e-10, "tol_du": 1e-10, "error_on_fail": False,
                     **self.solver_options}
             self.options = opts
-            sol = ca.nlpsol(f"{self.mode}_mode_sqp", "sqpmethod", self.solver_nlp, {**opts, "print_time": False})
+            sol = ca.nlpsol(f"{self.mode}_mode_sqp", "sqpmethod", self.solver_nlp,
+                            {**opts, "print_time": False, "expand": self.expand})
         else:  # pragma: no cover - guarded in __init__
             raise ValueError(self.solver_name)
         self._solvers[key] = sol

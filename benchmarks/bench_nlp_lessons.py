@@ -1,0 +1,159 @@
+"""The NLP design choices checked on the real surrogates: initial guess, warm starts, duty scaling, Opti.
+
+Prints, from one run, medians over the days (and over repeats per day) of Ipopt iterations and
+solve time for:
+
+* the initial guess: the closed form's forward simulation vs the 5..13 °C midpoint;
+* the previous day's primal-dual point (warm start) vs a cold start, day after day;
+* the shaping mode's duty decisions scaled to 100 kW units vs unscaled kW;
+* CasADi's ``Opti`` stack vs the raw ``nlpsol`` on the same fixed-mode NLP.
+
+    python benchmarks/bench_nlp_lessons.py [--days 8] [--repeats 5]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from tescharge.formulation import day_profiles
+from tescharge.formulation import problem as problem_mod
+from tescharge.planning.calibration import calibrated_submodels
+from tescharge.planning.datasets import emulated_season
+from tescharge.solvers import solve
+from tescharge.surrogates.data import bas_view, operating_days, select_days
+
+
+def _days(frame, n):
+    days = [d for d in operating_days(frame) if d.month == 8]
+    return days[:: max(1, len(days) // n)][:n]
+
+
+def _med(xs):
+    return statistics.median(xs)
+
+
+def _timed(fn, repeats):
+    out, ts = None, []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        ts.append(time.perf_counter() - t)
+    return out, _med(ts)
+
+
+def opti_fixed(prof, models):
+    """The fixed mode through ``casadi.Opti`` (bounds become constraints there), built once; returns a solver
+    callable taking the day's coil limit and discharge."""
+    import casadi as ca
+
+    from tescharge.formulation.problem import T_END_MAX_C, outlet_linear_c
+    from tescharge.surrogates.tes import end_outlet_poly_c
+
+    n, tes = prof.n_steps, models.tes
+    opti = ca.Opti()
+    z = opti.variable(n + 1)
+    q = opti.parameter(n)
+    lim = opti.parameter(n)
+    t = 10.0 + 5.0 * z
+    cap = tes.capacity_kj_per_k_
+    opti.minimize(-z[0])
+    opti.subject_to(z[1:] - z[:-1] - q * (prof.step_s / (cap * 5.0)) == 0)
+    g = ca.Function("g", [y := ca.SX.sym("t")], [outlet_linear_c(tes, y)]).map(n)
+    opti.subject_to(g(t[1:].T).T <= lim)
+    opti.subject_to(t[0] <= lim)
+    opti.subject_to(end_outlet_poly_c(t[n], t[n] - t[0], ca.sum1(q) / n, tes.end_coef_) <= T_END_MAX_C)
+    opti.subject_to(opti.bounded(-1.0, z[0], 0.6))
+    opti.solver("ipopt", {"print_time": False}, {**problem_mod.DEFAULT_IPOPT})
+
+    def run(d, x0):
+        opti.set_value(q, d.q_tes_kw)
+        opti.set_value(lim, d.t_lim_c)
+        opti.set_initial(z, x0)
+        sol = opti.solve()
+        return float(10 + 5 * sol.value(z[0])), int(sol.stats()["iter_count"])
+
+    return run
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--days", type=int, default=8)
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args(argv)
+    models = calibrated_submodels()
+    frame = bas_view(emulated_season())
+    days = _days(frame, args.days)
+    profs = [day_profiles(models, select_days(frame, str(d), str(d))) for d in days]
+    print(f"{len(profs)} August operating days, N = {profs[0].n_steps}, Δt = {profs[0].step_s:g} s, "
+          f"{args.repeats} repeats per figure (medians)")
+    for p in profs[:1]:  # build the problems and warm caches outside the timings
+        solve(p), solve(p, mode="shaping")
+
+    print("\n1. initial guess (Ipopt, fixed and shaping)")
+    for mode in ("fixed", "shaping"):
+        for x0 in ("closed-form", "midpoint"):
+            its, ts = [], []
+            for p in profs:
+                r, t = _timed(lambda p=p: solve(p, mode=mode, x0=x0), args.repeats)
+                its.append(r.iterations)
+                ts.append(t)
+            print(f"   {mode:8s} x0={x0:12s} iterations {_med(its):5.1f}   solve {_med(ts) * 1e3:7.2f} ms")
+
+    print("\n2. warm start from the previous day's primal-dual point vs cold (day after day)")
+    for mode in ("fixed", "shaping"):
+        cold_i, warm_i, cold_t, warm_t = [], [], [], []
+        prev = solve(profs[0], mode=mode)
+        for p in profs[1:]:
+            rc, tc = _timed(lambda p=p: solve(p, mode=mode), args.repeats)
+            rw, tw = _timed(lambda p=p, prev=prev: solve(p, mode=mode, warm_start=prev), args.repeats)
+            assert abs(rc.t0_c - rw.t0_c) < 1e-6 or rc.status != "optimal"
+            cold_i.append(rc.iterations)
+            warm_i.append(rw.iterations)
+            cold_t.append(tc)
+            warm_t.append(tw)
+            prev = rc
+        print(f"   {mode:8s} cold: {_med(cold_i):5.1f} it {_med(cold_t) * 1e3:7.2f} ms   warm: {_med(warm_i):5.1f} it "
+              f"{_med(warm_t) * 1e3:7.2f} ms   ratio cold/warm time {_med(cold_t) / _med(warm_t):4.2f}")
+
+    print("\n3. shaping: duty decisions in 100 kW units vs kW")
+    for scale in (100.0, 1.0):
+        saved = problem_mod.Q_SCALE_KW
+        problem_mod.Q_SCALE_KW = scale
+        try:
+            prob = problem_mod.DayAheadProblem("shaping", profs[0].n_steps, profs[0].step_s, models)
+            its, ts, t0s = [], [], []
+            for p in profs:
+                r, t = _timed(lambda p=p: solve(p, prob, mode="shaping"), max(1, args.repeats // 2))
+                its.append(r.iterations)
+                ts.append(t)
+                t0s.append(r.t0_c)
+        finally:
+            problem_mod.Q_SCALE_KW = saved
+        print(f"   unit {scale:5.0f} kW: iterations {_med(its):5.1f}   solve {_med(ts) * 1e3:7.2f} ms   "
+              f"mean T0* {np.nanmean(t0s):.6f} °C")
+
+    print("\n4. fixed mode: casadi.Opti vs the raw nlpsol (same constraints, Ipopt, same options)")
+    run = opti_fixed(profs[0], models)
+    raw_t, opti_t, diffs = [], [], []
+    for p in profs:
+        r, t = _timed(lambda p=p: solve(p), args.repeats)
+        d = p.derived()
+        x0 = problem_mod.scale_t(r.stats["x0_c"] + np.concatenate([[0.0], np.cumsum(d.q_tes_kw) * p.step_s
+                                                                    / d.capacity_kj_k]))
+        try:
+            (t0, _), to = _timed(lambda d=d, x0=x0: run(d, x0), args.repeats)
+        except RuntimeError:  # an infeasible day: Opti raises
+            continue
+        raw_t.append(t)
+        opti_t.append(to)
+        if r.status == "optimal":
+            diffs.append(abs(t0 - r.t0_c))
+    print(f"   raw nlpsol {_med(raw_t) * 1e3:7.2f} ms   Opti {_med(opti_t) * 1e3:7.2f} ms   "
+          f"Opti/raw {_med(opti_t) / _med(raw_t):4.2f}   max |ΔT0*| {max(diffs):.2e} K")
+
+
+if __name__ == "__main__":
+    main()
