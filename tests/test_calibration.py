@@ -68,7 +68,7 @@ def _warm(caplog):
     return models, [r.getMessage() for r in caplog.records if r.name == LOGGER]
 
 
-def test_miss_writes_the_six_files(cold):
+def test_miss_writes_the_cache_files(cold):
     _, folder, messages = cold
     assert any("cache miss" in m for m in messages)
     assert sorted(p.name for p in folder.iterdir()) == sorted(cal.CACHE_FILES)

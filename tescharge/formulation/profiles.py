@@ -64,6 +64,9 @@ class Submodels:
         profiles and the NLP always use the same form.
     backoffs : Backoffs or None
         Robust margins measured at calibration.
+    coil : HybridCoilModel or None
+        The hybrid coil model the smooth limit was fitted to (the paper-style baseline inverts it per
+        step); optional.
     """
 
     humidity: object
@@ -72,23 +75,27 @@ class Submodels:
     tes: object
     coil_form: str = "sx"
     backoffs: object = None
+    coil: object = None
 
     @classmethod
     def load(cls, directory, coil_form: str = "sx") -> Submodels:
-        """Load ``humidity.json, zone_load.json, smooth_coil.json, tes.json`` (and ``backoffs.json`` when
-        present) from ``directory`` (as written by ``experiments/submodel_validation.py --out DIR`` under
-        ``DIR/models``)."""
+        """Load ``humidity.json, zone_load.json, smooth_coil.json, tes.json`` (and ``backoffs.json``,
+        ``coil.json`` when present) from ``directory`` (the calibration cache, or the ``models/`` folder of
+        ``experiments/submodel_validation.py --out DIR``)."""
         import json
         from pathlib import Path
 
         from ..surrogates import IndoorHumidityModel, SmoothCoilLimit, TESModel, ZoneLoadModel
+        from ..surrogates.coil import HybridCoilModel
 
         d = Path(directory)
         backoffs = None
         if (d / "backoffs.json").exists():
             backoffs = Backoffs.from_dict(json.loads((d / "backoffs.json").read_text()))
+        coil = HybridCoilModel.load(d / "coil.json") if (d / "coil.json").exists() else None
         return cls(IndoorHumidityModel.load(d / "humidity.json"), ZoneLoadModel.load(d / "zone_load.json"),
-                   SmoothCoilLimit.load(d / "smooth_coil.json"), TESModel.load(d / "tes.json"), coil_form, backoffs)
+                   SmoothCoilLimit.load(d / "smooth_coil.json"), TESModel.load(d / "tes.json"), coil_form, backoffs,
+                   coil)
 
     @cached_property
     def coil_fn(self):

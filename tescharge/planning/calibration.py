@@ -55,7 +55,7 @@ _PKG = Path(__file__).resolve().parents[1]
 COIL_FORMS = ("sx", "bspline")
 """Forms of the coil limit's CasADi function (:attr:`Submodels.coil_form`)."""
 
-MODEL_FILES = ("humidity.json", "zone_load.json", "smooth_coil.json", "tes.json")
+MODEL_FILES = ("humidity.json", "zone_load.json", "smooth_coil.json", "tes.json", "coil.json")
 """The fitted submodels' files in a cache folder (the names :meth:`Submodels.load` reads)."""
 CACHE_FILES = MODEL_FILES + ("backoffs.json", "meta.json")
 """Every file of a complete cache folder."""
@@ -306,13 +306,13 @@ def _load(folder: Path, coil_form: str, key: str) -> Submodels | None:
 
 
 def _write(folder: Path, fitted: dict, backoffs: Backoffs, meta: dict) -> None:
-    """Write the six files under a temporary name, then rename the folder into place."""
+    """Write the seven files under a temporary name, then rename the folder into place."""
     root = folder.parent
     root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f"{folder.name}.tmp-", dir=root))
     try:
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; the cache is an ordinary folder
-        for name, fname in zip(("humidity", "zone_load", "smooth_coil", "tes"), MODEL_FILES):
+        for name, fname in zip(("humidity", "zone_load", "smooth_coil", "tes", "coil"), MODEL_FILES):
             fitted[name].save(tmp / fname)
         (tmp / "backoffs.json").write_text(json.dumps(backoffs.as_dict(), indent=1))
         (tmp / "meta.json").write_text(json.dumps(meta, indent=1, default=str))
@@ -391,7 +391,7 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
     frame = emulated_season(weather=weather)
     fitted, seconds = fit_submodels(frame)
     models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
-                       coil_form=coil_form)
+                       coil_form=coil_form, coil=fitted["coil"])
     t = time.perf_counter()
     models.backoffs, info = measure_backoffs(models, frame, quantile)
     seconds["backoffs"] = time.perf_counter() - t

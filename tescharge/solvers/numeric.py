@@ -99,3 +99,48 @@ def solve_bisection(profiles, *, mode, settings, backoffs, tol: float = 1e-4, ma
         return Result(np.nan, "failed", f"bisection: bracket {hi - lo:.3g} K > tol after {n} trials", mode,
                       "bisection", iterations=n, solve_s=time.perf_counter() - t_start, stats=stats((lo, hi)))
     return done(lo, f"bracket [{lo:.6f}, {hi:.6f}] °C", (lo, hi))
+
+
+def paper_style_bisection(profiles, settings=None, *, tol: float = 1e-4, max_iter: int = 100):
+    """The paper's trial-and-adjust as it reads, for speed comparisons: every trial charge re-runs the forward
+    simulation and computes each step's limit by inverting the **hybrid** coil model (its vectorised bracketing
+    root-find, :meth:`HybridCoilModel.limit_temperature_c`), as the paper's workflow does without a smooth
+    surrogate. Fixed mode.
+
+    It answers a slightly different problem from every other method (the hybrid limit instead of its smooth
+    fit, which differs by up to the fit's 0.06 K), so it returns numbers, not a verified :class:`Result`.
+
+    Returns
+    -------
+    (t0_c, trials)
+        ``t0_c`` the feasible end of the final bracket [°C] (NaN if even 5 °C fails).
+    """
+    from ..formulation.problem import T_END_MAX_C, outlet_linear_c
+
+    models = profiles.models
+    if models.coil is None:
+        raise ValueError("paper_style_bisection: the submodels carry no hybrid coil model (Submodels.coil)")
+    base = profiles.derived(settings)
+    tes = models.tes
+    rise = np.cumsum(base.q_tes_kw) * profiles.step_s / base.capacity_kj_k
+    lr = float(np.mean(base.q_tes_kw))
+    trials = 0
+
+    def feasible(t0):
+        nonlocal trials
+        trials += 1
+        lim = np.asarray(models.coil.limit_temperature_c(base.q_coil_eq_kw, base.t_room_c, base.rh_pct).t_lim_c)
+        t_avg = t0 + rise
+        t_out = np.maximum(outlet_linear_c(tes, t_avg), t0 if tes.floor_at_start else -np.inf)
+        end = float(tes.end_outlet_c(t_avg[-1], float(rise[-1]), lr))
+        return bool(np.all(t_out <= lim)) and max(end, t0) <= T_END_MAX_C
+
+    lo, hi = T0_MIN_C, T0_MAX_C
+    if feasible(hi):
+        return hi, trials
+    if not feasible(lo):
+        return float("nan"), trials
+    while hi - lo > tol and trials < max_iter:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if feasible(mid) else (lo, mid)
+    return lo, trials
