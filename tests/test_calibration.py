@@ -163,7 +163,7 @@ def test_unreadable_folder_is_refused(cold, tmp_path):
 def test_second_writer_keeps_the_first_folder(cold, tmp_path):
     models, folder, _ = cold
     fitted = {"humidity": models.humidity, "zone_load": models.zone_load, "smooth_coil": models.coil_limit,
-              "tes": models.tes}
+              "tes": models.tes, "coil": models.coil}
     target = tmp_path / folder.name
     cal._write(target, fitted, models.backoffs, {"key": "x", "writer": 1})
     cal._write(target, fitted, models.backoffs, {"key": "x", "writer": 2})  # loses the race
