@@ -191,7 +191,7 @@ def test_missing_file_is_rebuilt(cold, caplog, monkeypatch):
     the fit, which the miss above already ran)."""
     first, folder, _ = cold
     fitted = {"humidity": first.humidity, "zone_load": first.zone_load, "smooth_coil": first.coil_limit,
-              "tes": first.tes}
+              "tes": first.tes, "coil": first.coil}
     calls = []
     monkeypatch.setattr(cal, "fit_submodels", lambda frame: calls.append(len(frame)) or (fitted, {"stub": 0.0}))
     monkeypatch.setattr(cal, "measure_backoffs", lambda models, frame, q: (first.backoffs, {"stub": True}))
