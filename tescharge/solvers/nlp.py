@@ -122,6 +122,27 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
         else:
             guess = float(x0)
         guess_x = problem.initial_guess(profiles, guess, settings, bo)
+    phase1 = None
+    if mode == "shaping" and warm is None and \
+            closed_form_t0(first, settings=settings)[0] < T0_MIN_C - FEASIBILITY_TOL_K:
+        # The fixed schedule cannot be served even from 5 °C: first ask whether any duty schedule can
+        # (the feasibility problem at 5 °C); if none, the day is infeasible without the optimisation, and if
+        # one can, the optimisation starts from it.
+        phase1 = shaping_feasibility(first, T0_MIN_C, settings)
+        s_star, sol1, st1, _ = phase1
+        if st1.get("success") and s_star > FEASIBILITY_TOL_K:
+            return certify_shaping_infeasible(first, settings, f"{method}: not solved", method, {
+                "iterations": int(st1.get("iter_count", 0)), "build_s": build_s,
+                "solve_s": time.perf_counter() - t_start, "solver": method, "solver_version": problem.solver_version,
+                "options": {**problem.options, "x0": x0, **options},
+                "stats": {"phase1_iterations": int(st1.get("iter_count", 0)), "phase1_s_star_k": s_star}},
+                phase1=phase1)
+        if st1.get("success"):
+            feas = problem_for("shaping", first.n_steps, first.step_s, first.models, feasibility=True)
+            guess_x = problem.initial_guess(profiles, T0_MIN_C, settings)
+            for name in ("t_tank_0", "dx", "dq"):
+                guess_x[problem.x_blocks[name]] = sol1["x"][feas.x_blocks[name]]
+            guess = T0_MIN_C
     sol, st, _ = run_nlp(problem, p, guess_x, warm=warm)
     solve_s = time.perf_counter() - t_start
     ret = str(st.get("return_status"))
@@ -173,9 +194,10 @@ def shaping_result(profiles, t0_c, x, settings, *, message, mode="shaping", meth
                   binding_step=step, binding_time=when, t_out_end_c=t_end, trajectory=traj, **common)
 
 
-def certify_shaping_infeasible(profiles, settings, msg, method, common) -> Result:
-    """Infeasible if the feasibility problem at 5 °C has ``s* > 0``; otherwise the solve failed."""
-    s_star, sol, st, _ = shaping_feasibility(profiles, T0_MIN_C, settings)
+def certify_shaping_infeasible(profiles, settings, msg, method, common, phase1=None) -> Result:
+    """Infeasible if the feasibility problem at 5 °C has ``s* > 0``; otherwise the solve failed. ``phase1``: that
+    problem's solution when already solved."""
+    s_star, sol, st, _ = phase1 or shaping_feasibility(profiles, T0_MIN_C, settings)
     prob = problem_for("shaping", profiles.n_steps, profiles.step_s, profiles.models, feasibility=True)
     traj, t_end = shaping_trajectory(prob, profiles, sol["x"], prob.parameters(profiles, settings), settings)
     if st.get("success") and s_star > FEASIBILITY_TOL_K:
