@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run test test-all bench report validate clean
+.PHONY: setup run emulate study test test-all bench report validate clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV) || { $(PYTHON) -m pip install --quiet --user virtualenv && $(PYTHON) -m virtualenv $(VENV); }
@@ -14,10 +14,19 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-## The main job on the embedded default data (Seoul TMYx, July-August).
+## The main job on the embedded default data: the season study (Seoul TMYx, July-August),
+## every operating day planned conventionally and in the fixed, shaping and robust modes.
 run: $(STAMP)
+	$(BIN)/tescharge season --weather seoul-tmyx --out results/season
+
+## The conventional emulated season alone (the BAS data the submodels are calibrated on).
+emulate: $(STAMP)
 	$(BIN)/tescharge emulate --weather seoul-tmyx --start 2025-07-01 --end 2025-08-31 \
 		--charge-setpoint 6 --seed 0 --out results/emulation/seoul_tmyx_jul_aug.parquet
+
+## One study by name (season, closed_loop, sensitivity, solver_benchmark, submodel_validation).
+study: $(STAMP)
+	$(BIN)/tescharge study $(STUDY)
 
 ## The test suite (quick path; the slow marker holds the season-long checks).
 test: $(STAMP)

@@ -78,7 +78,92 @@ def build_parser() -> argparse.ArgumentParser:
                     help="override one configuration key, e.g. --set comfort.upper_k=1.0 (repeatable)")
     pl.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     pl.set_defaults(func=cmd_plan)
+
+    se = sub.add_parser(
+        "season",
+        help="the main job: every operating day of July-August planned four ways (conventional, fixed, "
+        "shaping, robust)",
+        description="Plan every day of July and August of the weather's summer (2025 for the typical year) with "
+        "conventional 6 C charging and the fixed, shaping and robust modes (Ipopt), write the per-day table, "
+        "the Fig. 18 and Fig. 15 analogues and summary.json/summary.md, and print the season at a glance. "
+        "A killed run resumes from its per-day records (same --out, same configuration and code).",
+    )
+    se.add_argument("--quick", action="store_true", help="3 operating days at a 15-min planning step")
+    se.add_argument("--out", type=Path, default=Path("results/season"), metavar="DIR",
+                    help="output folder (default results/season/)")
+    se.add_argument("--weather", default="seoul-tmyx", help="weather source (default seoul-tmyx)")
+    se.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                    help="override one planning configuration key (repeatable)")
+    se.add_argument("--no-progress", action="store_true", help="no progress bar")
+    se.set_defaults(func=cmd_season)
+
+    st = sub.add_parser(
+        "study",
+        help="run one study: " + ", ".join(STUDIES),
+        description="Run one of the studies of DESIGN.md section 6 and write its tables and figures into --out "
+        "(default results/NAME/). Studies: " + ", ".join(STUDIES) + ".",
+    )
+    st.add_argument("name", metavar="NAME", help="one of: " + ", ".join(STUDIES))
+    st.add_argument("--quick", action="store_true", help="the study's quick mode (a few days, coarser step)")
+    st.add_argument("--out", type=Path, default=None, metavar="DIR", help="output folder (default results/NAME/)")
+    st.add_argument("--scheduler", default=None, metavar="ADDR", help="sensitivity only: a Dask scheduler address")
+    st.add_argument("--workers", type=int, default=None, metavar="N", help="sensitivity only: local workers")
+    st.set_defaults(func=cmd_study)
     return parser
+
+
+STUDIES = ("season", "closed_loop", "sensitivity", "solver_benchmark", "submodel_validation")
+"""Studies ``tescharge study NAME`` runs: each module ``tescharge.studies.NAME`` has ``run(out_dir, quick=...)``."""
+STUDY_MODULES = {"closed_loop": "closed_loop_study"}
+"""Studies whose runner module is not named after them (``closed_loop`` is the library the runner uses)."""
+
+
+def cmd_season(args) -> int:
+    from .planning.config import ConfigError
+    from .studies.season import run as run_season
+    from .studies.season import table_text
+
+    try:
+        doc = run_season(args.out, quick=args.quick, weather=args.weather, overrides=args.overrides,
+                         progress=not args.no_progress)
+    except (ConfigError, ValueError) as exc:  # bad dates, weather or keys: the readers' messages
+        raise CliError(str(exc)) from exc
+    print(table_text(doc))
+    print(f"\nwrote {args.out}/: days.csv, records.csv, {', '.join(doc['figures'])}, summary.json, summary.md "
+          f"(wall time {doc['wall_s']:.1f} s)")
+    return 0
+
+
+def cmd_study(args) -> int:
+    import importlib
+
+    from .planning.config import ConfigError
+
+    if args.name not in STUDIES:
+        raise CliError(f"unknown study {args.name!r}; known studies: {', '.join(STUDIES)}")
+    if args.workers is not None and args.workers < 1:
+        raise CliError(f"--workers must be >= 1, got {args.workers}")
+    if args.name != "sensitivity" and (args.scheduler is not None or args.workers is not None):
+        logging.getLogger("tescharge.cli").warning("--scheduler/--workers apply to the sensitivity study only; "
+                                                   "ignored for %s", args.name)
+    module = importlib.import_module(f"tescharge.studies.{STUDY_MODULES.get(args.name, args.name)}")
+    out = args.out or Path("results") / args.name
+    kw = {"scheduler": args.scheduler, "workers": args.workers} if args.name == "sensitivity" else {}
+    try:
+        doc = module.run(out, quick=args.quick, **kw)
+    except (ConfigError, ValueError) as exc:
+        raise CliError(str(exc)) from exc
+    if args.name == "season":
+        from .studies.season import table_text
+
+        print(table_text(doc))
+    elif args.name == "closed_loop":
+        from .studies.closed_loop_study import table_text as cl_text
+
+        print(cl_text(doc))
+    wall = doc.get("wall_s") if isinstance(doc, dict) else None
+    print(f"\nwrote {out}/" + (f" (wall time {wall:.1f} s)" if isinstance(wall, (int, float)) else ""))
+    return 0
 
 
 def cmd_plan(args) -> int:

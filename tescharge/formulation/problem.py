@@ -42,8 +42,7 @@ Sparsity: the end-of-day load rate is written as ``(T(N) - T0) C / (N Δt)`` (eq
 through the dynamics) instead of a sum over every step's duty, and in shaping mode the floor checks read a
 chain of copies of ``T0`` (``c(0) = T0, c(k) = c(k-1)``) instead of ``T0`` itself: without a dense row or
 column the constraint Jacobian compresses to a few colours (measured on a shaping day: 12.5 -> 3.2 ms per
-Jacobian; 43 July-August days 27.6 -> 10.5 s of Ipopt time together with the phase-1 start of
-:func:`tescharge.solvers.nlp.solve_nlp`).
+Jacobian evaluation).
 """
 from __future__ import annotations
 

@@ -127,7 +127,8 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
             closed_form_t0(first, settings=settings)[0] < T0_MIN_C - FEASIBILITY_TOL_K:
         # The fixed schedule cannot be served even from 5 °C: first ask whether any duty schedule can
         # (the feasibility problem at 5 °C); if none, the day is infeasible without the optimisation, and if
-        # one can, the optimisation starts from it.
+        # one can, the optimisation starts from it. Measured on the 43 July-August operating days: 27.6 -> 10.5 s
+        # of shaping solves, as the 8 infeasible days no longer run Ipopt to its iteration limit.
         phase1 = shaping_feasibility(first, T0_MIN_C, settings)
         s_star, sol1, st1, _ = phase1
         if st1.get("success") and s_star > FEASIBILITY_TOL_K:
