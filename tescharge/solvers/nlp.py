@@ -123,8 +123,7 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
             guess = float(x0)
         guess_x = problem.initial_guess(profiles, guess, settings, bo)
     phase1 = None
-    if mode == "shaping" and warm is None and \
-            closed_form_t0(first, settings=settings)[0] < T0_MIN_C - FEASIBILITY_TOL_K:
+    if mode == "shaping" and closed_form_t0(first, settings=settings)[0] < T0_MIN_C - FEASIBILITY_TOL_K:
         # The fixed schedule cannot be served even from 5 °C: first ask whether any duty schedule can
         # (the feasibility problem at 5 °C); if none, the day is infeasible without the optimisation, and if
         # one can, the optimisation starts from it. Measured on the 43 July-August operating days: 27.6 -> 10.5 s
@@ -143,7 +142,7 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
             guess_x = problem.initial_guess(profiles, T0_MIN_C, settings)
             for name in ("t_tank_0", "dx", "dq"):
                 guess_x[problem.x_blocks[name]] = sol1["x"][feas.x_blocks[name]]
-            guess = T0_MIN_C
+            guess, warm = T0_MIN_C, None  # a feasible point of this day beats another day's solution
     sol, st, _ = run_nlp(problem, p, guess_x, warm=warm)
     solve_s = time.perf_counter() - t_start
     ret = str(st.get("return_status"))
