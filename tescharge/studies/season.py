@@ -1,0 +1,685 @@
+r"""Season study: every operating day of July-August planned by each strategy (DESIGN.md §6, study 2).
+
+The paper's 62-day window (Oh, Kim & Kim 2026, Figs. 15 and 18): for every day of July and
+August of the weather's summer (2025 for the typical year, 2018 for ``seoul-2018``) the
+charge tonight is decided four ways,
+
+* ``conventional``: :data:`~tescharge.emulator.config.CONVENTIONAL_CHARGE_C` (6 °C) every night,
+  the building's current practice; its planned trajectory (the models' forward simulation at
+  6 °C, :func:`tescharge.formulation.evaluate`) is recorded too;
+* ``fixed``: the paper's problem, the warmest charge that keeps the tank outlet below the coil
+  limit with the forecast load (Ipopt);
+* ``shaping``: the discharge duty a decision, the room allowed into its comfort band (Ipopt);
+* ``robust``: fixed mode with the calibrated back-offs (:attr:`Submodels.backoffs`).
+
+Each day's profiles come from :func:`tescharge.planning.plan.plan_profiles` (the day's
+forecast, perfect unless ``forecast.error=realistic``) with the submodels calibrated on the
+emulated conventional summer (:func:`~tescharge.planning.calibration.calibrated_submodels`;
+``seoul-2018`` is planned with the models calibrated on ``seoul-tmyx``: the building is the
+same). Ipopt solves each strategy's day warm-started from its previous day's Result (when that
+was optimal and computed in this process), with ``fallback="bisection"``. An infeasible day is
+recorded (status, shortfall, binding step) and the season goes on; days without operation
+(weekends, Korean holidays) are recorded with status ``"no operation"``.
+
+Resume
+------
+Records are kept per (strategy, day) in a :class:`~tescharge.studies.store.DayStore` under
+``<out>/records/<digest>/``; ``digest`` (:func:`run_digest`) covers the weather, the complete
+planning configuration, the calibration key of the planning models (which covers the emulator's
+and the surrogates' sources) and the sources of the formulation, the solvers, the planning
+pipeline and this module. A killed run, rerun with the same ``--out``, computes only the
+missing days; a change of configuration or code starts a new folder (old ones are left, and
+are never mixed in). "Warm" in the timings means the emulation and calibration caches are warm;
+a rerun that finds its records reuses them and is faster still.
+
+The potential (paper Fig. 15, mean 4.52 K)
+-------------------------------------------
+The coil limit minus the supply water actually reaching the coil, per operating step under
+conventional 6 °C charging, two ways:
+
+(a) **planned**: the planning models' view, ``t_lim_c - t_out_c`` of the conventional
+    trajectory (the tank outlet by eq. 13 against the smoothed limit surrogate);
+(b) **emulated** (the headline, ``mean_potential_k``): the emulator's truth in the cached
+    conventional emulated season, ``true_t_lim_c - t_chws_c`` (the coil's water inlet, after the
+    plate heat exchanger) at every 5-min BAS step with the AHU on — the quantity the paper
+    computed from its measured data, and the one :mod:`tescharge.emulator.report` reports.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import os
+import time
+from datetime import date, timedelta
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..emulator.config import CONVENTIONAL_CHARGE_C
+from .reporting import json_ready
+from .store import DayStore, run_days
+
+log = logging.getLogger("tescharge.studies.season")
+
+STRATEGIES = ("conventional", "fixed", "shaping", "robust")
+"""The charging strategies, conventional first (the baseline)."""
+OPTIMIZED = ("fixed", "shaping", "robust")
+"""The strategies that solve the day-ahead problem (each the :func:`tescharge.solvers.solve` mode of that name)."""
+
+PAPER = {"days": 62, "mean_gain_k": 2.55, "mean_potential_k": 4.52, "collapse_days": 9,
+         "conventional_charge_c": 6.0}
+"""The paper's season figures (Oh, Kim & Kim 2026: 62 days of July-August, Figs. 15 and 18)."""
+
+SEASON_YEAR = {"seoul-2018": 2018}
+"""Calendar year of each weather's summer; every other source is a typical year mapped to 2025."""
+PLANNING_WEATHER = {"seoul-2018": "seoul-tmyx"}
+"""Weather whose emulated summer the planning models are calibrated on, where it differs (the
+2018 file is planned with the typical year's models: the building is the same)."""
+
+QUICK_START, QUICK_END = "07-31", "08-04"
+"""``--quick``: Thu 31 July - Mon 4 August (three operating days, a weekend between)."""
+QUICK_STEP_MIN = 15
+"""``--quick``: the planning step [min] (``horizon.step_min=15``)."""
+
+RECORD_FIELDS = ("operating", "t0_c", "status", "binding", "binding_time", "shortfall_k", "iterations",
+                 "solve_s", "build_s", "t_tank_end_c", "t_out_end_c", "load_kwh", "solver", "message")
+"""Fields of every operating day's record, in the order of the per-day table."""
+
+_PKG = Path(__file__).resolve().parents[1]
+
+
+# ---------------------------------------------------------------------------------------------
+# days, configuration, digest
+# ---------------------------------------------------------------------------------------------
+def season_year(weather: str) -> int:
+    """The calendar year of ``weather``'s July-August (:data:`SEASON_YEAR`, else 2025)."""
+    return SEASON_YEAR.get(str(weather), 2025)
+
+
+def season_days(weather: str = "seoul-tmyx", *, quick: bool = False, start=None, end=None) -> list[date]:
+    """The calendar days of the study: July-August of the weather's year (``quick``: 31 Jul - 4 Aug)."""
+    year = season_year(weather)
+    if start is None:
+        start = f"{year}-{QUICK_START}" if quick else f"{year}-07-01"
+    if end is None:
+        end = f"{year}-{QUICK_END}" if quick else f"{year}-08-31"
+    try:
+        s, e = pd.Timestamp(start).date(), pd.Timestamp(end).date()
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"season: bad date {start!r}..{end!r} ({exc})") from None
+    if e < s:
+        raise ValueError(f"season: end {e} is before start {s}")
+    return [s + timedelta(days=i) for i in range((e - s).days + 1)]
+
+
+def operating_days(days) -> dict[date, bool]:
+    """Whether the AHUs run on each day (Korean working day: :func:`tescharge.emulator.schedule.working_days`)."""
+    from .. import TIMEZONE
+    from ..emulator.schedule import working_days
+
+    idx = pd.DatetimeIndex([pd.Timestamp(d) for d in days]).tz_localize(TIMEZONE)
+    return dict(zip(days, (bool(v) for v in working_days(idx))))
+
+
+def run_config(*, quick: bool = False, overrides=None):
+    """The planning configuration of a run: defaults, ``overrides`` ({key: value} or ["key=value"]), and
+    ``horizon.step_min=15`` for ``quick`` (unless overridden)."""
+    from ..planning.config import load_config
+
+    items = dict(overrides) if isinstance(overrides, dict) else {
+        t.split("=", 1)[0].strip(): t.split("=", 1)[1] for t in (overrides or []) if "=" in t}
+    bad = [t for t in (overrides or []) if not isinstance(overrides, dict) and "=" not in t]
+    if bad:
+        load_config(None, bad)  # raises the ConfigError naming it
+    if quick:
+        items.setdefault("horizon.step_min", QUICK_STEP_MIN)
+    return load_config(None, items)
+
+
+def _sources_digest() -> str:
+    # the code a season record goes through: the formulation, the Ipopt/bisection solvers and the Result
+    # (sca.py, the convex-twin baseline, is not on the path), the planning pipeline and this module
+    files = sorted((_PKG / "formulation").glob("*.py"))
+    files += sorted(f for f in (_PKG / "solvers").glob("*.py") if f.name != "sca.py")
+    files += [_PKG / "planning" / n for n in ("plan.py", "forecast.py", "config.py")]
+    files += [Path(__file__).resolve()]
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(_PKG)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def run_digest(weather: str, cfg, *, models_weather: str | None = None) -> tuple[dict, str]:
+    """The inputs that decide a run's per-day records and their 16-hex-digit digest (the store folder)."""
+    from ..planning.calibration import calibration_key
+
+    mw = models_weather or PLANNING_WEATHER.get(str(weather), str(weather))
+    inputs = {"weather": str(weather), "models_weather": mw, "config": dict(cfg.values),
+              "calibration_key": calibration_key(mw)[1], "sources": _sources_digest(),
+              "strategies": list(STRATEGIES)}
+    return inputs, hashlib.sha256(json.dumps(inputs, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+# ---------------------------------------------------------------------------------------------
+# one day
+# ---------------------------------------------------------------------------------------------
+def _float(v) -> float | None:
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def conventional_record(prof, settings) -> dict:
+    """The conventional day: the models' forward simulation at 6 °C (:func:`tescharge.formulation.evaluate`).
+
+    ``status`` is ``"conventional"``; ``feasible`` says whether 6 °C meets every check in the models'
+    view (``violation_k`` <= 0), ``binding`` which check has the least slack; ``potential_planned_k``
+    is the day's mean of ``t_lim_c - t_out_c`` [K] and ``potential_steps_k`` its steps.
+    """
+    from ..formulation import evaluate
+    from ..solvers import FEASIBILITY_TOL_K
+
+    t = time.perf_counter()
+    ev = evaluate(prof, CONVENTIONAL_CHARGE_C, settings)
+    slack = np.asarray(ev["coil_slack_k"], float)
+    k = int(np.argmin(slack))
+    q = np.asarray(ev["derived"].q_tes_kw, float)
+    binding = "coil" if slack[k] <= ev["end_slack_k"] else "end"
+    return {
+        "operating": True, "t0_c": CONVENTIONAL_CHARGE_C, "status": "conventional",
+        "feasible": bool(ev["violation_k"] <= FEASIBILITY_TOL_K), "violation_k": _float(ev["violation_k"]),
+        "binding": binding, "binding_time": pd.Timestamp(prof.times[k]).isoformat() if binding == "coil" else None,
+        "shortfall_k": _float(ev["violation_k"]) if ev["violation_k"] > FEASIBILITY_TOL_K else None,
+        "iterations": 0, "solve_s": time.perf_counter() - t, "build_s": 0.0,
+        "t_tank_end_c": _float(ev["t_avg_c"][-1]), "t_out_end_c": _float(ev["t_out_end_c"]),
+        "load_kwh": float(q.sum() * prof.step_s / 3600.0), "solver": "forward simulation", "message": "",
+        "potential_planned_k": float(slack.mean()), "potential_steps_k": slack.tolist(),
+    }
+
+
+def solved_record(res, prof) -> dict:
+    """One optimized strategy's day from its :class:`~tescharge.solvers.Result`."""
+    traj = res.trajectory
+    rec = {
+        "operating": True, "t0_c": _float(res.t0_c), "status": res.status, "binding": res.binding,
+        "binding_time": res.binding_time.isoformat() if res.binding_time is not None else None,
+        "shortfall_k": _float(res.shortfall_k), "iterations": int(res.iterations), "solve_s": float(res.solve_s),
+        "build_s": float(res.build_s), "t_out_end_c": _float(res.t_out_end_c), "solver": res.solver,
+        "message": res.message,
+        "t_tank_end_c": _float(traj["t_avg_c"].iloc[-1]) if len(traj) else None,
+        "load_kwh": float(traj["q_tes_kw"].sum() * prof.step_s / 3600.0) if len(traj) else None,
+        "warm_start": bool(res.stats.get("warm_start", False)),
+    }
+    if res.mode == "shaping" and len(traj) and res.status == "optimal":
+        # the planned room trajectory, the zone setpoint schedule of the closed-loop study
+        rec["t_room_plan_c"] = traj["t_room_c"].astype(float).tolist()
+        rec["plan_times"] = [pd.Timestamp(t).isoformat() for t in traj["time"]]
+    return rec
+
+
+# ---------------------------------------------------------------------------------------------
+# the season's records
+# ---------------------------------------------------------------------------------------------
+def _plan_chunk(weather, days, cfg_values, directory, strategies):
+    """One worker's contiguous run of days (a top-level function for the process pool)."""
+    from ..planning.config import PlanConfig
+
+    return plan_season(weather, days, PlanConfig(dict(cfg_values)), DayStore(directory), strategies=strategies,
+                       progress=False, workers=1)
+
+
+def _plan_parallel(weather, days, cfg, store, strategies, workers, progress) -> dict:
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    chunks = [list(c) for c in np.array_split(np.array(days, dtype=object), workers) if len(c)]
+    total = len(days) * len(strategies)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(days), unit="day", desc=f"season {weather} ({len(chunks)} workers)")
+    counts = {"computed": 0, "skipped": 0, "failed": 0, "profile_s": 0.0, "solve_s": 0.0}
+    with ProcessPoolExecutor(max_workers=len(chunks), mp_context=mp.get_context("spawn")) as pool:
+        futs = [pool.submit(_plan_chunk, weather, c, dict(cfg.values), str(store.directory), tuple(strategies))
+                for c in chunks]
+        while bar is not None and not all(f.done() for f in futs):
+            n = sum(1 for d in days if all((store.directory / s / f"{d.isoformat()}.json").exists()
+                                         for s in strategies))
+            bar.n = n
+            bar.refresh()
+            time.sleep(0.5)
+        for f in futs:
+            for k, v in f.result().items():
+                counts[k] += v
+    if bar is not None:
+        bar.n = len(days)
+        bar.close()
+    log.info("planned %d of %d records in %d processes", counts["computed"], total, len(chunks))
+    return counts
+
+
+def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strategies=STRATEGIES,
+                progress: bool = True, workers: int = 1) -> dict:
+    """Plan every day of ``days`` for every strategy the store lacks, day by day; return counts.
+
+    Each day's profiles are built once for all strategies (only when one of them is missing);
+    each strategy's Ipopt solve is warm-started from its previous optimal day of this process.
+    ``workers > 1`` splits the days into that many contiguous runs, one process each (the warm start
+    then restarts at each run's first day; Ipopt's answers agree to its tolerance).
+
+    Returns
+    -------
+    dict
+        ``computed``, ``skipped``, ``failed`` (numbers of (strategy, day) records) and ``profile_s``,
+        ``solve_s`` (wall times [s]).
+    """
+    from ..planning.calibration import calibrated_submodels
+    from ..planning.plan import plan_profiles
+    from ..solvers import solve
+
+    todo_days = [d for d in days if any(not store.has(s, d) for s in strategies)]
+    if workers > 1 and len(todo_days) >= 2 * workers:
+        return _plan_parallel(weather, list(days), cfg, store, strategies, workers, progress)
+    mw = PLANNING_WEATHER.get(str(weather), str(weather))
+    models = models or calibrated_submodels(mw)
+    settings = cfg.settings()
+    fallback = None if cfg["solver.fallback"] == "none" else cfg["solver.fallback"]
+    op = operating_days(days)
+    last: dict = {}
+    counts = {"computed": 0, "skipped": 0, "failed": 0, "profile_s": 0.0, "solve_s": 0.0}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(days), unit="day", desc=f"season {weather}")
+    try:
+        for d in days:
+            todo = [s for s in strategies if not store.has(s, d)]
+            counts["skipped"] += len(strategies) - len(todo)
+            if todo:
+                if not op[d]:
+                    for s in todo:
+                        run_days(store, s, [d], lambda _d: {"operating": False, "status": "no operation"})
+                        counts["computed"] += 1
+                else:
+                    t = time.perf_counter()
+                    try:
+                        prof = plan_profiles(d, weather, cfg, models)[0]
+                        err = None
+                    except Exception as exc:  # noqa: BLE001 - recorded as the day's failure
+                        prof, err = None, exc
+                    counts["profile_s"] += time.perf_counter() - t
+                    for s in todo:
+                        def fn(day, s=s, prof=prof, err=err):
+                            if err is not None:
+                                raise err
+                            if s == "conventional":
+                                return conventional_record(prof, settings)
+                            ws = last.get(s)
+                            res = solve(prof, mode=s, method="ipopt", settings=settings, warm_start=ws,
+                                        fallback=fallback)
+                            if res.status == "optimal" and res.method == "ipopt":
+                                last[s] = res
+                            return solved_record(res, prof)
+                        t = time.perf_counter()
+                        out = run_days(store, s, [d], fn)
+                        counts["solve_s"] += time.perf_counter() - t
+                        counts["computed"] += len(out["computed"])
+                        counts["failed"] += len(out["failed"])
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return counts
+
+
+def records_table(store: DayStore, days, strategies=STRATEGIES) -> pd.DataFrame:
+    """The stored records of ``days`` as one long table (``date, strategy`` then :data:`RECORD_FIELDS` and
+    ``potential_planned_k``, ``feasible`` for conventional)."""
+    recs = store.records()
+    recs = recs[recs["strategy"].isin(strategies) & recs["date"].isin(set(days))]
+    for c in RECORD_FIELDS + ("potential_planned_k", "feasible", "violation_k"):
+        if c not in recs.columns:
+            recs[c] = np.nan
+    cols = ["date", "strategy", *RECORD_FIELDS, "potential_planned_k", "feasible", "violation_k"]
+    order = {s: i for i, s in enumerate(strategies)}
+    recs = recs.assign(_o=recs["strategy"].map(order)).sort_values(["date", "_o"]).drop(columns="_o")
+    recs["operating"] = recs["operating"].fillna(False).astype(bool)
+    for c in ("t0_c", "shortfall_k", "solve_s", "build_s", "t_tank_end_c", "t_out_end_c", "load_kwh",
+              "potential_planned_k", "violation_k"):
+        recs[c] = pd.to_numeric(recs[c], errors="coerce")
+    return recs[cols].reset_index(drop=True)
+
+
+def wide_table(long: pd.DataFrame, strategies=STRATEGIES) -> pd.DataFrame:
+    """One row per day: ``operating``, then per strategy ``t0_c_<s>``, ``status_<s>``, ``shortfall_k_<s>``,
+    ``t_tank_end_c_<s>``, ``load_kwh_<s>``, and the conventional ``potential_planned_k``."""
+    days = sorted(long["date"].unique())
+    out = pd.DataFrame(index=pd.Index(days, name="date"))
+    conv = long[long["strategy"] == strategies[0]].set_index("date")
+    out["weekday"] = [pd.Timestamp(d).day_name()[:3] for d in days]
+    out["operating"] = long.groupby("date")["operating"].any().reindex(days).to_numpy()
+    for s in strategies:
+        g = long[long["strategy"] == s].set_index("date").reindex(days)
+        for q in ("t0_c", "status", "binding", "shortfall_k", "t_tank_end_c", "t_out_end_c", "load_kwh",
+                  "iterations", "solve_s"):
+            out[f"{q}_{s}"] = g[q].to_numpy()
+    out["potential_planned_k"] = conv["potential_planned_k"].reindex(days).to_numpy()
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# the emulator's conventional season: truth potential and collapse days
+# ---------------------------------------------------------------------------------------------
+def conventional_season(weather: str = "seoul-tmyx") -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The cached conventional emulated July-September of ``weather``'s year: (BAS frame, daily table).
+
+    The BAS frame is :func:`tescharge.planning.datasets.emulated_season`'s (same key, same file); the
+    emulator's daily table (:func:`tescharge.emulator.simulate.daily_summary`, with ``collapsed``) is
+    kept beside it as ``emulation_<key>.daily.csv``. When either is missing the emulation runs once
+    (about 40 s) and writes both (the Parquet only if absent, exactly as ``emulated_season`` would).
+    """
+    from ..emulator import emulate_period
+    from ..planning.datasets import cache_dir, emulated_season, emulation_key
+
+    year = season_year(weather)
+    start, end = f"{year}-07-01", f"{year}-09-30"
+    _, key = emulation_key(start, end, weather=weather)
+    bas_path = cache_dir() / f"emulation_{key}.parquet"
+    daily_path = cache_dir() / f"emulation_{key}.daily.csv"
+    if not daily_path.exists():
+        log.info("emulating the conventional season %s..%s on %s for its daily table", start, end, weather)
+        res = emulate_period(weather, start, end, CONVENTIONAL_CHARGE_C, seed=0, spinup_days=7)
+        daily_path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = daily_path.with_suffix(f".{os.getpid()}.tmp")
+        res.daily.to_csv(tmp)
+        tmp.replace(daily_path)
+        if not bas_path.exists():
+            tmp = bas_path.with_suffix(f".{os.getpid()}.tmp")
+            res.bas.to_parquet(tmp)
+            tmp.replace(bas_path)
+        bas = res.bas
+    else:
+        bas = emulated_season(start, end, weather=weather)
+    daily = pd.read_csv(daily_path, index_col=0)
+    daily.index = [date.fromisoformat(str(i)[:10]) for i in daily.index]
+    daily["operating"] = daily["operating"].astype(str).str.lower().eq("true")
+    daily["collapsed"] = daily["collapsed"].astype(str).str.lower().eq("true")
+    return bas, daily
+
+
+def truth_potential(bas: pd.DataFrame, days) -> pd.Series:
+    """``true_t_lim_c - t_chws_c`` [K] at every BAS step of ``days`` with the AHU on."""
+    sel = bas.index.tz_localize(None).normalize()
+    keep = np.isin(np.asarray(sel.date), list(days)) & (bas["fan_on"].to_numpy() > 0.5)
+    v = (bas["true_t_lim_c"] - bas["t_chws_c"])[keep]
+    return v[np.isfinite(v.to_numpy(float))]
+
+
+# ---------------------------------------------------------------------------------------------
+# the summary
+# ---------------------------------------------------------------------------------------------
+def summarize(long: pd.DataFrame, *, potential_truth: pd.Series, daily: pd.DataFrame, days) -> dict:
+    """The season's figures (see :func:`run` for the keys)."""
+    op = long[long["operating"]]
+    n_op = int(op["date"].nunique())
+    out: dict = {"days": len(days), "days_operating": n_op,
+                 "days_no_operation": int(len(days) - n_op)}
+    base = CONVENTIONAL_CHARGE_C
+    for s in STRATEGIES:
+        g = op[op["strategy"] == s]
+        ok = g[g["status"] == "optimal"] if s != "conventional" else g
+        out[f"mean_t0_{s}_c"] = _float(ok["t0_c"].mean()) if len(ok) else None
+        if s != "conventional":
+            out[f"mean_gain_{s}_k"] = _float((ok["t0_c"] - base).mean()) if len(ok) else None
+            out[f"days_optimal_{s}"] = len(ok)
+            inf = g[g["status"] == "infeasible"]
+            fail = g[~g["status"].isin(["optimal", "infeasible"])]
+            out[f"days_infeasible_{s}"] = len(inf)
+            out[f"days_failed_{s}"] = len(fail)
+            out[f"infeasible_{s}"] = [{"date": str(r.date), "shortfall_k": _float(r.shortfall_k),
+                                       "binding": r.binding, "binding_time": r.binding_time}
+                                      for r in inf.itertuples()]
+            out[f"failed_{s}"] = [{"date": str(r.date), "status": r.status, "message": r.message}
+                                  for r in fail.itertuples()]
+            out[f"mean_iterations_{s}"] = _float(pd.to_numeric(g["iterations"], errors="coerce").mean())
+            out[f"mean_solve_s_{s}"] = _float(g["solve_s"].mean())
+            out[f"mean_t_tank_end_{s}_c"] = _float(ok["t_tank_end_c"].mean()) if len(ok) else None
+        else:
+            out["days_conventional_violates_plan"] = int((~g["feasible"].astype(bool)).sum())
+            out["mean_t_tank_end_conventional_c"] = _float(g["t_tank_end_c"].mean())
+    out["days_infeasible"] = out["days_infeasible_fixed"]
+    out["infeasible_days"] = out["infeasible_fixed"]
+    out["mean_daily_load_kwh"] = _float(op[op["strategy"] == "conventional"]["load_kwh"].mean())
+    # shaping against fixed on the days both are optimal
+    f = op[op["strategy"] == "fixed"].set_index("date")
+    sh = op[op["strategy"] == "shaping"].set_index("date")
+    both = f.index[(f["status"] == "optimal")].intersection(sh.index[sh["status"] == "optimal"])
+    out["shaping_minus_fixed_min_k"] = _float((sh.loc[both, "t0_c"] - f.loc[both, "t0_c"]).min()) if len(both) else None
+    # potential, both ways
+    conv = op[op["strategy"] == "conventional"]
+    steps = pd.to_numeric(conv["potential_planned_k"], errors="coerce")
+    out["mean_potential_planned_k"] = _float(steps.mean())
+    out["mean_potential_truth_k"] = _float(potential_truth.mean()) if len(potential_truth) else None
+    out["mean_potential_k"] = out["mean_potential_truth_k"]
+    out["potential_headline"] = "truth: emulated conventional season, true_t_lim_c - t_chws_c (AHU on)"
+    # collapse days from the emulator's conventional daily table
+    dd = daily.loc[[d for d in days if d in daily.index]]
+    dd = dd[dd["operating"]]
+    out["collapse_days"] = int(dd["collapsed"].sum())
+    out["collapse_dates"] = [str(d) for d in dd.index[dd["collapsed"]]]
+    out["emulated_operating_days"] = len(dd)
+    out["paper"] = PAPER
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# figures
+# ---------------------------------------------------------------------------------------------
+COLORS = {"conventional": "0.35", "fixed": "tab:blue", "shaping": "tab:green", "robust": "tab:orange"}
+
+
+def figure_season(long: pd.DataFrame, path) -> Path:
+    """Paper Fig. 18 analogue: T0 per day and strategy, end-of-day tank temperature, daily load."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    op = long[long["operating"]]
+    fig, axes = plt.subplots(3, 1, figsize=(14, 9), sharex=True, constrained_layout=True)
+    for s in STRATEGIES:
+        g = op[op["strategy"] == s]
+        x = pd.to_datetime(g["date"].astype(str))
+        ok = g["status"].isin(["optimal", "conventional"]).to_numpy()
+        axes[0].plot(x[ok], g["t0_c"][ok], "o-" if s != "conventional" else "-", ms=3.5, lw=1, color=COLORS[s],
+                     label=s)
+        bad = g["status"].eq("infeasible").to_numpy()
+        if bad.any():
+            axes[0].plot(x[bad], np.full(bad.sum(), 5.0), "x", color=COLORS[s], ms=7,
+                         label=f"{s}: infeasible (5 °C)")
+        axes[1].plot(x[ok], g["t_tank_end_c"][ok], "o-", ms=3, lw=0.9, color=COLORS[s], label=s)
+    conv = op[op["strategy"] == "conventional"]
+    axes[2].bar(pd.to_datetime(conv["date"].astype(str)), conv["load_kwh"], width=0.8, color="tab:blue", alpha=0.7,
+                label="forecast TES discharge (conventional plan)")
+    axes[0].set_ylabel("charge T0 [°C]")
+    axes[0].set_title("Charge per operating day (Fig. 18 analogue)")
+    axes[1].set_ylabel("planned tank mean at end of day [°C]")
+    axes[2].set_ylabel("daily TES load [kWh]")
+    axes[2].set_xlabel("day")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def figure_potential(planned_steps: np.ndarray, truth: np.ndarray, path) -> Path:
+    """Potential histograms (paper Fig. 15): planning models' view and the emulator's truth."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
+    bins = np.linspace(min(np.nanmin(planned_steps), np.nanmin(truth), 0.0),
+                       max(np.nanmax(planned_steps), np.nanmax(truth)), 40)
+    ax.hist(truth, bins=bins, alpha=0.55, density=True, color="tab:red",
+            label=f"emulator truth: T_lim - coil inlet, mean {np.nanmean(truth):.2f} K")
+    ax.hist(planned_steps, bins=bins, alpha=0.55, density=True, color="tab:blue",
+            label=f"planning models: T_lim - tank outlet, mean {np.nanmean(planned_steps):.2f} K")
+    ax.axvline(PAPER["mean_potential_k"], color="k", ls="--", lw=1, label=f"paper mean {PAPER['mean_potential_k']} K")
+    ax.set_xlabel("potential under conventional 6 °C charging [K]")
+    ax.set_ylabel("density [1/K]")
+    ax.set_title("Potential per operating step (Fig. 15 analogue)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# the study
+# ---------------------------------------------------------------------------------------------
+def run(out_dir="results/season", *, quick: bool = False, weather: str = "seoul-tmyx", overrides=None,
+        start=None, end=None, progress: bool = True, workers: int | None = None, **_ignored) -> dict:
+    """Plan the season for every strategy, write the tables, figures and summary; return the summary.
+
+    Writes into ``out_dir``: ``days.csv`` (one row per day, each strategy's columns), ``records.csv``
+    (one row per (day, strategy)), ``season_t0.png`` (Fig. 18 analogue), ``potential.png`` (Fig. 15
+    analogue, both views), ``summary.json``, ``summary.md``; the per-day records under
+    ``records/<digest>/``.
+
+    ``summary.json`` keys: ``days_operating, days_infeasible`` (fixed mode; per strategy
+    ``days_infeasible_<s>`` and ``infeasible_<s>`` with shortfalls), ``mean_t0_<s>_c`` (over the days the
+    strategy is optimal), ``mean_gain_<s>_k`` (mean of T0 - 6 °C over those days), ``mean_potential_k``
+    (the headline: emulator truth) and ``mean_potential_planned_k``, ``collapse_days`` (the emulator's
+    conventional daily table), ``wall_s``, ``paper`` and the run's digest and timings.
+
+    ``workers``: processes planning the days (default 2 for the season, 1 for ``quick``).
+    """
+    t_wall = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    from ..planning.calibration import calibrated_submodels
+
+    days = season_days(weather, quick=quick, start=start, end=end)
+    cfg = run_config(quick=quick, overrides=overrides)
+    from ..weather import load_weather
+
+    load_weather(weather, step_min=60, start=str(days[0]), end=str(days[-1]))  # the reader's WeatherError
+    timings = {}
+    # the emulated conventional season first: on a fresh clone its one emulation gives both the BAS frame
+    # the calibration fits on and the daily table (collapse days)
+    t = time.perf_counter()
+    bas, daily = conventional_season(weather)
+    timings["emulation_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    mw = PLANNING_WEATHER.get(str(weather), str(weather))
+    models = calibrated_submodels(mw)
+    timings["calibration_s"] = time.perf_counter() - t
+    inputs, digest = run_digest(weather, cfg, models_weather=mw)
+    store = DayStore(out / "records" / digest)
+    (store.directory / "inputs.json").write_text(json.dumps(inputs, indent=1, default=str))
+    log.info("season %s %s..%s, %d days, records in %s", weather, days[0], days[-1], len(days), store.directory)
+    t = time.perf_counter()
+    workers = workers or (1 if quick else min(2, os.cpu_count() or 1))
+    counts = plan_season(weather, days, cfg, store, models=models, progress=progress, workers=workers)
+    timings["plan_s"] = time.perf_counter() - t
+    long = records_table(store, days)
+    truth = truth_potential(bas, [d for d in days if operating_days(days)[d]])
+    summary = summarize(long, potential_truth=truth, daily=daily, days=days)
+    t = time.perf_counter()
+    long.to_csv(out / "records.csv", index=False)
+    wide = wide_table(long)
+    wide.to_csv(out / "days.csv")
+    conv_recs = [store.get("conventional", d) for d in days]
+    steps = np.concatenate([np.asarray(r["potential_steps_k"], float) for r in conv_recs
+                            if r and r.get("potential_steps_k")] or [np.array([np.nan])])
+    figs = [figure_season(long, out / "season_t0.png"), figure_potential(steps, truth.to_numpy(float),
+                                                                         out / "potential.png")]
+    timings["figures_s"] = time.perf_counter() - t
+    summary.update(weather=str(weather), models_weather=mw, quick=bool(quick), first_day=str(days[0]),
+                   last_day=str(days[-1]), step_min=cfg.step_min, forecast_error=cfg["forecast.error"],
+                   forecast_seed=cfg["forecast.seed"], digest=digest,
+                   records_dir=str(store.directory), records_computed=counts["computed"],
+                   records_reused=counts["skipped"], records_failed=counts["failed"],
+                   workers=workers,
+                   timings_s={**timings, "profiles_s": counts["profile_s"], "solves_s": counts["solve_s"]},
+                   figures=[p.name for p in figs], tables=["days.csv", "records.csv"])
+    summary["wall_s"] = time.perf_counter() - t_wall
+    doc = json_ready(summary)
+    (out / "summary.json").write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    (out / "summary.md").write_text(markdown(doc) + "\n")
+    return doc
+
+
+def _fmt(v, spec=".2f"):
+    return "n/a" if v is None else format(v, spec)
+
+
+def table_text(s: dict) -> str:
+    """The season at a glance: one line per strategy, then the potential and collapse next to the paper."""
+    lines = [(f"Season {s['first_day']}..{s['last_day']} ({s['weather']}, models of {s['models_weather']}, "
+             f"{s['step_min']}-min step, forecast {s['forecast_error']}): {s['days_operating']} operating days, "
+             f"{s['days_no_operation']} without operation"), "",
+             (f"{'strategy':<13}{'mean T0 [°C]':>13}{'gain [K]':>10}{'optimal':>9}{'infeas.':>9}{'failed':>8}"
+             f"{'end tank [°C]':>15}{'solve [ms]':>12}"),
+             "-" * 89]
+    lines.append(f"{'conventional':<13}{_fmt(s['mean_t0_conventional_c']):>13}{'-':>10}{s['days_operating']:>9}"
+                 f"{'-':>9}{'-':>8}{_fmt(s['mean_t_tank_end_conventional_c']):>15}{'-':>12}")
+    for st in OPTIMIZED:
+        ms = s.get(f"mean_solve_s_{st}")
+        lines.append(f"{st:<13}{_fmt(s[f'mean_t0_{st}_c']):>13}{_fmt(s[f'mean_gain_{st}_k'], '+.2f'):>10}"
+                     f"{s[f'days_optimal_{st}']:>9}{s[f'days_infeasible_{st}']:>9}{s[f'days_failed_{st}']:>8}"
+                     f"{_fmt(s[f'mean_t_tank_end_{st}_c']):>15}{_fmt(None if ms is None else 1e3 * ms, '.0f'):>12}")
+    p = s["paper"]
+    lines += ["", f"{'figure':<58}{'tescharge':>12}{'paper':>9}", "-" * 79,
+              f"{'mean gain over conventional, fixed [K]':<58}{_fmt(s['mean_gain_fixed_k']):>12}{p['mean_gain_k']:>9}",
+              (f"{'mean potential, emulator truth (headline) [K]':<58}{_fmt(s['mean_potential_truth_k']):>12}"
+              f"{p['mean_potential_k']:>9}"),
+              f"{'mean potential, planning models [K]':<58}{_fmt(s['mean_potential_planned_k']):>12}{'':>9}",
+              (f"{'collapse days (emulated conventional season)':<58}"
+              f"{str(s['collapse_days']) + ' of ' + str(s['emulated_operating_days']):>12}{p['collapse_days']:>9}"),
+              f"{'operating days':<58}{s['days_operating']:>12}{'':>9}"]
+    if s["infeasible_fixed"]:
+        lines += ["", "infeasible days (fixed): " + ", ".join(
+            f"{r['date']} ({r['binding']}, short {_fmt(r['shortfall_k'])} K)" for r in s["infeasible_fixed"])]
+    for st in ("shaping", "robust"):
+        if s[f"infeasible_{st}"]:
+            lines.append(f"infeasible days ({st}): " + ", ".join(
+                f"{r['date']} (short {_fmt(r['shortfall_k'])} K)" for r in s[f"infeasible_{st}"]))
+    for st in OPTIMIZED:
+        for r in s[f"failed_{st}"]:
+            lines.append(f"FAILED {st} {r['date']}: {r['status']} {r['message']}")
+    return "\n".join(lines)
+
+
+def markdown(s: dict) -> str:
+    """``summary.md``: the table, where the figures are, and how the figures are defined."""
+    return "\n".join([
+        "# Season study: proposed charging against conventional", "", "```", table_text(s), "```", "",
+        ("* Gains: mean of T0 - 6 °C over the days the strategy is optimal (infeasible days are listed, "
+        "not averaged)."),
+        ("* Potential: coil limit minus supply water under conventional operation, per operating step; "
+        "headline = emulator truth (`true_t_lim_c - t_chws_c`, cached emulated season), the planning "
+        "models' view = `t_lim_c - t_out_c` of the conventional trajectory."),
+        ("* Collapse days: the emulator's conventional daily table (bottom sensor within 2 K of the top, "
+        "top above 12 °C, at the end of operation)."),
+        (f"* Figures: `{s['figures'][0]}` (Fig. 18 analogue), `{s['figures'][1]}` (Fig. 15 analogue); tables "
+        f"`days.csv`, `records.csv`; per-day records in `records/{s['digest']}/`."),
+        f"* Wall time {s['wall_s']:.1f} s ({s['records_computed']} records computed, {s['records_reused']} reused).",
+    ])
