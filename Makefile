@@ -38,6 +38,8 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_emulator.py
 	$(BIN)/python benchmarks/bench_surrogates.py
+	$(BIN)/python benchmarks/bench_nlp_lessons.py
+	$(BIN)/python experiments/solver_speed.py
 
 report: $(STAMP)
 	$(BIN)/python experiments/emulator_report.py
