@@ -291,7 +291,8 @@ class DayAheadProblem:
             return self._solvers[key]
         if self.solver_name == "ipopt":
             opts = {**DEFAULT_IPOPT, **self.solver_options, **(WARM_IPOPT if warm else {})}
-            self.options = opts
+            if not warm:
+                self.options = opts
             sol = ca.nlpsol(f"{self.mode}_mode", "ipopt", self.solver_nlp,
                             {"ipopt": opts, "print_time": False, "expand": self.expand})
         elif self.solver_name == "sqpmethod":

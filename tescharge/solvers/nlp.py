@@ -13,6 +13,7 @@ from ..formulation.problem import (
     T0_MIN_C,
     T_END_MAX_C,
     T_SCALE_K,
+    WARM_IPOPT,
     DayAheadProblem,
     outlet_linear_c,
     problem_for,
@@ -151,7 +152,8 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
     stats["x0_c"] = guess
     stats["warm_start"] = warm is not None
     common = dict(iterations=int(st.get("iter_count", 0)), build_s=build_s, solve_s=solve_s, solver=method,
-                  solver_version=problem.solver_version, options={**problem.options, "x0": x0, **options},
+                  solver_version=problem.solver_version,
+                  options={**problem.options, **(WARM_IPOPT if warm is not None else {}), "x0": x0, **options},
                   stats=stats, solution={"x": sol["x"], "lam_g": sol["lam_g"], "lam_x": sol["lam_x"], "p": p})
     ok = ret in SUCCESS[method] and bool(st.get("success", False))
     if mode != "shaping":

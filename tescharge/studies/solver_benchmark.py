@@ -1,0 +1,923 @@
+"""Solver benchmark: every method of :func:`tescharge.solvers.solve` on every operating day and mode.
+
+Two studies share this module:
+
+* the **speed study** (:func:`speed_study`, ``experiments/solver_speed.py``): medians of repeated
+  solves (after one untimed warm-up) at N = 120 on five coil-bound days, the ratios the issue
+  sets targets on, the warm-started season of shaping solves, and solve time against N with
+  the fitted exponent of ``solve_s ~ N^b``;
+* the **benchmark** (:func:`run`, ``experiments/solver_benchmark.py``, the future
+  ``tescharge study solver_benchmark``): failures first, then iterations and time, accuracy
+  against the best answer, solver versions and options, Dolan-Moré performance profiles
+  (:func:`performance_profile`), warm against cold starts and the N sweep (the speed study's
+  own functions).
+
+Times are ``time.perf_counter()`` around each ``solve`` call (``wall_s``: what a caller waits,
+verification included); ``Result.solve_s`` (the solver's own span) is recorded beside it. A
+method that raises (e.g. ``"sca"`` before :mod:`tescharge.solvers.sca` exists) is recorded as
+status ``"error"`` with the exception's text; nothing here stops on one solver's failure.
+
+References
+----------
+E. D. Dolan and J. J. Moré, "Benchmarking optimization software with performance profiles",
+Math. Program. 91 (2002) 201-213.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..formulation.problem import MODES, problem_for
+from ..formulation.profiles import Submodels, day_profiles
+from ..planning.datasets import emulated_season
+from ..solvers import solve
+from ..surrogates.data import bas_view, operating_days, select_days
+from .reporting import json_ready
+
+log = logging.getLogger("tescharge.studies.solver_benchmark")
+
+SEASON_WINDOW = ("2025-07-01", "2025-08-31")
+"""The paper's 62-day window (July-August 2025 of the emulated season); its operating days are the problems."""
+SPEED_DAYS = ("2025-07-15", "2025-08-01", "2025-08-14", "2025-08-22", "2025-08-28")
+"""Five coil-bound days of the emulated season (the fixed mode's coil check binds on each), spread over the window."""
+SPEED_DAYS_QUICK = ("2025-08-01", "2025-08-22")
+BENCH_DAYS_QUICK = ("2025-08-01", "2025-08-05", "2025-08-18", "2025-08-26")
+"""--quick problems: coil binds, floor binds, infeasible, 13 °C upper bound."""
+N_VALUES = (30, 60, 120, 240, 480, 960, 1440)
+N_VALUES_QUICK = (30, 60, 120)
+SCALING_DAY = "2025-08-01"
+
+MODE_METHODS = {
+    "fixed": ("closed-form", "bisection", "ipopt", "sqpmethod", "sca"),
+    "robust": ("closed-form", "bisection", "ipopt", "sqpmethod", "sca"),
+    "shaping": ("bisection", "ipopt", "sqpmethod", "sca"),
+}
+"""The methods each mode is benchmarked with (the closed form exists for fixed and robust only)."""
+CAPPED = {("shaping", "sqpmethod")}
+"""(mode, method) pairs run in a child process stopped after a time cap (CasADi's sqpmethod has no time limit)."""
+SLOW = {("shaping", "bisection")}
+"""(mode, method) pairs of seconds a day (an inner Ipopt feasibility NLP per bisection trial): fewer repeats."""
+
+TARGETS = {
+    "speedup_ipopt_fixed_vs_bisection": (">=", 6.0),
+    "speedup_ipopt_shaping_vs_shaping_bisection": (">=", 3.0),
+    "season_warm_shaping_solve_s": ("<=", 1.5),
+    "exponent_fixed": ("<=", 1.1),
+    "exponent_shaping": ("<=", 1.1),
+}
+"""The issue's targets: (comparison, bound)."""
+TARGET_LABELS = {
+    "speedup_ipopt_fixed_vs_bisection": "bisection / Ipopt (fixed, cold) [x]",
+    "speedup_ipopt_shaping_vs_shaping_bisection": "shaping bisection / Ipopt shaping (cold) [x]",
+    "season_warm_shaping_solve_s": "warm-started shaping season, sum of solve_s [s]",
+    "exponent_fixed": "exponent b of solve_s ~ N^b, Ipopt fixed [-]",
+    "exponent_shaping": "exponent b of solve_s ~ N^b, Ipopt shaping [-]",
+}
+
+ACCURACY_TOL_K = 1e-3
+"""|ΔT0| up to which an optimal answer counts as the best one (the bisection's bracket is 1e-4 K)."""
+FAILED = ("failed", "error", "timeout")
+
+
+# ---------------------------------------------------------------------------------------------
+# data
+# ---------------------------------------------------------------------------------------------
+def load_models() -> tuple[Submodels, str]:
+    """The submodels: :func:`tescharge.planning.calibration.calibrated_submodels` when it imports,
+    else ``$TESCHARGE_MODELS_DIR`` (:meth:`Submodels.load`), else fitted here on the calibration
+    splits. Returns ``(models, source)``."""
+    try:
+        from ..planning.calibration import calibrated_submodels
+
+        return calibrated_submodels(), "tescharge.planning.calibration.calibrated_submodels()"
+    except Exception as exc:  # noqa: BLE001 - another engineer's module; fall back, say why
+        log.warning("calibrated_submodels() unavailable (%s: %s); falling back", type(exc).__name__, exc)
+    path = os.environ.get("TESCHARGE_MODELS_DIR")
+    if path:
+        return Submodels.load(path, coil_form="bspline"), f"Submodels.load({path!r})"
+    from ..surrogates import IndoorHumidityModel, SmoothCoilLimit, TESModel, ZoneLoadModel
+    from ..surrogates.coil import CoilModel
+    from ..surrogates.data import split
+
+    frame = bas_view(emulated_season())
+    coil = CoilModel().fit(split(frame, "coil")[0])
+    models = Submodels(IndoorHumidityModel().fit(split(frame, "humidity")[0]),
+                       ZoneLoadModel().fit(split(frame, "zone_load")[0]),
+                       SmoothCoilLimit().fit(coil=coil), TESModel().fit(split(frame, "tes")[0]))
+    return models, "fitted on the calibration splits (as tests/test_fixed_mode.py)"
+
+
+def season_days(frame: pd.DataFrame, first: str = SEASON_WINDOW[0], last: str = SEASON_WINDOW[1]) -> list[str]:
+    """Operating days (ISO dates, in order) between ``first`` and ``last`` inclusive."""
+    lo, hi = pd.Timestamp(first).date(), pd.Timestamp(last).date()
+    return [d.isoformat() for d in operating_days(frame) if lo <= d <= hi]
+
+
+def profiles_for(models: Submodels, frame: pd.DataFrame, days) -> dict:
+    """``{day: DayProfiles}`` (N = 120 steps of 300 s)."""
+    return {d: day_profiles(models, select_days(frame, d, d)) for d in days}
+
+
+def previous_day(day: str, days: list[str]) -> str:
+    """The operating day before ``day`` in ``days`` (the first day's own date when it is the first)."""
+    i = days.index(day)
+    return days[max(i - 1, 0)]
+
+
+# ---------------------------------------------------------------------------------------------
+# timing
+# ---------------------------------------------------------------------------------------------
+def _record(res, walls, solves, *, build_s, repeats, warmup, error=None) -> dict:
+    if res is None:
+        return {"status": "error", "message": error, "t0_c": math.nan, "iterations": math.nan,
+                "wall_s": math.nan, "solve_s": math.nan, "build_s": math.nan, "repeats": 0, "warmup": warmup,
+                "binding": None, "solver": "", "solver_version": "", "result": None}
+    return {"status": res.status, "message": res.message, "t0_c": float(res.t0_c), "iterations": int(res.iterations),
+            "wall_s": float(np.median(walls)), "solve_s": float(np.median(solves)), "build_s": float(build_s),
+            "repeats": int(repeats), "warmup": warmup, "binding": res.binding, "solver": res.solver,
+            "solver_version": res.solver_version, "result": res}
+
+
+def timed_solve(profiles, problem=None, *, mode: str, method: str, repeats: int = 5, warmup: bool = True,
+                single_shot_s: float | None = None, **kwargs) -> dict:
+    """Median times of ``repeats`` calls of :func:`tescharge.solvers.solve` after one untimed warm-up.
+
+    Parameters
+    ----------
+    profiles, problem, mode, method, **kwargs
+        Passed to ``solve``.
+    repeats : int
+        Timed calls [-].
+    warmup : bool
+        One untimed call first (builds and caches the problem; its ``build_s`` is recorded).
+    single_shot_s : float, optional
+        When the warm-up alone takes longer than this [s], it is kept as the one timed sample
+        (``repeats = 1``, ``warmup = False`` in the record): large N in shaping mode takes minutes.
+
+    Returns
+    -------
+    dict
+        ``status, message, t0_c`` [°C], ``iterations, wall_s`` (median perf_counter span of the
+        call) [s], ``solve_s`` (median ``Result.solve_s``) [s], ``build_s`` [s], ``repeats``,
+        ``warmup``, ``binding, solver, solver_version`` and ``result`` (the last Result). A call
+        that raises gives status ``"error"`` and the exception as message.
+    """
+    def once():
+        t = time.perf_counter()
+        try:
+            r = solve(profiles, problem, mode=mode, method=method, **kwargs)
+        except Exception as exc:  # noqa: BLE001 - recorded as this method's failure, never fatal
+            return None, time.perf_counter() - t, f"{type(exc).__name__}: {exc}"
+        return r, time.perf_counter() - t, None
+
+    build_s = 0.0
+    if warmup:
+        r, w, err = once()
+        if err:
+            return _record(None, [], [], build_s=math.nan, repeats=0, warmup=True, error=err)
+        build_s = r.build_s
+        if single_shot_s is not None and w > single_shot_s:
+            return _record(r, [w], [r.solve_s], build_s=build_s, repeats=1, warmup=False)
+    walls, solves, res = [], [], None
+    for _ in range(max(int(repeats), 1)):
+        r, w, err = once()
+        if err:
+            return _record(None, [], [], build_s=math.nan, repeats=0, warmup=warmup, error=err)
+        walls.append(w)
+        solves.append(r.solve_s)
+        res = r
+        build_s = build_s or r.build_s
+    return _record(res, walls, solves, build_s=build_s, repeats=len(walls), warmup=warmup)
+
+
+def _capped_main(spec_path: str) -> None:  # pragma: no cover - runs in a child process
+    """Child process of :func:`capped_solve`: read the spec, solve, write the record as JSON."""
+    spec = json.loads(Path(spec_path).read_text())
+    out = Path(spec["out"])
+    try:
+        models, _ = load_models()
+        prof = day_profiles(models, select_days(bas_view(emulated_season()), spec["day"], spec["day"]))
+        if spec.get("n_steps"):
+            prof = prof.resample(spec["n_steps"])
+        Path(spec["started"]).write_text("started")
+        t = time.perf_counter()
+        res = solve(prof, mode=spec["mode"], method=spec["method"], **spec.get("kwargs", {}))
+        rec = _record(res, [time.perf_counter() - t], [res.solve_s], build_s=res.build_s, repeats=1, warmup=False)
+    except Exception as exc:  # noqa: BLE001
+        rec = _record(None, [], [], build_s=math.nan, repeats=0, warmup=False, error=f"{type(exc).__name__}: {exc}")
+    rec.pop("result")
+    out.write_text(json.dumps(json_ready(rec)))
+
+
+def capped_solve(day: str, *, mode: str, method: str, cap_s: float, n_steps: int | None = None,
+                 start_timeout_s: float = 600.0, **kwargs) -> dict:
+    """One solve of ``day`` in a child process (a fresh interpreter), stopped after ``cap_s`` seconds of solving.
+
+    The child loads the same submodels (:func:`load_models`) and the day's profiles before the
+    clock starts; ``kwargs`` (JSON values) go to ``solve``. Returns a :func:`timed_solve` record
+    (one sample, no warm-up, ``result`` None); when the cap is hit, status ``"timeout"`` with
+    ``wall_s = cap_s``; a child that dies gives status ``"error"``.
+    """
+    import subprocess
+    import sys
+    import tempfile
+
+    def fail(msg, status="error", wall=math.nan):
+        rec = _record(None, [], [], build_s=math.nan, repeats=0, warmup=False, error=msg)
+        rec.update(status=status, wall_s=wall)
+        return rec
+
+    with tempfile.TemporaryDirectory(prefix="tescharge_capped_") as tmp:
+        tmp = Path(tmp)
+        spec = {"day": day, "mode": mode, "method": method, "n_steps": n_steps, "kwargs": kwargs,
+                "out": str(tmp / "record.json"), "started": str(tmp / "started")}
+        (tmp / "spec.json").write_text(json.dumps(spec))
+        code = f"from {__name__} import _capped_main; _capped_main({str(tmp / 'spec.json')!r})"
+        with open(tmp / "stderr.txt", "w") as err:
+            proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=err)
+            try:
+                return _wait_capped(proc, tmp, cap_s, start_timeout_s, fail)
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+                    proc.wait(10)
+
+
+def _wait_capped(proc, tmp: Path, cap_s: float, start_timeout_s: float, fail) -> dict:
+    import subprocess
+
+    t = time.perf_counter()
+    while not (tmp / "started").exists():
+        if proc.poll() is not None:
+            break
+        if time.perf_counter() - t > start_timeout_s:
+            return fail(f"the child process did not start solving within {start_timeout_s:.0f} s")
+        time.sleep(0.05)
+    try:
+        proc.wait(timeout=cap_s)
+    except subprocess.TimeoutExpired:
+        return fail(f"no answer within the {cap_s:.0f} s cap (child process stopped)", "timeout", float(cap_s))
+    if not (tmp / "record.json").exists():
+        tail = (tmp / "stderr.txt").read_text()[-300:]
+        return fail(f"child process exited with code {proc.returncode} without an answer: {tail}")
+    rec = json.loads((tmp / "record.json").read_text())
+    rec = {k: (math.nan if v is None and k in ("t0_c", "wall_s", "solve_s", "build_s", "iterations") else v)
+           for k, v in rec.items()}
+    rec["result"] = None
+    return rec
+
+
+def timed_paper_style(profiles, *, repeats: int = 5) -> dict:
+    """:func:`tescharge.solvers.numeric.paper_style_bisection` (the hybrid coil inverted per step at every trial,
+    as the paper's workflow reads) timed like :func:`timed_solve`; status ``optimal`` / ``infeasible`` by its
+    returned number (it returns no verified Result), ``error`` when it raises or is absent."""
+    try:
+        from ..solvers.numeric import paper_style_bisection
+
+        paper_style_bisection(profiles)
+        walls, out = [], None
+        for _ in range(max(int(repeats), 1)):
+            t = time.perf_counter()
+            out = paper_style_bisection(profiles)
+            walls.append(time.perf_counter() - t)
+    except Exception as exc:  # noqa: BLE001
+        return _record(None, [], [], build_s=math.nan, repeats=0, warmup=True, error=f"{type(exc).__name__}: {exc}")
+    t0, trials = out
+    rec = _record(None, [], [], build_s=0.0, repeats=len(walls), warmup=True)
+    rec.update(status="optimal" if np.isfinite(t0) else "infeasible", message="paper-style bisection (hybrid coil)",
+               t0_c=float(t0), iterations=int(trials), wall_s=float(np.median(walls)), solve_s=float(np.median(walls)),
+               solver="paper-style bisection", solver_version="tescharge")
+    return rec
+
+
+def _row(rec: dict, **keys) -> dict:
+    return {**keys, **{k: v for k, v in rec.items() if k != "result"}}
+
+
+# ---------------------------------------------------------------------------------------------
+# the speed study's parts (the benchmark reuses them)
+# ---------------------------------------------------------------------------------------------
+def season_run(profiles: dict, days: list[str], *, mode: str, warm: bool, method: str = "ipopt",
+               warm_from: str = "previous", progress: bool = False) -> pd.DataFrame:
+    """Solve ``days`` in order, each warm-started (``warm``) or cold.
+
+    ``warm_from="previous"``: from the previous day's Result whatever its status;
+    ``"last-optimal"``: from the latest optimal one (an infeasible day's point is a poor start).
+    One untimed solve of the first day builds the problem first. Returns one row per day:
+    ``day, mode, warm, warm_from, status, t0_c, iterations, solve_s, wall_s, message``.
+    """
+    if warm_from not in ("previous", "last-optimal"):
+        raise ValueError(f"season_run: warm_from must be 'previous' or 'last-optimal', got {warm_from!r}")
+    from tqdm.auto import tqdm
+
+    try:
+        solve(profiles[days[0]], mode=mode, method=method)
+    except Exception as exc:  # noqa: BLE001
+        log.warning("season %s/%s: the build solve raised %s", mode, method, exc)
+    rows, prev = [], None
+    for d in tqdm(days, desc=f"season {mode} {'warm' if warm else 'cold'}", disable=not progress, leave=False):
+        t = time.perf_counter()
+        try:
+            res = solve(profiles[d], mode=mode, method=method, warm_start=prev if warm else None)
+            err = None
+        except Exception as exc:  # noqa: BLE001
+            res, err = None, f"{type(exc).__name__}: {exc}"
+        w = time.perf_counter() - t
+        if res is None:
+            rows.append({"day": d, "mode": mode, "warm": warm, "warm_from": warm_from if warm else "", "status": "error", "t0_c": math.nan,
+                         "iterations": math.nan, "solve_s": math.nan, "wall_s": w, "message": err})
+            continue
+        rows.append({"day": d, "mode": mode, "warm": warm, "warm_from": warm_from if warm else "", "status": res.status,
+                     "t0_c": res.t0_c, "iterations": res.iterations, "solve_s": res.solve_s, "wall_s": w,
+                     "message": res.message})
+        if warm_from == "previous" or res.status == "optimal":
+            prev = res
+    return pd.DataFrame(rows)
+
+
+def fit_exponent(n, t) -> float:
+    """Slope ``b`` of the least-squares line ``log t = a + b log n`` (finite, positive pairs only)."""
+    n, t = np.asarray(n, float), np.asarray(t, float)
+    ok = np.isfinite(n) & np.isfinite(t) & (n > 0) & (t > 0)
+    if ok.sum() < 2:
+        return math.nan
+    return float(np.polyfit(np.log(n[ok]), np.log(t[ok]), 1)[0])
+
+
+def scaling_study(profiles, n_values=N_VALUES, *, modes=("fixed", "shaping"), repeats: int = 5,
+                  single_shot_s: float = 10.0, progress: bool = False) -> pd.DataFrame:
+    """Ipopt solve time against N: the day resampled (:meth:`DayProfiles.resample`), a problem built per
+    N (``build_s``, timed apart), then :func:`timed_solve`. One row per (mode, N)."""
+    from tqdm.auto import tqdm
+
+    rows = []
+    for mode in modes:
+        for n in tqdm(n_values, desc=f"N sweep {mode}", disable=not progress, leave=False):
+            q = profiles.resample(n)
+            t = time.perf_counter()
+            prob = problem_for(mode, q.n_steps, q.step_s, q.models, n_scenarios=1, solver="ipopt",
+                               solver_options=None)
+            build_wall = time.perf_counter() - t
+            rec = timed_solve(q, prob, mode=mode, method="ipopt", repeats=repeats, single_shot_s=single_shot_s)
+            rows.append(_row(rec, mode=mode, n_steps=int(n), step_s=float(q.step_s), problem_build_s=float(prob.build_s),
+                             problem_build_wall_s=build_wall))
+            log.info("N = %d %s: build %.2f s, solve %.4f s (%s)", n, mode, prob.build_s, rec["solve_s"], rec["status"])
+    return pd.DataFrame(rows)
+
+
+SPEED_VARIANTS = (
+    # (label, mode, method, warm, kind)
+    ("closed form", "fixed", "closed-form", False, "cheap"),
+    ("bisection", "fixed", "bisection", False, "cheap"),
+    ("ipopt cold", "fixed", "ipopt", False, "cheap"),
+    ("ipopt warm", "fixed", "ipopt", True, "cheap"),
+    ("sqpmethod", "fixed", "sqpmethod", False, "cheap"),
+    ("sca", "fixed", "sca", False, "cheap"),
+    ("ipopt cold", "shaping", "ipopt", False, "cheap"),
+    ("ipopt warm", "shaping", "ipopt", True, "cheap"),
+    ("bisection", "shaping", "bisection", False, "slow"),
+    ("sca", "shaping", "sca", False, "cheap"),
+)
+"""The speed study's variants; ``slow`` ones run fewer repeats. Shaping sqpmethod runs once, capped."""
+
+
+def speed_study(models, frame, *, quick: bool = False, progress: bool = True) -> dict:
+    """The speed study (see the module docstring). Returns ``{"runs", "variants", "season", "scaling"}``
+    (DataFrames) and ``"summary"`` (figures, ratios, targets met or missed)."""
+    from tqdm.auto import tqdm
+
+    days = list(SPEED_DAYS_QUICK if quick else SPEED_DAYS)
+    repeats, slow_repeats = (2, 1) if quick else (5, 2)
+    cap_s = 20.0 if quick else 120.0
+    all_days = season_days(frame)
+    season = all_days[:8] if quick else all_days
+    need = sorted(set(days) | {previous_day(d, all_days) for d in days} | set(season) | {SCALING_DAY})
+    profs = profiles_for(models, frame, need)
+
+    rows = []
+    for day in tqdm(days, desc="speed days", disable=not progress):
+        prev = previous_day(day, all_days)
+        warm = {m: solve(profs[prev], mode=m, method="ipopt") for m in ("fixed", "shaping")}
+        for label, mode, method, use_warm, kind in SPEED_VARIANTS:
+            kw = {"warm_start": warm[mode]} if use_warm else {}
+            rec = timed_solve(profs[day], mode=mode, method=method, repeats=slow_repeats if kind == "slow" else repeats,
+                              **kw)
+            rows.append(_row(rec, day=day, variant=label, mode=mode, method=method, warm=use_warm))
+            log.info("%s %s %s: %s, wall %.4f s", day, mode, label, rec["status"], rec["wall_s"])
+        rec = timed_paper_style(profs[day], repeats=repeats)
+        rows.append(_row(rec, day=day, variant="paper-style bisection", mode="fixed", method="paper-style", warm=False))
+    # shaping sqpmethod: once, with a time cap
+    rec = capped_solve(days[0], mode="shaping", method="sqpmethod", cap_s=cap_s)
+    rows.append(_row(rec, day=days[0], variant="sqpmethod (once, capped)", mode="shaping", method="sqpmethod",
+                     warm=False))
+    log.info("%s shaping sqpmethod (cap %.0f s): %s, %s", days[0], cap_s, rec["status"], rec["message"])
+    runs = pd.DataFrame(rows)
+    variants = variant_table(runs)
+
+    seasons = pd.concat([season_run(profs, season, mode="shaping", warm=w, warm_from=f, progress=progress)
+                         for w, f in ((True, "previous"), (False, "previous"), (True, "last-optimal"))],
+                        ignore_index=True)
+    scaling = scaling_study(profs[SCALING_DAY], N_VALUES_QUICK if quick else N_VALUES, repeats=repeats,
+                            progress=progress)
+    summary = speed_summary(variants, seasons, scaling, days=days, season=season, repeats=repeats,
+                            slow_repeats=slow_repeats, cap_s=cap_s)
+    return {"runs": runs, "variants": variants, "season": seasons, "scaling": scaling, "summary": summary}
+
+
+def variant_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per (mode, variant): medians over the days of the per-day medians, and the statuses seen."""
+    out = []
+    for (mode, variant), g in runs.groupby(["mode", "variant"], sort=False):
+        ok = g[g["status"].isin(("optimal", "infeasible"))]
+        out.append({"mode": mode, "variant": variant, "method": g["method"].iloc[0], "days": len(g),
+                    "answered": len(ok), "statuses": ",".join(sorted(set(g["status"]))),
+                    "wall_s": float(ok["wall_s"].median()) if len(ok) else math.nan,
+                    "solve_s": float(ok["solve_s"].median()) if len(ok) else math.nan,
+                    "iterations": float(ok["iterations"].median()) if len(ok) else math.nan,
+                    "repeats": int(g["repeats"].max()),
+                    "message": "" if len(ok) == len(g) else str(g.loc[~g.index.isin(ok.index), "message"].iloc[0])})
+    return pd.DataFrame(out)
+
+
+def _verdict(key: str, value) -> bool | None:
+    if value is None or not np.isfinite(value):
+        return None
+    op, bound = TARGETS[key]
+    return bool(value >= bound) if op == ">=" else bool(value <= bound)
+
+
+def speed_summary(variants: pd.DataFrame, seasons: pd.DataFrame, scaling: pd.DataFrame, **info) -> dict:
+    """The headline figures of the speed study, with each target met (True), missed (False) or unknown (None)."""
+    def med(mode, variant, col="wall_s"):
+        r = variants[(variants["mode"] == mode) & (variants["variant"] == variant)]
+        return float(r[col].iloc[0]) if len(r) else math.nan
+
+    fig = {
+        "speedup_ipopt_fixed_vs_bisection": med("fixed", "bisection") / med("fixed", "ipopt cold"),
+        "speedup_ipopt_shaping_vs_shaping_bisection": med("shaping", "bisection") / med("shaping", "ipopt cold"),
+        "speedup_ipopt_fixed_vs_paper_style_bisection": med("fixed", "paper-style bisection") / med("fixed", "ipopt cold"),
+        "speedup_ipopt_fixed_vs_bisection_solve_s": med("fixed", "bisection", "solve_s") / med("fixed", "ipopt cold", "solve_s"),
+        "speedup_ipopt_shaping_vs_shaping_bisection_solve_s":
+            med("shaping", "bisection", "solve_s") / med("shaping", "ipopt cold", "solve_s"),
+    }
+    for tag, sel in (("warm", seasons["warm"] & (seasons["warm_from"] == "previous")), ("cold", ~seasons["warm"]),
+                     ("warm_last_optimal", seasons["warm_from"] == "last-optimal")):
+        s = seasons[sel]
+        fig[f"season_{tag}_shaping_solve_s"] = float(s["solve_s"].sum())
+        fig[f"season_{tag}_shaping_wall_s"] = float(s["wall_s"].sum())
+        fig[f"season_{tag}_shaping_iterations"] = float(s["iterations"].sum())
+        fig[f"season_{tag}_shaping_statuses"] = s["status"].value_counts().to_dict()
+    fig["season_days"] = int((~seasons["warm"]).sum())
+    for mode in ("fixed", "shaping"):
+        s = scaling[(scaling["mode"] == mode) & scaling["status"].isin(("optimal", "infeasible"))]
+        fig[f"exponent_{mode}"] = fit_exponent(s["n_steps"], s["solve_s"])
+        fig[f"exponent_{mode}_wall"] = fit_exponent(s["n_steps"], s["wall_s"])
+        fig[f"exponent_{mode}_build"] = fit_exponent(s["n_steps"], s["problem_build_s"])
+    fig["meets_target"] = {k: _verdict(k, fig.get(k)) for k in TARGETS}
+    fig["targets"] = {k: f"{op} {b}" for k, (op, b) in TARGETS.items()}
+    fig.update(info)
+    return fig
+
+
+def write_speed(study: dict, out_dir) -> list[Path]:
+    """Write the speed study: ``speed.json``, ``speed.md``, ``speed_runs.csv``, ``speed_variants.csv``,
+    ``season.csv``, ``scaling.csv`` and ``figures/scaling.png``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name in ("runs", "variants", "season", "scaling"):
+        p = out / f"{'speed_' if name in ('runs', 'variants') else ''}{name}.csv"
+        study[name].to_csv(p, index=False)
+        paths.append(p)
+    paths.append(scaling_figure(study["scaling"], out / "figures" / "scaling.png"))
+    doc = {"summary": json_ready(study["summary"]), "variants": json_ready(study["variants"].set_index(
+        study["variants"]["mode"] + " / " + study["variants"]["variant"])),
+        "scaling": json_ready(study["scaling"].drop(columns=["message"]).set_index(
+            study["scaling"]["mode"] + " N=" + study["scaling"]["n_steps"].astype(str)))}
+    (out / "speed.json").write_text(json.dumps(doc, indent=1, allow_nan=False))
+    (out / "speed.md").write_text("\n".join(speed_markdown(study)) + "\n")
+    return paths + [out / "speed.json", out / "speed.md"]
+
+
+def _fmt(x, spec=".4g"):
+    return "n/a" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
+
+
+def speed_markdown(study: dict) -> list[str]:
+    s = study["summary"]
+    lines = ["# Solver speed", "",
+             (f"Days (N = 120, 5-min steps): {', '.join(s['days'])} (coil-bound). Medians over {s['repeats']} "
+             f"repeats after one untimed warm-up ({s['slow_repeats']} for shaping bisection, whose inner Ipopt "
+             "feasibility NLP per trial costs seconds a day); then the median over the days. `wall` is "
+             "perf_counter around `solve`, `solve_s` the Result's own figure. Warm = `warm_start` the previous "
+             "operating day's Result."), "",
+             "| mode | variant | wall [ms] | solve_s [ms] | iterations | answered/days | statuses | note |",
+             "|---|---|---|---|---|---|---|---|"]
+    for _, r in study["variants"].iterrows():
+        lines.append(f"| {r['mode']} | {r['variant']} | {_fmt(r['wall_s'] * 1e3, '.2f')} | "
+                     f"{_fmt(r['solve_s'] * 1e3, '.2f')} | {_fmt(r['iterations'], '.0f')} | {r['answered']}/{r['days']} | "
+                     f"{r['statuses']} | {str(r['message'])[:120]} |")
+    lines += ["", "## Targets", "", "| figure | value | target | met |", "|---|---|---|---|"]
+    for k, label in TARGET_LABELS.items():
+        met = s["meets_target"][k]
+        lines.append(f"| {label} | {_fmt(s.get(k))} | {s['targets'][k]} | "
+                     f"{'n/a' if met is None else ('met' if met else '**missed**')} |")
+    lines += ["", (f"Season: {s['season_days']} operating days of {SEASON_WINDOW[0]}..{SEASON_WINDOW[1]} in date "
+              f"order, shaping mode, Ipopt. Warm: solve_s {s['season_warm_shaping_solve_s']:.3f} s "
+              f"({s['season_warm_shaping_iterations']:.0f} iterations, {s['season_warm_shaping_statuses']}); cold: "
+              f"{s['season_cold_shaping_solve_s']:.3f} s ({s['season_cold_shaping_iterations']:.0f} iterations); warm from "
+              f"the latest optimal day (skipping infeasible days' points): {s['season_warm_last_optimal_shaping_solve_s']:.3f} s "
+              f"({s['season_warm_last_optimal_shaping_iterations']:.0f} iterations)."), "",
+              "## Solve time against N (Ipopt, day " + SCALING_DAY + ")", "",
+              "| mode | N | build [s] | solve_s [s] | wall [s] | iterations | repeats | status |",
+              "|---|---|---|---|---|---|---|---|"]
+    for _, r in study["scaling"].iterrows():
+        lines.append(f"| {r['mode']} | {r['n_steps']} | {r['problem_build_s']:.3f} | {_fmt(r['solve_s'])} | "
+                     f"{_fmt(r['wall_s'])} | {_fmt(r['iterations'], '.0f')} | {r['repeats']} | {r['status']} |")
+    lines += ["", (f"Fitted exponents (solve_s ~ N^b): fixed {_fmt(s['exponent_fixed'], '.3f')}, shaping "
+              f"{_fmt(s['exponent_shaping'], '.3f')}; build: fixed {_fmt(s['exponent_fixed_build'], '.3f')}, shaping "
+              f"{_fmt(s['exponent_shaping_build'], '.3f')}.")]
+    return lines
+
+
+def scaling_figure(scaling: pd.DataFrame, path) -> Path:
+    """Solve and build time against N, log-log, with the fitted lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
+    for (mode, g), color in zip(scaling.groupby("mode", sort=False), ("tab:blue", "tab:red", "tab:green")):
+        ok = g[g["status"].isin(("optimal", "infeasible"))]
+        b = fit_exponent(ok["n_steps"], ok["solve_s"])
+        ax.loglog(ok["n_steps"], ok["solve_s"], "o-", color=color, label=f"{mode}: solve (b = {b:.2f})")
+        ax.loglog(g["n_steps"], g["problem_build_s"], "s--", color=color, alpha=0.5, label=f"{mode}: build")
+    ax.set_xlabel("steps N [-]")
+    ax.set_ylabel("time [s]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title("Ipopt solve time against N")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def run_speed(out_dir="results/solver_speed", *, quick: bool = False) -> dict:
+    """Load the submodels and the season, run :func:`speed_study`, write it (:func:`write_speed`)."""
+    t = time.perf_counter()
+    models, source = load_models()
+    frame = bas_view(emulated_season())
+    study = speed_study(models, frame, quick=quick)
+    study["summary"]["models"] = source
+    study["summary"]["versions"] = versions()
+    study["summary"]["wall_s"] = time.perf_counter() - t
+    write_speed(study, out_dir)
+    return study
+
+
+# ---------------------------------------------------------------------------------------------
+# the benchmark
+# ---------------------------------------------------------------------------------------------
+def performance_profile(times: pd.DataFrame, taus=None) -> pd.DataFrame:
+    r"""Dolan-Moré performance profiles.
+
+    Parameters
+    ----------
+    times : DataFrame
+        One row per problem, one column per solver: the cost (time [s]) of that solver on that
+        problem; NaN, inf or a negative value = a failure (counted as inf).
+    taus : array_like, optional
+        Ratios ``τ >= 1`` to evaluate at; default 200 points log-spaced from 1 to the largest
+        finite ratio (times 1.05).
+
+    Returns
+    -------
+    DataFrame
+        Index ``tau``, one column per solver: :math:`\rho_s(\tau)` [-], the share of *all*
+        problems on which the solver's ratio is at most τ.
+
+    Notes
+    -----
+    .. math:: r_{p,s} = \frac{t_{p,s}}{\min_s t_{p,s}}, \qquad
+              \rho_s(\tau) = \frac{1}{n_p} \left|\{p : r_{p,s} \le \tau\}\right|
+
+    A problem every solver failed gives inf ratios throughout; a best time of 0 gives ratio 1 to
+    the solvers at 0 and inf to the rest. ``ρ_s(1)`` is the share of problems ``s`` wins (ties
+    count for every tied solver) and ``ρ_s(∞)`` the share it solves.
+    """
+    t = times.to_numpy(dtype=float, copy=True).reshape(len(times), len(times.columns))
+    t = np.where(np.isfinite(t) & (t >= 0), t, np.inf)
+    if t.shape[0]:
+        best = t.min(axis=1, keepdims=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(np.isfinite(t), t / best, np.inf)
+        zero = best[:, 0] == 0
+        ratio[zero] = np.where(t[zero] == 0, 1.0, np.inf)
+        ratio[~np.isfinite(best[:, 0])] = np.inf
+    else:
+        ratio = t
+    if taus is None:
+        finite = ratio[np.isfinite(ratio)]
+        top = max(float(finite.max()) if finite.size else 1.0, 1.0) * 1.05
+        taus = np.logspace(0.0, np.log10(max(top, 1.0 + 1e-9)), 200)
+    taus = np.asarray(taus, float)
+    n_p = max(t.shape[0], 1)
+    rho = {s: [(ratio[:, j] <= tau).sum() / n_p for tau in taus] for j, s in enumerate(times.columns)}
+    return pd.DataFrame(rho, index=pd.Index(taus, name="tau"))
+
+
+def profile_figure(profile: pd.DataFrame, path, *, title: str) -> Path:
+    """ρ_s(τ) as steps on a log τ axis."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
+    for s in profile.columns:
+        ax.step(profile.index, profile[s], where="post", label=s)
+    ax.set_xscale("log")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("τ (time / best time on the problem) [-]")
+    ax.set_ylabel("ρ(τ): share of problems [-]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(title)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def benchmark_runs(profiles: dict, days: list[str], *, repeats: int, slow_repeats: int, cap_s: float,
+                   cap_days: int, modes=MODES, progress: bool = True) -> pd.DataFrame:
+    """Every (day, mode, method) of :data:`MODE_METHODS` with :func:`timed_solve`: an untimed warm-up per
+    day (the first builds the problem), ``repeats`` timed calls; the :data:`SLOW` pairs run
+    ``slow_repeats`` and warm up on their first day only (the problem is built then; a warm-up per
+    day would double their seconds a day). The :data:`CAPPED` pairs run once in a child process
+    with ``cap_s`` on the first ``cap_days`` days and are recorded as ``"skipped"`` on the rest.
+    ``elapsed_s`` is each row's whole cost, warm-up included."""
+    from tqdm.auto import tqdm
+
+    jobs = [(d, m, meth) for m in modes for meth in MODE_METHODS[m] for d in days]
+    rows = []
+    capped_done: dict = {}
+    warmed: set = set()
+    for day, mode, method in tqdm(jobs, desc="benchmark", disable=not progress):
+        t_job = time.perf_counter()
+        if (mode, method) in CAPPED:
+            k = capped_done.get((mode, method), 0)
+            if k < cap_days:
+                rec = capped_solve(day, mode=mode, method=method, cap_s=cap_s)
+                capped_done[(mode, method)] = k + 1
+            else:
+                why = (f"not run: {mode}/{method} is capped at {cap_s:.0f} s and tried on the first {cap_days} "
+                       "day(s) only") if cap_days else (f"not run: {mode}/{method} takes minutes a day; the quick "
+                                                        "benchmark leaves it out (the full run tries it, capped)")
+                rec = _record(None, [], [], build_s=math.nan, repeats=0, warmup=False, error=why)
+                rec["status"] = "skipped"
+        else:
+            slow = (mode, method) in SLOW
+            first = (mode, method) not in warmed
+            warmed.add((mode, method))
+            rec = timed_solve(profiles[day], mode=mode, method=method, repeats=slow_repeats if slow else repeats,
+                              warmup=first or not slow)
+        res = rec.get("result")
+        rows.append(_row(rec, day=day, mode=mode, method=method,
+                         options=json.dumps(json_ready(res.options), sort_keys=True) if res is not None else "",
+                         shortfall_k=(res.shortfall_k if res is not None else None),
+                         elapsed_s=time.perf_counter() - t_job))
+        log.debug("%s %s %s: %s %.6g", day, mode, method, rec["status"], rec["t0_c"])
+    return pd.DataFrame(rows)
+
+
+def reference(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per (day, mode) the best answer: the closed form where it exists (fixed, robust), else the largest
+    verified T0 across methods; its status ``optimal`` / ``infeasible`` (every answering method
+    certified infeasibility) / ``unknown``."""
+    out = []
+    for (day, mode), g in runs.groupby(["day", "mode"], sort=False):
+        cf = g[g["method"] == "closed-form"]
+        if len(cf) and cf["status"].iloc[0] in ("optimal", "infeasible"):
+            st, t0, src = cf["status"].iloc[0], float(cf["t0_c"].iloc[0]), "closed-form"
+        else:
+            opt = g[g["status"] == "optimal"]
+            if len(opt):
+                i = opt["t0_c"].idxmax()
+                st, t0, src = "optimal", float(opt.loc[i, "t0_c"]), f"max verified ({opt.loc[i, 'method']})"
+            elif (g["status"] == "infeasible").any():
+                st, t0, src = "infeasible", math.nan, "certified infeasible"
+            else:
+                st, t0, src = "unknown", math.nan, "no method answered"
+        out.append({"day": day, "mode": mode, "ref_status": st, "ref_t0_c": t0, "ref_source": src})
+    return pd.DataFrame(out)
+
+
+def accuracy(runs: pd.DataFrame, ref: pd.DataFrame) -> pd.DataFrame:
+    """``runs`` with the reference, ``abs_dt0_k = |T0 - T0_best|`` [K] (optimal answers) and ``correct``:
+    the status matches the reference's and, when optimal, within :data:`ACCURACY_TOL_K`."""
+    a = runs.merge(ref, on=["day", "mode"], how="left")
+    a["abs_dt0_k"] = (a["t0_c"] - a["ref_t0_c"]).abs()
+    a.loc[a["status"] != "optimal", "abs_dt0_k"] = np.nan
+    a["correct"] = (a["status"] == a["ref_status"]) & (
+        (a["status"] != "optimal") | (a["abs_dt0_k"] <= ACCURACY_TOL_K))
+    return a
+
+
+def method_table(acc: pd.DataFrame) -> pd.DataFrame:
+    """Per (mode, method): counts of each status, correct answers, median iterations and times, the
+    largest and median |ΔT0|."""
+    out = []
+    for (mode, method), g in acc.groupby(["mode", "method"], sort=False):
+        ok = g[g["status"].isin(("optimal", "infeasible"))]
+        out.append({"mode": mode, "method": method, "problems": len(g),
+                    "optimal": int((g["status"] == "optimal").sum()),
+                    "infeasible": int((g["status"] == "infeasible").sum()),
+                    "failed": int(g["status"].isin(FAILED + ("skipped",)).sum()),
+                    "correct": int(g["correct"].sum()),
+                    "iterations_median": float(ok["iterations"].median()) if len(ok) else math.nan,
+                    "wall_s_median": float(ok["wall_s"].median()) if len(ok) else math.nan,
+                    "solve_s_median": float(ok["solve_s"].median()) if len(ok) else math.nan,
+                    "build_s": float(g["build_s"].max()) if g["build_s"].notna().any() else math.nan,
+                    "abs_dt0_k_max": float(g["abs_dt0_k"].max()) if g["abs_dt0_k"].notna().any() else math.nan,
+                    "abs_dt0_k_median": float(g["abs_dt0_k"].median()) if g["abs_dt0_k"].notna().any() else math.nan})
+    return pd.DataFrame(out)
+
+
+def profile_times(acc: pd.DataFrame, mode: str) -> pd.DataFrame:
+    """Problem x solver table of ``wall_s`` for one mode; an incorrect answer or a failure is inf."""
+    g = acc[acc["mode"] == mode]
+    t = g.assign(cost=np.where(g["correct"], g["wall_s"], np.inf)).pivot(index="day", columns="method", values="cost")
+    return t[[m for m in MODE_METHODS[mode] if m in t.columns]]
+
+
+def versions() -> dict:
+    """Versions of the interpreter and the solver stack."""
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for name in ("casadi", "numpy", "pandas", "cvxpy", "clarabel", "tescharge"):
+        try:
+            mod = __import__(name)
+            out[name] = getattr(mod, "__version__", "?")
+        except Exception as exc:  # noqa: BLE001
+            out[name] = f"unavailable ({type(exc).__name__})"
+    return out
+
+
+def solver_records(runs: pd.DataFrame) -> dict:
+    """Per ``mode/method``: solver, its version and the options of its first answered run."""
+    out = {}
+    for (mode, method), g in runs.groupby(["mode", "method"], sort=False):
+        ok = g[g["solver"] != ""]
+        first = ok.iloc[0] if len(ok) else g.iloc[0]
+        out[f"{mode}/{method}"] = {"solver": first["solver"], "solver_version": first["solver_version"],
+                                   "options": json.loads(first["options"]) if first["options"] else {}}
+    return out
+
+
+def run(out_dir="results/solver_benchmark", *, quick: bool = False) -> dict:
+    """Run the benchmark and write its tables, figures, ``summary.json`` and ``summary.md``; return the summary.
+
+    ``quick``: four days (:data:`BENCH_DAYS_QUICK`), one repeat, N up to 120, shaping sqpmethod not
+    run (recorded as skipped; the full run tries it once with a 60 s cap), through the same code.
+    """
+    t_wall = time.perf_counter()
+    out = Path(out_dir)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    models, source = load_models()
+    frame = bas_view(emulated_season())
+    season = season_days(frame)
+    days = [d for d in BENCH_DAYS_QUICK if d in season] if quick else season
+    repeats, slow_repeats = (1, 1) if quick else (3, 1)
+    cap_s, cap_days = (10.0, 0) if quick else (60.0, 1)
+    log.info("benchmark on %d days (%s..%s), models: %s", len(days), days[0], days[-1], source)
+    profs = profiles_for(models, frame, sorted(set(days) | {SCALING_DAY}))
+
+    runs = benchmark_runs(profs, days, repeats=repeats, slow_repeats=slow_repeats, cap_s=cap_s, cap_days=cap_days)
+    runs.to_csv(out / "runs.csv", index=False)
+    ref = reference(runs)
+    acc = accuracy(runs, ref)
+    methods = method_table(acc)
+    failures = acc.loc[acc["status"] != "optimal", ["mode", "method", "day", "status", "ref_status", "message"]]
+    figures, profiles = [], {}
+    for mode in MODES:
+        tt = profile_times(acc, mode)
+        prof = performance_profile(tt)
+        prof.to_csv(out / f"perf_profile_{mode}.csv")
+        profiles[mode] = {"rho_at_1": prof.iloc[0].to_dict(), "rho_max": prof.iloc[-1].to_dict(),
+                          "tau_max": float(prof.index[-1])}
+        figures.append(profile_figure(prof, out / "figures" / f"perf_profile_{mode}.png",
+                                      title=f"Performance profile, {mode} mode ({len(tt)} days, wall time)"))
+    warm_cold = pd.concat([season_run(profs, days, mode=m, warm=w, progress=True)
+                           for m in ("fixed", "shaping") for w in (False, True)], ignore_index=True)
+    wc = (warm_cold.groupby(["mode", "warm"])
+          .agg(days=("day", "size"), optimal=("status", lambda s: int((s == "optimal").sum())),
+               solve_s_sum=("solve_s", "sum"), solve_s_median=("solve_s", "median"),
+               iterations_median=("iterations", "median"), wall_s_sum=("wall_s", "sum")).reset_index())
+    scaling = scaling_study(profs[SCALING_DAY], N_VALUES_QUICK if quick else N_VALUES, repeats=repeats,
+                            progress=True)
+    figures.append(scaling_figure(scaling, out / "figures" / "scaling.png"))
+
+    tables = {"runs": runs, "reference": ref, "accuracy": acc, "methods": methods, "failures": failures,
+              "warm_cold": warm_cold, "warm_cold_summary": wc, "scaling": scaling}
+    for name, df in tables.items():
+        df.to_csv(out / f"{name}.csv", index=False)
+    _parquet(runs, out / "runs.parquet")
+    _parquet(acc, out / "accuracy.parquet")
+
+    fixed_opt = acc[(acc["mode"] == "fixed") & (acc["status"] == "optimal") & (acc["ref_source"] == "closed-form")]
+    summary = {
+        "days": days, "n_days": len(days), "quick": quick, "models": source, "repeats": repeats,
+        "slow_repeats": slow_repeats, "cap_s": cap_s, "cap_days": cap_days,
+        "failures": json_ready(failures.groupby(["mode", "method"]).size().rename("n").reset_index()
+                               .assign(key=lambda d: d["mode"] + "/" + d["method"]).set_index("key")["n"]),
+        "failure_rows": len(failures),
+        "methods": json_ready(methods.set_index(methods["mode"] + "/" + methods["method"])),
+        "accuracy_fixed_vs_closed_form_k": json_ready(fixed_opt.groupby("method")["abs_dt0_k"].max()),
+        "reference_statuses": json_ready(ref.groupby("mode")["ref_status"].value_counts()
+                                         .rename("n").reset_index().assign(key=lambda d: d["mode"] + "/" + d["ref_status"])
+                                         .set_index("key")["n"]),
+        "performance_profiles": json_ready(profiles),
+        "warm_cold": json_ready(wc.set_index(wc["mode"] + "/" + wc["warm"].map({True: "warm", False: "cold"}))),
+        "scaling_exponent": {m: fit_exponent(scaling.loc[(scaling["mode"] == m) & (scaling["status"] == "optimal"),
+                                                         "n_steps"],
+                                             scaling.loc[(scaling["mode"] == m) & (scaling["status"] == "optimal"),
+                                                         "solve_s"]) for m in ("fixed", "shaping")},
+        "solvers": solver_records(runs),
+        "versions": versions(),
+        "figures": [str(p.relative_to(out)) for p in figures],
+        "tables": sorted(f"{n}.csv" for n in tables) + ["runs.parquet", "accuracy.parquet"],
+    }
+    summary["wall_s"] = time.perf_counter() - t_wall
+    summary = json_ready(summary)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, allow_nan=False))
+    (out / "summary.md").write_text(_markdown(summary, methods, failures, wc, scaling))
+    log.info("benchmark written to %s in %.1f s", out, summary["wall_s"])
+    return summary
+
+
+def _parquet(df: pd.DataFrame, path: Path) -> None:
+    try:
+        df.to_parquet(path, index=False)
+    except Exception as exc:  # noqa: BLE001 - the CSV holds the same table
+        log.warning("could not write %s (%s); the CSV has the same table", path.name, exc)
+
+
+def _markdown(summary: dict, methods: pd.DataFrame, failures: pd.DataFrame, wc: pd.DataFrame,
+              scaling: pd.DataFrame) -> str:
+    lines = ["# Solver benchmark", "",
+             (f"{summary['n_days']} operating days ({summary['days'][0]} .. {summary['days'][-1]}), modes "
+             f"{', '.join(MODES)}, N = 120 steps of 300 s. Models: {summary['models']}. Medians over "
+             f"{summary['repeats']} repeat(s) after an untimed warm-up (shaping bisection {summary['slow_repeats']}); "
+             f"shaping sqpmethod in a child process capped at {summary['cap_s']:.0f} s, on the first "
+             f"{summary['cap_days']} day(s)."), "",
+             f"## Failures (status != optimal: {len(failures)} rows)", "",
+             "Infeasible rows are correct when the reference is infeasible too.", "",
+             "| mode | method | day | status | reference | message |", "|---|---|---|---|---|---|"]
+    for _, r in failures.iterrows():
+        lines.append(f"| {r['mode']} | {r['method']} | {r['day']} | {r['status']} | {r['ref_status']} | "
+                     f"{str(r['message']).replace('|', '/')[:160]} |")
+    lines += ["", "## Iterations, time and accuracy", "",
+              ("Accuracy against the best answer per day and mode (the closed form where it exists, else the "
+              f"largest verified T0); correct = same status and |ΔT0| <= {ACCURACY_TOL_K} K."), "",
+              ("| mode | method | optimal | infeasible | failed | correct/problems | iterations | wall [ms] | "
+              "solve_s [ms] | build [s] | max abs ΔT0 [K] |"), "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for _, r in methods.iterrows():
+        lines.append(f"| {r['mode']} | {r['method']} | {r['optimal']} | {r['infeasible']} | {r['failed']} | "
+                     f"{r['correct']}/{r['problems']} | {_fmt(r['iterations_median'], '.0f')} | "
+                     f"{_fmt(r['wall_s_median'] * 1e3, '.2f')} | {_fmt(r['solve_s_median'] * 1e3, '.2f')} | "
+                     f"{_fmt(r['build_s'], '.3f')} | {_fmt(r['abs_dt0_k_max'], '.2e')} |")
+    lines += ["", "## Performance profiles (wall time; incorrect or failed = inf)", "",
+              "| mode | method | ρ(1) (wins) | ρ(τ_max) (solved) |", "|---|---|---|---|"]
+    for mode, p in summary["performance_profiles"].items():
+        for m in p["rho_at_1"]:
+            lines.append(f"| {mode} | {m} | {_fmt(p['rho_at_1'][m], '.2f')} | {_fmt(p['rho_max'][m], '.2f')} |")
+    lines += ["", "Figures: " + ", ".join(summary["figures"]), "", "## Warm against cold start (Ipopt, days in date order)",
+              "", "| mode | start | days | optimal | sum solve_s [s] | median solve_s [ms] | median iterations |",
+              "|---|---|---|---|---|---|---|"]
+    for _, r in wc.iterrows():
+        lines.append(f"| {r['mode']} | {'warm' if r['warm'] else 'cold'} | {r['days']} | {r['optimal']} | "
+                     f"{r['solve_s_sum']:.3f} | {r['solve_s_median'] * 1e3:.1f} | {r['iterations_median']:.0f} |")
+    lines += ["", "## Solve time against N (Ipopt, " + SCALING_DAY + ")", "",
+              "| mode | N | build [s] | solve_s [s] | iterations | status |", "|---|---|---|---|---|---|"]
+    for _, r in scaling.iterrows():
+        lines.append(f"| {r['mode']} | {r['n_steps']} | {r['problem_build_s']:.3f} | {_fmt(r['solve_s'])} | "
+                     f"{_fmt(r['iterations'], '.0f')} | {r['status']} |")
+    ex = summary["scaling_exponent"]
+    lines += ["", f"Exponent b of solve_s ~ N^b: fixed {_fmt(ex['fixed'], '.3f')}, shaping {_fmt(ex['shaping'], '.3f')}.",
+              "", "## Solvers and versions", "", "```", json.dumps(summary["versions"], indent=1), "```", "",
+              "| mode/method | solver | version | options |", "|---|---|---|---|"]
+    for k, v in summary["solvers"].items():
+        lines.append(f"| {k} | {v['solver']} | {v['solver_version']} | `{json.dumps(v['options'])[:300]}` |")
+    return "\n".join(lines) + "\n"
