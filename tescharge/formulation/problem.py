@@ -18,7 +18,11 @@ Modes
 -----
 ``fixed``
     The paper's problem: loads and air states are the base forecast moved by the settings;
-    only the charge is free. Variables: ``T0`` and the tank states.
+    only the charge is free. Condensed: the tank recursion is written out,
+    ``T(k) = T0 + sum_{j<k} Q_tes(j) Δt / C``, so ``T0`` is the only variable (``condensed=False`` keeps
+    the states as variables and the recursion as equalities: same 5 iterations, median solve 10.8 instead
+    of 9.4 ms on five coil-bound days; of those 9.4 ms about 1.8 are Ipopt's fixed cost per call and
+    0.85 per iteration, the NLP's functions 0.13 per iteration).
 ``shaping``
     The room may float inside a comfort band and the coil duty is a decision. The decisions are
     **deviations** from the fixed-mode trajectory: a piecewise-constant extra sensible duty
@@ -126,6 +130,9 @@ class DayAheadProblem:
     solver : {"ipopt", "sqpmethod"}
     solver_options : dict, optional
         Plugin options (Ipopt: merged into :data:`DEFAULT_IPOPT`).
+    condensed : bool, optional
+        Fixed and robust modes: eliminate the tank states (default) or keep them as variables with the
+        recursion as equality constraints (for comparison).
 
     Attributes
     ----------
@@ -140,7 +147,8 @@ class DayAheadProblem:
     """
 
     def __init__(self, mode: str, n_steps: int, step_s: float, models: Submodels, *, n_scenarios: int = 1,
-                 feasibility: bool = False, solver: str = "ipopt", solver_options: dict | None = None):
+                 feasibility: bool = False, solver: str = "ipopt", solver_options: dict | None = None,
+                 condensed: bool | None = None):
         import casadi as ca
 
         if mode not in MODES:
@@ -161,7 +169,11 @@ class DayAheadProblem:
         tes = models.tes
 
         # ---- variables
-        x_parts = [("t0", 1)] + [(f"t_tank_{s}", n) for s in range(s_n)]
+        # fixed, robust: condensed — the tank states are the explicit T0 + rise_k, so T0 is the only variable
+        self.condensed = (mode != "shaping") if condensed is None else bool(condensed)
+        if self.condensed and mode == "shaping":
+            raise ValueError("DayAheadProblem: the shaping mode keeps its states (they carry the duty decisions)")
+        x_parts = [("t0", 1)] + ([] if self.condensed else [(f"t_tank_{s}", n) for s in range(s_n)])
         if mode == "shaping":
             x_parts += [("dx", 2 * n), ("dq", n)]
             if not feasibility:
@@ -200,10 +212,13 @@ class DayAheadProblem:
                 dt_room = (ca.mtimes(ca.DM(zc), dx_prev) + ca.mtimes(ca.DM(zd), dq.T)).T
             e = profile_expressions(models, base, settings, back, dq=dq, dt_room=dt_room)
             self._expr.append(e)
-            zt = ca.vertcat(z0, x[self.x_blocks[f"t_tank_{s}"]])
+            dz = e["q_tes_kw"] * (self.step_s / (e["capacity_kj_k"] * T_SCALE_K))
+            if self.condensed:
+                zt = ca.vertcat(z0, z0 + ca.cumsum(dz))
+            else:
+                zt = ca.vertcat(z0, x[self.x_blocks[f"t_tank_{s}"]])
+                blocks.append((f"dynamics_{s}", zt[1:] - zt[:-1] - dz, "eq"))
             t = T_REF_C + T_SCALE_K * zt
-            dyn = zt[1:] - zt[:-1] - e["q_tes_kw"] * (self.step_s / (e["capacity_kj_k"] * T_SCALE_K))
-            blocks.append((f"dynamics_{s}", dyn, "eq"))
             t_lim = e["t_lim_c"]
             blocks.append((f"coil_{s}", g_out(t[1:].T).T + e["outlet_k"] - t_lim - slack, "le"))
             if tes.floor_at_start:
@@ -336,7 +351,8 @@ class DayAheadProblem:
         x[0] = scale_t(t0_c)
         for s, pr in enumerate(scen):
             d = pr.derived(settings, backoffs if self.mode == "robust" else None)
-            x[self.x_blocks[f"t_tank_{s}"]] = scale_t(t0_c + np.cumsum(d.q_tes_kw) * self.step_s / d.capacity_kj_k)
+            if f"t_tank_{s}" in self.x_blocks:
+                x[self.x_blocks[f"t_tank_{s}"]] = scale_t(t0_c + np.cumsum(d.q_tes_kw) * self.step_s / d.capacity_kj_k)
         if "t0_copy" in self.x_blocks:
             x[self.x_blocks["t0_copy"]] = x[0]
         if self.feasibility:
