@@ -92,6 +92,18 @@ def shaping_feasibility(profiles, t0_c: float, settings: Settings, *, x0=None, p
     return float(sol["x"][prob.x_blocks["slack"]][0]), sol, st, dt
 
 
+def start_point(problem: DayAheadProblem, profiles, x0, settings: Settings, backoffs):
+    """``(T0 guess [°C], scaled start vector)`` for ``x0`` = "closed-form" (the fixed closed form, clipped),
+    "midpoint" (9 °C) or a temperature [°C]; the states follow by forward simulation without deviations."""
+    if x0 == "closed-form":
+        guess = fixed_start_c(profiles, settings, backoffs)
+    elif x0 == "midpoint":
+        guess = 0.5 * (T0_MIN_C + T0_MAX_C)
+    else:
+        guess = float(x0)
+    return guess, problem.initial_guess(profiles, guess, settings, backoffs)
+
+
 def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs, problem=None, x0="closed-form",
               warm_start: Result | None = None, **options) -> Result:
     """Solve one day with an NLP method; the answer is accepted only on the solver's success and after
@@ -116,13 +128,7 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
         guess_x = np.array(warm["x"], float)
         guess = float(unscale_t(guess_x[0]))
     else:
-        if x0 == "closed-form":
-            guess = fixed_start_c(profiles, settings, bo)
-        elif x0 == "midpoint":
-            guess = 0.5 * (T0_MIN_C + T0_MAX_C)
-        else:
-            guess = float(x0)
-        guess_x = problem.initial_guess(profiles, guess, settings, bo)
+        guess, guess_x = start_point(problem, profiles, x0, settings, bo)
     phase1 = None
     if mode == "shaping" and closed_form_t0(first, settings=settings)[0] < T0_MIN_C - FEASIBILITY_TOL_K:
         # The fixed schedule cannot be served even from 5 °C: first ask whether any duty schedule can

@@ -65,7 +65,7 @@ import warnings
 
 import numpy as np
 
-from ..formulation.problem import T0_MAX_C, T0_MIN_C, DayAheadProblem, problem_for, scale_t, unscale_t
+from ..formulation.problem import T0_MIN_C, DayAheadProblem, problem_for, scale_t, unscale_t
 from ..formulation.settings import Settings
 from .result import Result
 from .verify import finish_numeric, infeasible_numeric, scenarios_of
@@ -380,7 +380,7 @@ def solve_sca(profiles, *, mode: str, settings: Settings, backoffs, problem: Day
         Of :data:`DEFAULT_OPTIONS` (``max_iter, step_tol, viol_tol, rho, prox, radius0, radius_max,
         radius_min, eta, x0``) and ``clarabel`` (a dict merged into :data:`CLARABEL_OPTIONS`).
     """
-    from .nlp import certify_shaping_infeasible, fixed_start_c, shaping_result
+    from .nlp import certify_shaping_infeasible, shaping_result, start_point
 
     unknown = set(options) - set(DEFAULT_OPTIONS) - {"clarabel"}
     if unknown:
@@ -401,13 +401,7 @@ def solve_sca(profiles, *, mode: str, settings: Settings, backoffs, problem: Day
     p = problem.parameters(profiles, settings, bo)
     t_start = time.perf_counter()
     x0 = opts["x0"]
-    if x0 == "closed-form":
-        guess = fixed_start_c(profiles, settings, bo)
-    elif x0 == "midpoint":
-        guess = 0.5 * (T0_MIN_C + T0_MAX_C)
-    else:
-        guess = float(x0)
-    guess_x = problem.initial_guess(profiles, guess, settings, bo)
+    guess, guess_x = start_point(problem, profiles, x0, settings, bo)
     calls0, canon0, inacc0 = model.n_calls, model.n_canonicalisations, model.n_inaccurate
     ncomp0 = len(model.compile_times)
     run = run_sca(model, p, guess_x, opts)

@@ -68,14 +68,19 @@ SLOW = {("shaping", "bisection")}
 
 TARGETS = {
     "speedup_ipopt_fixed_vs_bisection": (">=", 6.0),
+    "speedup_ipopt_fixed_vs_paper_style_bisection": (">=", 6.0),
     "speedup_ipopt_shaping_vs_shaping_bisection": (">=", 3.0),
     "season_warm_shaping_solve_s": ("<=", 1.5),
     "exponent_fixed": ("<=", 1.1),
     "exponent_shaping": ("<=", 1.1),
 }
-"""The issue's targets: (comparison, bound)."""
+"""The issue's targets: (comparison, bound). The 6x target is read against both bisections: the one on the
+smooth limit (the same problem as the NLP) and the paper's workflow (the hybrid coil inverted per step at
+every trial)."""
 TARGET_LABELS = {
-    "speedup_ipopt_fixed_vs_bisection": "bisection / Ipopt (fixed, cold) [x]",
+    "speedup_ipopt_fixed_vs_bisection": "bisection on the smooth limit / Ipopt (fixed, cold) [x]",
+    "speedup_ipopt_fixed_vs_paper_style_bisection":
+        "paper-style bisection (hybrid coil inverted per step, every trial) / Ipopt (fixed, cold) [x]",
     "speedup_ipopt_shaping_vs_shaping_bisection": "shaping bisection / Ipopt shaping (cold) [x]",
     "season_warm_shaping_solve_s": "warm-started shaping season, sum of solve_s [s]",
     "exponent_fixed": "exponent b of solve_s ~ N^b, Ipopt fixed [-]",
