@@ -137,13 +137,19 @@ class DayAheadProblem:
     Attributes
     ----------
     nlp : dict
-        ``x, p, f, g`` (CasADi MX) — what :mod:`tescharge.solvers` and the SCA read.
+        ``x, p, f, g`` (CasADi MX), the full form — what the verification, the sensitivities and the
+        SCA read.
+    solver_nlp : dict
+        What the NLP solver is given: in the fixed and robust modes the coil limit (a function of the
+        parameters only) is lifted into extra parameters (:meth:`solver_parameters`) and the graph is
+        expanded to SX.
     lbx, ubx, lbg, ubg : ndarray
-        Bounds; ``lbx[0], ubx[0]`` are the scaled ``T0`` bounds (replace them per solve with
-        :meth:`bounds`).
-    blocks : dict
-        Slices of ``g`` by constraint kind, and of ``x`` by variable kind (``x_blocks``).
+        Bounds; ``lbx[0], ubx[0]`` are the scaled ``T0`` bounds (the feasibility problem fixes them per
+        trial).
+    blocks, x_blocks : dict
+        Slices of ``g`` by constraint kind and of ``x`` by variable kind.
     build_s : float
+        Build time [s].
     """
 
     def __init__(self, mode: str, n_steps: int, step_s: float, models: Submodels, *, n_scenarios: int = 1,
