@@ -126,7 +126,7 @@ def cmd_season(args) -> int:
     try:
         doc = run_season(args.out, quick=args.quick, weather=args.weather, overrides=args.overrides,
                          progress=not args.no_progress)
-    except (ConfigError, ValueError) as exc:  # bad dates, weather or keys: the readers' messages
+    except (ConfigError, ValueError, OSError) as exc:  # bad dates, weather files or keys: the readers' messages
         raise CliError(str(exc)) from exc
     print(table_text(doc))
     print(f"\nwrote {args.out}/: days.csv, records.csv, {', '.join(doc['figures'])}, summary.json, summary.md "
@@ -151,7 +151,7 @@ def cmd_study(args) -> int:
     kw = {"scheduler": args.scheduler, "workers": args.workers} if args.name == "sensitivity" else {}
     try:
         doc = module.run(out, quick=args.quick, **kw)
-    except (ConfigError, ValueError) as exc:
+    except (ConfigError, ValueError, OSError) as exc:
         raise CliError(str(exc)) from exc
     if args.name == "season":
         from .studies.season import table_text
@@ -176,7 +176,7 @@ def cmd_plan(args) -> int:
                       overrides=args.overrides, config=args.config)
     except ConfigError as exc:
         raise CliError(str(exc)) from exc
-    except ValueError as exc:  # dates outside the weather, bad weather files: named by the readers
+    except (ValueError, OSError) as exc:  # dates outside the weather, bad weather files: named by the readers
         raise CliError(str(exc)) from exc
     plan_path, traj_path = write_plan(result, args.out)
     print(summary_text(result))

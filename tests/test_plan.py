@@ -101,3 +101,10 @@ def test_infeasible_plan_is_written_not_raised(tmp_path, models):
     write_plan(r, tmp_path)
     record = json.loads((tmp_path / "plan.json").read_text())
     assert record["t0_c"] is None and record["status"] == "infeasible" and record["shortfall_k"] > 0
+
+
+@pytest.mark.parametrize("command", ["plan --date 2025-08-01", "season"])
+def test_cli_names_a_missing_weather_file(tmp_path, capsys, command):
+    with pytest.raises(SystemExit) as e:
+        main(command.split() + ["--weather", str(tmp_path / "nowhere.epw"), "--out", str(tmp_path / "out")])
+    assert e.value.code == 2 and "nowhere.epw" in capsys.readouterr().err
