@@ -6,7 +6,8 @@ solve time for:
 * the initial guess: the closed form's forward simulation vs the 5..13 °C midpoint;
 * the previous day's primal-dual point (warm start) vs a cold start, day after day;
 * the shaping mode's duty decisions scaled to 100 kW units vs unscaled kW;
-* CasADi's ``Opti`` stack vs the raw ``nlpsol`` on the same fixed-mode NLP.
+* CasADi's ``Opti`` stack (tank states as variables, the recursion as equalities) vs the raw, condensed
+  ``nlpsol`` of the fixed mode.
 
     python benchmarks/bench_nlp_lessons.py [--days 8] [--repeats 5]
 """
@@ -18,7 +19,7 @@ import time
 
 import numpy as np
 
-from tescharge.formulation import day_profiles
+from tescharge.formulation import closed_form_t0, day_profiles
 from tescharge.formulation import problem as problem_mod
 from tescharge.planning.calibration import calibrated_submodels
 from tescharge.planning.datasets import emulated_season
@@ -135,25 +136,28 @@ def main(argv=None):
         print(f"   unit {scale:5.0f} kW: iterations {_med(its):5.1f}   solve {_med(ts) * 1e3:7.2f} ms   "
               f"mean T0* {np.nanmean(t0s):.6f} °C")
 
-    print("\n4. fixed mode: casadi.Opti vs the raw nlpsol (same constraints, Ipopt, same options)")
+    print("\n4. fixed mode: casadi.Opti vs the raw nlpsol (same constraints, Ipopt, same options; the solver call")
+    print("   alone, from the same start)")
     run = opti_fixed(profs[0], models)
+    prob = problem_mod.problem_for("fixed", profs[0].n_steps, profs[0].step_s, models)
+    raw = prob.nlpsol()
     raw_t, opti_t, diffs = [], [], []
     for p in profs:
-        r, t = _timed(lambda p=p: solve(p), args.repeats)
         d = p.derived()
-        x0 = problem_mod.scale_t(r.stats["x0_c"] + np.concatenate([[0.0], np.cumsum(d.q_tes_kw) * p.step_s
-                                                                    / d.capacity_kj_k]))
-        try:
-            (t0, _), to = _timed(lambda d=d, x0=x0: run(d, x0), args.repeats)
-        except RuntimeError:  # an infeasible day: Opti raises
+        t0_guess = min(max(closed_form_t0(p)[0], 5.0), 13.0)
+        x0 = problem_mod.scale_t(t0_guess + np.concatenate([[0.0], np.cumsum(d.q_tes_kw) * p.step_s / d.capacity_kj_k]))
+        sp = prob.solver_parameters(prob.parameters(p))
+        xr = prob.initial_guess(p, t0_guess)
+        sol, t = _timed(lambda sp=sp, xr=xr: raw(x0=xr, p=sp, lbx=prob.lbx, ubx=prob.ubx, lbg=prob.lbg,
+                                                    ubg=prob.ubg), args.repeats)
+        if not raw.stats()["success"]:  # an infeasible day: Opti raises there
             continue
+        (t0, _), to = _timed(lambda d=d, x0=x0: run(d, x0), args.repeats)
         raw_t.append(t)
         opti_t.append(to)
-        if r.status == "optimal":
-            diffs.append(abs(t0 - r.t0_c))
+        diffs.append(abs(t0 - float(problem_mod.unscale_t(sol["x"][0]))))
     print(f"   raw nlpsol {_med(raw_t) * 1e3:7.2f} ms   Opti {_med(opti_t) * 1e3:7.2f} ms   "
           f"Opti/raw {_med(opti_t) / _med(raw_t):4.2f}   max |ΔT0*| {max(diffs):.2e} K")
-
 
 if __name__ == "__main__":
     main()
