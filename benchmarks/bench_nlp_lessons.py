@@ -155,7 +155,7 @@ def main(argv=None):
         (t0, _), to = _timed(lambda d=d, x0=x0: run(d, x0), args.repeats)
         raw_t.append(t)
         opti_t.append(to)
-        diffs.append(abs(t0 - float(problem_mod.unscale_t(sol["x"][0]))))
+        diffs.append(abs(t0 - float(problem_mod.unscale_t(float(sol["x"][0])))))
     print(f"   raw nlpsol {_med(raw_t) * 1e3:7.2f} ms   Opti {_med(opti_t) * 1e3:7.2f} ms   "
           f"Opti/raw {_med(opti_t) / _med(raw_t):4.2f}   max |ΔT0*| {max(diffs):.2e} K")
 
