@@ -108,3 +108,16 @@ def test_cli_names_a_missing_weather_file(tmp_path, capsys, command):
     with pytest.raises(SystemExit) as e:
         main(command.split() + ["--weather", str(tmp_path / "nowhere.epw"), "--out", str(tmp_path / "out")])
     assert e.value.code == 2 and "nowhere.epw" in capsys.readouterr().err
+
+
+def test_robust_scenarios_from_seeded_forecasts(models):
+    one = tescharge.plan(DAY, mode="robust", models=models)
+    many = tescharge.plan(DAY, mode="robust", overrides={"robust.scenarios": 3}, models=models)
+    closed = tescharge.plan(DAY, mode="robust", method="closed-form", overrides={"robust.scenarios": 3},
+                            models=models)
+    assert many.status == closed.status == "optimal"
+    assert many.t0_c <= one.t0_c + 1e-9  # every scenario must be served: never warmer than the nominal one
+    assert abs(many.t0_c - closed.t0_c) <= 1e-6
+    assert set(many.trajectory["scenario"]) == {0, 1, 2}
+    with pytest.raises(ConfigError, match="robust.scenarios"):
+        load_config(overrides={"robust.scenarios": 0})

@@ -126,6 +126,8 @@ def load_config(path=None, overrides=None) -> PlanConfig:
         values[key] = _check(key, v, base, where)
     cfg = PlanConfig(values)
     cfg.settings()
+    if not 1 <= values["robust.scenarios"] <= 50:
+        raise ConfigError(f"robust.scenarios must lie in 1..50, got {values['robust.scenarios']}")
     step = values["horizon.step_min"]
     if step <= 0 or step % 5:
         raise ConfigError(f"horizon.step_min must be a positive multiple of 5 min (the submodels' step), got {step}")

@@ -61,6 +61,16 @@ def plan_profiles(date, weather: str = "seoul-tmyx", config: PlanConfig | None =
     return prof, models
 
 
+def scenario_profiles(date, weather: str, cfg: PlanConfig, models, n: int) -> list:
+    """``n`` further forecasts of the day for the robust mode's scenario form: the realistic day-ahead error
+    model with seeds ``forecast.seed + 1 .. + n`` (the plan's own forecast is scenario 0)."""
+    out = []
+    for k in range(1, n + 1):
+        c = load_config(overrides={**cfg.values, "forecast.error": "realistic", "forecast.seed": cfg["forecast.seed"] + k})
+        out.append(plan_profiles(date, weather, c, models)[0])
+    return out
+
+
 def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul-tmyx", overrides=None, *,
          config=None, models=None) -> Result:
     """Plan one day: the warmest charge [°C] tonight so that tomorrow the tank's outlet meets the coil limit.
@@ -70,6 +80,8 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
     date : date-like
         The day to serve (the charge is for the night before it).
     mode : {"fixed", "shaping", "robust"}
+        ``robust`` applies the calibration's back-offs; with ``robust.scenarios = S > 1`` the plan's own
+        forecast and ``S - 1`` seeded realistic forecasts share one charge (:func:`scenario_profiles`).
     method : one of :data:`tescharge.solvers.METHODS`
     weather : str
         A :func:`tescharge.weather.load_weather` source; the submodels are calibrated on the
@@ -92,6 +104,8 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
         raise ValueError(f"plan: method must be one of {METHODS}, got {method!r}")
     cfg = load_config(config, overrides)
     prof, models = plan_profiles(date, weather, cfg, models)
+    if mode == "robust" and cfg["robust.scenarios"] > 1:
+        prof = [prof] + scenario_profiles(date, weather, cfg, models, cfg["robust.scenarios"] - 1)
     fallback = None if cfg["solver.fallback"] == "none" else cfg["solver.fallback"]
     res = solve(prof, mode=mode, method=method, settings=cfg.settings(), fallback=fallback)
     res.stats["plan"] = {"date": str(pd.Timestamp(date).date()), "weather": str(weather), "config": dict(cfg.values)}
