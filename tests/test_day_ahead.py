@@ -80,7 +80,7 @@ def test_shaping_trajectory_keeps_every_constraint(shaped, profiles, day):
     assert math.isclose(cap * (tr["t_avg_c"].iloc[-1] - r.t0_c), tr["q_tes_kw"].sum() * p.step_s, rel_tol=1e-9)
 
 
-def test_shaping_with_no_band_is_the_fixed_mode(profiles):
+def test_a_zero_band_keeps_shaping_between_fixed_and_the_default_band(profiles):
     """A zero-width band pins the room to the fixed trajectory where that lies inside the band: shaping can then
     only trade duty where the fixed room is outside the setpoint ± 0 band, never below fixed."""
     p = profiles[DAYS[0]]

@@ -55,14 +55,10 @@ from .settings import Backoffs, Settings
 # ---------------------------------------------------------------------------------------------
 # the problem, numerically (simulation, closed form)
 # ---------------------------------------------------------------------------------------------
-def _derived(profiles: DayProfiles, settings: Settings | None, backoffs: Backoffs | None) -> Derived:
-    return profiles.derived(settings, backoffs)
-
-
 def rise_k(profiles: DayProfiles, settings: Settings | None = None, backoffs: Backoffs | None = None,
            derived: Derived | None = None) -> np.ndarray:
     """Rise of the tank average at the END of each step, ``sum_{j<=k} Q(j) Δt / C`` [K], shape (N,)."""
-    d = derived or _derived(profiles, settings, backoffs)
+    d = derived or profiles.derived(settings, backoffs)
     return np.cumsum(d.q_tes_kw) * (profiles.step_s / d.capacity_kj_k)
 
 
@@ -80,7 +76,7 @@ def evaluate(profiles: DayProfiles, t0_c: float, settings: Settings | None = Non
         of lhs - rhs; <= 0 feasible), ``coil_slack_k`` (N, ``t_lim - t_out``), ``end_slack_k``,
         ``derived`` (the :class:`Derived` inputs).
     """
-    d = derived or _derived(profiles, settings, backoffs)
+    d = derived or profiles.derived(settings, backoffs)
     tes = profiles.models.tes
     t0 = float(t0_c)
     t_avg = t0 + np.concatenate([[0.0], rise_k(profiles, derived=d)])
@@ -127,7 +123,7 @@ def closed_form_t0(profiles: DayProfiles, t0_max_c: float = T0_MAX_C, settings: 
         ``binding`` in {"upper bound", "coil", "floor", "end"}; ``step`` the binding coil
         step (or None). ``t0_c < 5`` (or ``-inf``) means the day is infeasible.
     """
-    d = derived or _derived(profiles, settings, backoffs)
+    d = derived or profiles.derived(settings, backoffs)
     tes = profiles.models.tes
     rise = rise_k(profiles, derived=d)
     lim = d.t_lim_c - d.outlet_backoff_k

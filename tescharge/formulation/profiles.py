@@ -11,8 +11,6 @@ given setpoint schedule) plus what the swept quantities of
   linearisation; it is the same in the NLP, the closed form and bisection);
 * the room's humidity ratio, so that RH follows the room temperature the NLP
   decides (shaping mode) at the forecast moisture content;
-* the zone's open-loop matrices for the shaping mode's deviations from the fixed
-  trajectory.
 
 :func:`profile_expressions` turns base profiles, settings and back-offs into the
 quantities every constraint uses — one set of expressions, evaluated numerically
@@ -192,9 +190,6 @@ class DayProfiles:
     t_set_c : ndarray (N,)
         Zone setpoint [°C].
     models : Submodels
-    zone_a, zone_b_q, zone_c_mean, zone_d_q_mean : ndarray
-        Open-loop zone matrices at Δt for the shaping mode's deviations (2x2, 2x1, 1x2, 1x1;
-        Q in kW, positive = cooling).
     """
 
     times: pd.DatetimeIndex
@@ -207,10 +202,6 @@ class DayProfiles:
     p_pa: np.ndarray
     t_set_c: np.ndarray
     models: Submodels = field(repr=False, compare=False)
-    zone_a: np.ndarray = field(default=None, repr=False, compare=False)
-    zone_b_q: np.ndarray = field(default=None, repr=False, compare=False)
-    zone_c_mean: np.ndarray = field(default=None, repr=False, compare=False)
-    zone_d_q_mean: np.ndarray = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         self.times = pd.DatetimeIndex(self.times)
@@ -225,10 +216,6 @@ class DayProfiles:
                 k = int(np.flatnonzero(~np.isfinite(a))[0])
                 raise ValueError(f"DayProfiles: {name} is not finite at step {k} ({self.times[k]})")
             setattr(self, name, a)
-        if self.zone_a is None:
-            ol = self.models.zone_load.discrete_matrices(self.step_s)
-            self.zone_a, self.zone_b_q = np.asarray(ol.A, float), np.asarray(ol.B_q, float)
-            self.zone_c_mean, self.zone_d_q_mean = np.asarray(ol.C_mean, float), np.asarray(ol.D_q_mean, float)
 
     @property
     def n_steps(self) -> int:
@@ -282,8 +269,7 @@ class DayProfiles:
         if unknown:
             raise ValueError(f"DayProfiles.with_: unknown profile(s) {unknown}")
         kw.update(arrays)
-        return DayProfiles(self.times, self.step_s, models=self.models, zone_a=self.zone_a, zone_b_q=self.zone_b_q,
-                           zone_c_mean=self.zone_c_mean, zone_d_q_mean=self.zone_d_q_mean, **kw)
+        return DayProfiles(self.times, self.step_s, models=self.models, **kw)
 
     def scaled(self, load_factor: float) -> DayProfiles:
         """The same day with the load (and its bias response) multiplied by ``load_factor``."""
@@ -291,7 +277,7 @@ class DayProfiles:
 
     def coarsen(self, step_s: float) -> DayProfiles:
         """The same window at a coarser step that is a whole multiple of this one: block means of every
-        profile (loads keep their energy), times at each block's start, the zone matrices rediscretised."""
+        profile (loads keep their energy), times at each block's start."""
         k = float(step_s) / self.step_s
         if k < 1 or abs(k - round(k)) > 1e-9:
             raise ValueError(f"DayProfiles.coarsen: {step_s:g} s is not a whole multiple of the {self.step_s:g} s step")
@@ -306,7 +292,7 @@ class DayProfiles:
 
     def resample(self, n_steps: int) -> DayProfiles:
         """The same operating window cut into ``n_steps`` equal steps (profiles linearly interpolated
-        at the new step midpoints; the zone matrices rediscretised). For solve time against N."""
+        at the new step midpoints). For solve time against N."""
         n_steps = int(n_steps)
         if n_steps < 2:
             raise ValueError(f"DayProfiles.resample: n_steps must be >= 2, got {n_steps}")

@@ -63,6 +63,8 @@ def solve(profiles, problem: DayAheadProblem | None = None, *, mode: str = "fixe
     """
     if mode not in MODES:
         raise ValueError(f"solve: mode must be one of {MODES}, got {mode!r}")
+    if fallback not in (None, "bisection"):
+        raise ValueError(f"solve: fallback must be None or 'bisection', got {fallback!r}")
     if method not in METHODS:
         raise ValueError(f"solve: method must be one of {METHODS}, got {method!r}")
     scen = scenarios_of(profiles)
@@ -94,8 +96,6 @@ def solve(profiles, problem: DayAheadProblem | None = None, *, mode: str = "fixe
         alt.message = f"{method} failed ({res.message}); answered by bisection: {alt.message}"
         alt.stats["failed_method"] = {"method": method, "message": res.message, "iterations": res.iterations}
         return alt
-    if fallback not in (None, "bisection"):
-        raise ValueError(f"solve: fallback must be None or 'bisection', got {fallback!r}")
     return res
 
 

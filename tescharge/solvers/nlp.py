@@ -121,6 +121,8 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
     bo = backoffs if mode == "robust" else None
     p = problem.parameters(profiles, settings, bo)
     t_start = time.perf_counter()
+    # shaping: the fixed schedule's closed form, once (the start point and the phase-1 test both read it)
+    cf_c = closed_form_t0(first, settings=settings)[0] if mode == "shaping" else None
     warm = None
     if warm_start is not None and warm_start.solution.get("x") is not None and \
             len(warm_start.solution["x"]) == problem.lbx.size:
@@ -128,9 +130,12 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
         guess_x = np.array(warm["x"], float)
         guess = float(unscale_t(guess_x[0]))
     else:
-        guess, guess_x = start_point(problem, profiles, x0, settings, bo)
+        start = x0
+        if x0 == "closed-form" and cf_c is not None:
+            start = T0_MIN_C if not np.isfinite(cf_c) else float(min(max(cf_c, T0_MIN_C), T0_MAX_C))
+        guess, guess_x = start_point(problem, profiles, start, settings, bo)
     phase1 = None
-    if mode == "shaping" and closed_form_t0(first, settings=settings)[0] < T0_MIN_C - FEASIBILITY_TOL_K:
+    if mode == "shaping" and cf_c < T0_MIN_C - FEASIBILITY_TOL_K:
         # The fixed schedule cannot be served even from 5 °C: first ask whether any duty schedule can
         # (the feasibility problem at 5 °C); if none, the day is infeasible without the optimisation, and if
         # one can, the optimisation starts from it. Measured on the 43 July-August operating days: 27.6 -> 10.5 s

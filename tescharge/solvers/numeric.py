@@ -29,7 +29,8 @@ def solve_bisection(profiles, *, mode, settings, backoffs, tol: float = 1e-4, ma
                     **options) -> Result:
     """Bisection on ``T0`` until the bracket is narrower than ``tol`` [K]; the feasible end is returned.
 
-    Fixed and robust modes: each trial is a forward simulation of every scenario. Shaping: each
+    Fixed and robust modes: each trial is a forward simulation of every scenario's tank (the loads and
+    limits, which do not depend on the charge, are computed once). Shaping: each
     trial solves the inner feasibility problem (Ipopt: the least worst violation over the duty
     schedules at that charge, :func:`tescharge.solvers.nlp.shaping_feasibility`), warm from the
     previous trial's duty schedule.
@@ -45,11 +46,16 @@ def solve_bisection(profiles, *, mode, settings, backoffs, tol: float = 1e-4, ma
         first = scenarios_of(profiles)[0]
         prob = problem_for("shaping", first.n_steps, first.step_s, first.models, feasibility=True)
 
+    # The loads, air states and coil limits do not depend on the charge: derived once, every trial is the
+    # forward simulation of the tank and the checks (the paper's workflow with the coil model inverted at every
+    # trial is paper_style_bisection).
+    derived = [(pr, pr.derived(settings, backoffs)) for pr in scenarios_of(profiles)] if mode != "shaping" else []
+
     def feasible(t0):
         nonlocal n
         n += 1
         if mode != "shaping":
-            return all(evaluate(pr, t0, settings, backoffs)["violation_k"] <= 0.0 for pr in scenarios_of(profiles))
+            return all(evaluate(pr, t0, derived=d)["violation_k"] <= 0.0 for pr, d in derived)
         s_star, sol, st, _ = shaping_feasibility(profiles, t0, settings, x0=inner["x"], problem=prob)
         inner["iterations"] += int(st.get("iter_count", 0))
         if not st.get("success"):
