@@ -46,7 +46,7 @@ from ..surrogates import humidity as hum_mod
 from ..surrogates import tes as tes_mod
 from ..surrogates import zone_load as zone_mod
 from ..surrogates.data import bas_view, operating_days, select_days, split
-from .datasets import cache_dir, emulated_season, emulation_key
+from .datasets import cache_dir, emulated_season, emulation_key, files_digest
 
 log = logging.getLogger("tescharge.planning")
 
@@ -247,12 +247,8 @@ def _split_dates(model: str) -> list[str]:
 # ---------------------------------------------------------------------------------------------
 def _sources_digest() -> str:
     files = sorted((_PKG / "surrogates").glob("*.py"))
-    files += [_PKG / "formulation" / "settings.py", _PKG / "formulation" / "profiles.py", Path(__file__).resolve()]
-    h = hashlib.sha256()
-    for f in files:
-        h.update(str(f.relative_to(_PKG)).encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+    return files_digest(files + [_PKG / "formulation" / "settings.py", _PKG / "formulation" / "profiles.py",
+                                 Path(__file__)])
 
 
 def calibration_key(weather: str = "seoul-tmyx", *, coil_form: str = "bspline",

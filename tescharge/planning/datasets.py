@@ -24,14 +24,20 @@ def cache_dir() -> Path:
     return Path(os.environ.get("TESCHARGE_CACHE_DIR", Path.home() / ".cache" / "tescharge"))
 
 
-def _source_digest() -> str:
+def files_digest(files) -> str:
+    """A 16-hex-digit digest of package files (their paths inside the package and their bytes): what the caches
+    and the study records are keyed on, so a change in the code behind them rebuilds them."""
     h = hashlib.sha256()
-    files = sorted((_PKG / "emulator").glob("*.py")) + [_PKG / "weather.py", _PKG / "psychrometrics.py"]
-    files += sorted((_PKG / "data" / "weather").glob("*"))
     for f in files:
-        h.update(f.name.encode())
+        f = Path(f).resolve()
+        h.update(str(f.relative_to(_PKG)).encode())
         h.update(f.read_bytes())
     return h.hexdigest()[:16]
+
+
+def _source_digest() -> str:
+    files = sorted((_PKG / "emulator").glob("*.py")) + [_PKG / "weather.py", _PKG / "psychrometrics.py"]
+    return files_digest(files + sorted((_PKG / "data" / "weather").glob("*")))
 
 
 def emulation_key(start: str = "2025-07-01", end: str = "2025-09-30", *, weather: str = "seoul-tmyx",

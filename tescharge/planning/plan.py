@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from ..formulation import MODES, day_profiles
+from ..reporting import json_ready
 from ..solvers import METHODS, Result, solve
 from .config import ConfigError, PlanConfig, load_config
 
@@ -113,29 +112,17 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
     return res
 
 
-def _json_value(v):
-    if v is None:
-        return None
-    if isinstance(v, (pd.Timestamp,)):
-        return v.isoformat()
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        return None if not math.isfinite(float(v)) else float(v)
-    return v
-
-
 def write_plan(result: Result, out_dir) -> tuple[Path, Path]:
     """``out_dir/plan.json`` (:data:`PLAN_FIELDS`, plus the binding limit, the end outlet, the solver and the
     configuration) and ``out_dir/trajectory.csv`` (:data:`TRAJECTORY_COLUMNS` first). Returns both paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    record = {f: _json_value(getattr(result, f)) for f in PLAN_FIELDS}
-    record.update(binding=result.binding, t_out_end_c=_json_value(result.t_out_end_c), solver=result.solver,
-                  solver_version=result.solver_version, **{k: v for k, v in result.stats.get("plan", {}).items()})
+    record = {f: getattr(result, f) for f in PLAN_FIELDS}
+    record.update(binding=result.binding, t_out_end_c=result.t_out_end_c, solver=result.solver,
+                  solver_version=result.solver_version, **result.stats.get("plan", {}))
     plan_path = out / "plan.json"
     tmp = plan_path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(record, indent=2, default=str) + "\n", encoding="utf-8")
+    tmp.write_text(json.dumps(json_ready(record), indent=2, allow_nan=False) + "\n", encoding="utf-8")
     tmp.replace(plan_path)
     traj = result.trajectory
     traj_path = out / "trajectory.csv"

@@ -45,9 +45,9 @@ import numpy as np
 import pandas as pd
 
 from ..emulator import CONVENTIONAL_CHARGE_C, BuildingConfig
+from ..reporting import json_ready
 from . import season as season_mod
 from .closed_loop import compare, day_metrics, run_strategy
-from .reporting import json_ready
 from .store import DayStore
 
 log = logging.getLogger("tescharge.studies.closed_loop_study")

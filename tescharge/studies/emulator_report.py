@@ -39,7 +39,7 @@ from matplotlib.figure import Figure
 from .. import psychrometrics as psy
 from .. import real_tank
 from ..emulator.report import format_season_figures, season_figures
-from .reporting import json_ready
+from ..reporting import json_ready
 
 PAPER_MEAN_POTENTIAL_K = 4.52
 """Mean potential (limit minus actual supply) of the paper's Fig. 15 [K]."""

@@ -59,7 +59,8 @@ import numpy as np
 import pandas as pd
 
 from ..emulator.config import CONVENTIONAL_CHARGE_C
-from .reporting import json_ready
+from ..planning.datasets import files_digest
+from ..reporting import json_ready
 from .store import DayStore, run_days
 
 log = logging.getLogger("tescharge.studies.season")
@@ -145,12 +146,7 @@ def _sources_digest() -> str:
     files = sorted((_PKG / "formulation").glob("*.py"))
     files += sorted(f for f in (_PKG / "solvers").glob("*.py") if f.name != "sca.py")
     files += [_PKG / "planning" / n for n in ("plan.py", "forecast.py", "config.py")]
-    files += [Path(__file__).resolve()]
-    h = hashlib.sha256()
-    for f in files:
-        h.update(str(f.relative_to(_PKG)).encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+    return files_digest(files + [Path(__file__)])
 
 
 def run_digest(weather: str, cfg, *, models_weather: str | None = None) -> tuple[dict, str]:

@@ -63,7 +63,7 @@ import pandas as pd
 from ..emulator.config import CONVENTIONAL_CHARGE_C
 from ..formulation.problem import T0_MAX_C, T0_MIN_C
 from ..formulation.settings import Settings
-from .reporting import json_ready
+from ..reporting import json_ready
 
 log = logging.getLogger("tescharge.studies.sensitivity")
 

@@ -38,9 +38,9 @@ import pandas as pd
 from ..formulation.problem import MODES, problem_for
 from ..formulation.profiles import Submodels, day_profiles
 from ..planning.datasets import emulated_season
+from ..reporting import json_ready
 from ..solvers import solve
 from ..surrogates.data import bas_view, operating_days, select_days
-from .reporting import json_ready
 
 log = logging.getLogger("tescharge.studies.solver_benchmark")
 

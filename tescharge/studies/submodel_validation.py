@@ -21,13 +21,13 @@ import pandas as pd
 
 from ..planning.calibration import fit_submodels
 from ..planning.datasets import emulated_season
+from ..reporting import json_ready
 from ..surrogates import coil as coil_mod
 from ..surrogates import humidity as hum_mod
 from ..surrogates import tes as tes_mod
 from ..surrogates import zone_load as zone_mod
 from ..surrogates.data import bas_view, split
 from .plots import comparison_figure
-from .reporting import json_ready
 
 log = logging.getLogger("tescharge.studies.submodel_validation")
 

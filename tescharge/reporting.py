@@ -1,4 +1,4 @@
-"""Writing study outputs: values made fit for strict JSON."""
+"""Writing outputs (plans, study summaries): values made fit for strict JSON."""
 from __future__ import annotations
 
 import math
