@@ -1,4 +1,5 @@
-"""The NLP design choices checked on the real surrogates: initial guess, warm starts, duty scaling, Opti.
+"""The NLP design choices checked on the real surrogates: initial guess, warm starts, duty scaling, Opti,
+the barrier update, condensing, and where a fixed-mode solve spends its time.
 
 Prints, from one run, medians over the days (and over repeats per day) of Ipopt iterations and
 solve time for:
@@ -7,7 +8,10 @@ solve time for:
 * the previous day's primal-dual point (warm start) vs a cold start, day after day;
 * the shaping mode's duty decisions scaled to 100 kW units vs unscaled kW;
 * CasADi's ``Opti`` stack (tank states as variables, the recursion as equalities) vs the raw, condensed
-  ``nlpsol`` of the fixed mode.
+  ``nlpsol`` of the fixed mode;
+* Ipopt's monotone vs adaptive barrier update (fixed and shaping);
+* the fixed mode condensed (T0 the only variable) vs with the tank states as variables;
+* a fixed-mode Ipopt call split into its fixed cost (``max_iter=0``) and its cost per iteration.
 
     python benchmarks/bench_nlp_lessons.py [--days 8] [--repeats 5]
 """
@@ -158,6 +162,49 @@ def main(argv=None):
         diffs.append(abs(t0 - float(problem_mod.unscale_t(float(sol["x"][0])))))
     print(f"   raw nlpsol {_med(raw_t) * 1e3:7.2f} ms   Opti {_med(opti_t) * 1e3:7.2f} ms   "
           f"Opti/raw {_med(opti_t) / _med(raw_t):4.2f}   max |ΔT0*| {max(diffs):.2e} K")
+
+    print("\n5. Ipopt's barrier update: monotone vs adaptive (Ipopt only, from the closed-form start)")
+    for mode in ("fixed", "shaping"):
+        for strategy in ("monotone", "adaptive"):
+            prob = problem_mod.DayAheadProblem(mode, profs[0].n_steps, profs[0].step_s, models,
+                                               solver_options={"mu_strategy": strategy})
+            its, ts = [], []
+            for p in profs:
+                r, t = _timed(lambda p=p, prob=prob: solve(p, prob, mode=mode), max(1, args.repeats // 2))
+                its.append(r.iterations)
+                ts.append(r.solve_s)
+            print(f"   {mode:8s} {strategy:9s} iterations {_med(its):5.1f}   solve {_med(ts) * 1e3:7.2f} ms")
+
+    print("\n6. fixed mode condensed (T0 the only variable) vs the tank states as variables")
+    for condensed in (True, False):
+        prob = problem_mod.DayAheadProblem("fixed", profs[0].n_steps, profs[0].step_s, models, condensed=condensed)
+        its, ts = [], []
+        for p in profs:
+            rs = [solve(p, prob) for _ in range(args.repeats + 1)][1:]
+            its.append(rs[0].iterations)
+            ts.append(_med([r.solve_s for r in rs]))
+        print(f"   condensed={condensed!s:5s} iterations {_med(its):5.1f}   solve {_med(ts) * 1e3:7.2f} ms")
+
+    print("\n7. one fixed-mode Ipopt call: fixed cost (max_iter=0) and cost per iteration (the solver call alone)")
+    import casadi as ca
+
+    prob = problem_mod.problem_for("fixed", profs[0].n_steps, profs[0].step_s, models)
+    p = profs[0]
+    sp = prob.solver_parameters(prob.parameters(p))
+    x0 = prob.initial_guess(p, min(max(closed_form_t0(p)[0], 5.0), 13.0))
+    zero = ca.nlpsol("zero", "ipopt", prob.solver_nlp, {"ipopt": {**prob.options, "max_iter": 0},
+                                                        "print_time": False, "expand": True})
+    full = prob.nlpsol()
+    bounds = dict(lbx=prob.lbx, ubx=prob.ubx, lbg=prob.lbg, ubg=prob.ubg)
+    _, t_zero = _timed(lambda: zero(x0=x0, p=sp, **bounds), 5 * args.repeats)
+    _, t_full = _timed(lambda: full(x0=x0, p=sp, **bounds), 5 * args.repeats)
+    st = full.stats()
+    n_it = st["iter_count"]
+    t_fun = sum(v for k, v in st.items() if k.startswith("t_wall_nlp_"))
+    print(f"   {p.date}: full {t_full * 1e3:.2f} ms in {n_it} iterations; fixed cost {t_zero * 1e3:.2f} ms; "
+          f"{(t_full - t_zero) / max(n_it, 1) * 1e3:.2f} ms per iteration, of which the NLP's functions "
+          f"{t_fun / max(n_it, 1) * 1e3:.2f} ms")
+
 
 if __name__ == "__main__":
     main()

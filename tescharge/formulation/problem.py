@@ -20,9 +20,8 @@ Modes
     The paper's problem: loads and air states are the base forecast moved by the settings;
     only the charge is free. Condensed: the tank recursion is written out,
     ``T(k) = T0 + sum_{j<k} Q_tes(j) Δt / C``, so ``T0`` is the only variable (``condensed=False`` keeps
-    the states as variables and the recursion as equalities: same 5 iterations, median solve 10.8 instead
-    of 9.4 ms on five coil-bound days; of those 9.4 ms about 1.8 are Ipopt's fixed cost per call and
-    0.85 per iteration, the NLP's functions 0.13 per iteration).
+    the states as variables and the recursion as equalities, for comparison:
+    ``benchmarks/bench_nlp_lessons.py``, section 6).
 ``shaping``
     The room may float inside a comfort band and the coil duty is a decision. The decisions are
     **deviations** from the fixed-mode trajectory: a piecewise-constant extra sensible duty
@@ -45,8 +44,8 @@ Scaling: temperatures ``z = (T - 10 °C) / 5 K``, duties in 100 kW, residuals in
 Sparsity: the end-of-day load rate is written as ``(T(N) - T0) C / (N Δt)`` (equal to the mean discharge
 through the dynamics) instead of a sum over every step's duty, and in shaping mode the floor checks read a
 chain of copies of ``T0`` (``c(0) = T0, c(k) = c(k-1)``) instead of ``T0`` itself: without a dense row or
-column the constraint Jacobian compresses to a few colours (measured on a shaping day: 12.5 -> 3.2 ms per
-Jacobian evaluation).
+column the constraint Jacobian compresses to a few colours (CasADi's colouring of a dense row or column
+costs about one direction per step).
 """
 from __future__ import annotations
 
@@ -77,8 +76,7 @@ Q_SCALE_KW = 100.0
 DEFAULT_IPOPT = {"tol": 1e-10, "constr_viol_tol": 1e-10, "acceptable_iter": 0, "linear_solver": "mumps",
                  "mu_strategy": "adaptive", "print_level": 0, "sb": "yes", "max_iter": 300}
 """Ipopt options (``acceptable_iter=0`` turns acceptable termination off). The adaptive barrier update
-(``benchmarks/bench_nlp_lessons.py``, measured on 5 August days): 18 -> 5 iterations in the fixed mode,
-26 -> 17 in shaping, same answers to 1e-9 K."""
+takes far fewer iterations than the monotone one here (``benchmarks/bench_nlp_lessons.py``, section 5)."""
 WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
               "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
 """Added for a warm start from the previous day's primal and dual values."""

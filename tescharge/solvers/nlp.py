@@ -138,8 +138,8 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
     if mode == "shaping" and cf_c < T0_MIN_C - FEASIBILITY_TOL_K:
         # The fixed schedule cannot be served even from 5 °C: first ask whether any duty schedule can
         # (the feasibility problem at 5 °C); if none, the day is infeasible without the optimisation, and if
-        # one can, the optimisation starts from it. Measured on the 43 July-August operating days: 27.6 -> 10.5 s
-        # of shaping solves, as the 8 infeasible days no longer run Ipopt to its iteration limit.
+        # one can, the optimisation starts from it (Ipopt on its own runs such a day to its iteration limit
+        # before it gives up).
         phase1 = shaping_feasibility(first, T0_MIN_C, settings)
         s_star, sol1, st1, _ = phase1
         if st1.get("success") and s_star > FEASIBILITY_TOL_K:
