@@ -21,12 +21,15 @@ def _date(text: str) -> pd.Timestamp:
         raise argparse.ArgumentTypeError(f"not a date (YYYY-MM-DD): {text!r}") from exc
 
 
-def _charge(text: str) -> float:
+def _charge(text: str) -> float | Path:
+    """A charge setpoint [C], or the path of a per-night table (CSV ``date,charge_setpoint_c``)."""
     try:
-        value = float(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"not a temperature in C: {text!r}") from exc
-    return value
+        return float(text)
+    except ValueError:
+        if text.lower().endswith(".csv"):
+            return Path(text)
+        raise argparse.ArgumentTypeError(
+            f"not a temperature in C nor a .csv charge table: {text!r}") from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -51,9 +54,13 @@ def build_parser() -> argparse.ArgumentParser:
                      help="seoul-tmyx (default), seoul-2018, a pvlib climate name, or an EPW path")
     emu.add_argument("--start", type=_date, required=True, help="first reported day, YYYY-MM-DD")
     emu.add_argument("--end", type=_date, required=True, help="last reported day (inclusive), YYYY-MM-DD")
-    emu.add_argument("--charge-setpoint", type=_charge, default=CONVENTIONAL_CHARGE_C, metavar="C",
+    emu.add_argument("--charge-setpoint", type=_charge, default=CONVENTIONAL_CHARGE_C, metavar="C|FILE.csv",
                      help=f"tank charge setpoint every night [C], 5-13 (default {CONVENTIONAL_CHARGE_C:g}, "
-                     "conventional operation)")
+                     "conventional operation), or a CSV table 'date,charge_setpoint_c' with the setpoint of "
+                     "the night leading into each reported day (spin-up days take the first day's)")
+    emu.add_argument("--no-optimal-start", action="store_true",
+                     help="start the AHUs at 08:00 whatever the room temperature (default: an optimal "
+                     "start pre-cools before occupancy when the morning room air needs it)")
     emu.add_argument("--seed", type=int, default=0, help="seed of sensor noise and occupancy (default 0)")
     emu.add_argument("--spinup-days", type=int, default=7,
                      help="days simulated before --start to settle the building (default 7)")
@@ -195,9 +202,20 @@ def cmd_emulate(args) -> int:
         raise CliError(f"--spinup-days must be >= 0, got {args.spinup_days}")
     if args.out.suffix != ".parquet":
         raise CliError(f"--out must end in .parquet, got {args.out}")
+    from dataclasses import replace
+
+    from .emulator import BuildingConfig
+    from .emulator.simulate import read_charge_table
+
+    cfg = BuildingConfig()
+    if args.no_optimal_start:
+        cfg = replace(cfg, control=replace(cfg.control, optimal_start=False))
     t_wall = time.perf_counter()
     try:
-        result = emulate_period(args.weather, args.start, args.end, args.charge_setpoint, seed=args.seed,
+        charge = args.charge_setpoint
+        if isinstance(charge, Path):
+            charge = read_charge_table(charge)
+        result = emulate_period(args.weather, args.start, args.end, charge, seed=args.seed, config=cfg,
                                 spinup_days=args.spinup_days, progress=not args.no_progress)
     except (WeatherError, EmulatorError, OSError) as exc:
         raise CliError(str(exc)) from exc

@@ -39,6 +39,51 @@ def test_console_script_is_installed():
     assert "--charge-setpoint" in out
 
 
+def test_emulate_takes_a_per_night_charge_table(tmp_path, capsys):
+    table = tmp_path / "commissioning.csv"
+    table.write_text("date,charge_setpoint_c\n2025-07-22,6.0\n2025-07-23,11.0\n")
+    out = tmp_path / "emu.parquet"
+    code = main(["emulate", "--start", "2025-07-22", "--end", "2025-07-23", "--spinup-days", "1",
+                 "--charge-setpoint", str(table), "--out", str(out), "--no-progress"])
+    assert code == 0
+    daily = pd.read_csv(out.with_name("emu.daily.csv"), index_col=0)
+    assert abs(daily.loc["2025-07-22", "t_tes_start_c"] - 6.0) < 0.5
+    assert abs(daily.loc["2025-07-23", "t_tes_start_c"] - 11.0) < 0.5
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("", "empty; expected a header 'date,charge_setpoint_c'"),
+        ("day,setpoint\n2025-07-22,6\n", "row 1 must be the header 'date,charge_setpoint_c'"),
+        ("date,charge_setpoint_c\n", "a header but no rows"),
+        ("date,charge_setpoint_c\n2025-07-22,6\n2025-07-23,cold\n",
+         "row 3, column charge_setpoint_c: 'cold' is not a number"),
+        ("date,charge_setpoint_c\n22/07/2025,6\n", "row 2, column date: '22/07/2025' is not a date"),
+        ("date,charge_setpoint_c\n2025-07-22,6,1\n", "row 2 has 3 field(s), the header 2"),
+        ("date,charge_setpoint_c\n2025-07-22,6\n2025-07-22,7\n", "row 3: date 2025-07-22 is given twice"),
+        ("date,charge_setpoint_c\n2025-07-22,6\n", "no value for 1 simulated day(s), first 2025-07-23"),
+        ("date,charge_setpoint_c\n2025-07-22,6\n2025-07-23,15\n",
+         "charge setpoint 15.0 C for 2025-07-23 is outside the tank's 5-13 C"),
+        (b"\x89PNG\r\n\x1a\n\x00\x00", "not a text file"),
+    ],
+)
+def test_emulate_names_what_is_wrong_in_a_charge_table(content, message, tmp_path, capsys):
+    table = tmp_path / "t.csv"
+    if isinstance(content, bytes):
+        table.write_bytes(content)
+    else:
+        table.write_text(content)
+    with pytest.raises(SystemExit) as exc:
+        main(["emulate", "--start", "2025-07-22", "--end", "2025-07-23", "--spinup-days", "0", "--no-progress",
+              "--charge-setpoint", str(table), "--out", str(tmp_path / "x.parquet")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert str(table) in err or "simulated day" in err or "outside the tank" in err
+    assert "Traceback" not in err
+
+
 def test_emulate_writes_parquet_and_daily_csv(tmp_path, capsys):
     out = tmp_path / "emu" / "two_days.parquet"
     code = main(["emulate", "--start", "2025-07-22", "--end", "2025-07-23", "--spinup-days", "1",
@@ -60,7 +105,8 @@ def test_emulate_writes_parquet_and_daily_csv(tmp_path, capsys):
     "args, message",
     [
         (["--charge-setpoint", "14"], "charge setpoint 14.0 C for 2025-07-22 is outside the tank's 5-13 C"),
-        (["--charge-setpoint", "warm"], "not a temperature in C: 'warm'"),
+        (["--charge-setpoint", "warm"], "not a temperature in C nor a .csv charge table: 'warm'"),
+        (["--charge-setpoint", "no/such/table.csv"], "charge table no/such/table.csv: cannot be read"),
         (["--start", "2025-07-25"], "--end 2025-07-23 is before --start 2025-07-25"),
         (["--weather", "atlantis"], "atlantis"),
         (["--end", "2026-01-05"], "2026-01-06 00:00 (end exclusive) is outside the available period"),

@@ -194,8 +194,16 @@ def test_bas_frame_has_the_paper_points_and_keeps_truths_apart(week):
     # Every column names its unit or is a flag/ratio; truths are all prefixed.
     for c in bas.columns:
         assert c.startswith("true_") or c.split("_")[-1] in {"c", "pct", "kw", "kgs", "pa", "wm2", "on"}, c
-    # Five working days of ten hours, at 5-min points.
-    assert int(bas["fan_on"].sum()) == 5 * 120
+    # Five working days of ten occupied hours, at 5-min points; the optimal start may run the
+    # AHUs earlier on a working morning (at most its lead), never later nor on a free day.
+    hour = bas.index.hour + bas.index.minute / 60
+    working = bas["true_working_day"].to_numpy(bool)
+    occupied = working & (hour >= 8) & (hour < 18)
+    assert int(occupied.sum()) == 5 * 120
+    assert (bas["fan_on"][occupied] == 1).all()
+    early = (bas["fan_on"] == 1).to_numpy() & ~occupied
+    assert early.any()
+    assert (working[early]).all() and (hour[early] >= 8 - 3).all() and (hour[early] < 8).all()
 
 
 def test_bas_points_are_noisy_versions_of_the_truth(week):
@@ -227,8 +235,12 @@ def test_season_is_sized_so_the_decision_is_not_trivial(season):
     # Stratification holds on most days and collapses on high-load ones.
     assert 1 <= op["collapsed"].sum() <= len(op) // 3
     assert op.loc[op["collapsed"], "coil_energy_kwh"].min() > e.median()
-    # Charge reaches the setpoint before operation.
-    assert (op["t_tes_start_c"] - 6.0).abs().max() < 0.5
+    # Charge reaches the setpoint before operation, except where a long optimal start (after a
+    # weekend) drew on the tank faster than the heat pump refills it: then the tank starts warmer.
+    short = op["precool_minutes"] <= 60
+    assert short.sum() >= len(op) // 2
+    assert (op.loc[short, "t_tes_start_c"] - 6.0).abs().max() < 0.5
+    assert (op["t_tes_start_c"] >= 6.0 - 0.5).all() and (op["t_tes_start_c"] <= 6.0 + 3.0).all()
     assert 3.5 < season.daily["hp_cop_mean"].median() < 7.0
 
 

@@ -4,6 +4,15 @@ It depends on :mod:`tescharge.psychrometrics` and :mod:`tescharge.weather` only 
 never imports a surrogate: the surrogates are judged against it.
 """
 from .config import CONVENTIONAL_CHARGE_C, BuildingConfig
-from .simulate import EmulationResult, EmulatorError, emulate, emulate_period
+from .simulate import Building, EmulationResult, EmulatorError, PlantState, emulate, emulate_period
 
-__all__ = ["BuildingConfig", "CONVENTIONAL_CHARGE_C", "EmulationResult", "EmulatorError", "emulate", "emulate_period"]
+__all__ = [
+           "CONVENTIONAL_CHARGE_C",
+           "Building",
+           "BuildingConfig",
+           "EmulationResult",
+           "EmulatorError",
+           "PlantState",
+           "emulate",
+           "emulate_period",
+]
