@@ -151,9 +151,21 @@ class ControlConfig:
     sensor_noise_k: float = 0.12
     """Standard deviation of the controller's return-air sensor [K]."""
     start_hour: float = 8.0
-    """AHU start on working days [h]."""
+    """Occupancy start on working days [h]: the AHUs run from here at the latest."""
     stop_hour: float = 18.0
     """AHU stop on working days [h]."""
+    optimal_start: bool = True
+    """Start the AHUs early when the morning room air needs pulling down (an optimum start,
+    ASHRAE Handbook HVAC Applications, ch. "Building operations"; Seem, Armstrong & Hancock
+    1989). Off: the AHUs start at ``start_hour`` whatever the room temperature."""
+    optimal_start_max_lead_h: float = 3.0
+    """Earliest early start before ``start_hour`` [h] (05:00), inside the off-peak window."""
+    optimal_start_rate_k_per_h: float = 1.5
+    """Expected pull-down of the warmest floor's return air with the AHUs running [K/h]: the
+    AHUs start when the hours left before occupancy fall to (warmest return air - setpoint -
+    ``optimal_start_band_k``) / this rate."""
+    optimal_start_band_k: float = 0.5
+    """Return air within this of the setpoint at occupancy counts as pulled down [K]."""
 
 
 @dataclass(frozen=True)
