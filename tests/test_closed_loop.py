@@ -14,13 +14,9 @@ import pandas as pd
 import pytest
 
 from tescharge.emulator import CONVENTIONAL_CHARGE_C
-from tescharge.studies.closed_loop import (
-    DAY_COLUMNS,
-    charge_plan,
-    compare,
-    day_metrics,
-    run_strategy,
-)
+from tescharge.emulator.schedule import working_days
+from tescharge.emulator.simulate import daily_summary
+from tescharge.studies.closed_loop import DAY_COLUMNS, TOLERANCE_MIN, charge_plan, compare, day_metrics, run_strategy
 
 START, END = "2025-07-15", "2025-07-17"
 D1, D2, D3 = date(2025, 7, 15), date(2025, 7, 16), date(2025, 7, 17)
@@ -113,9 +109,12 @@ def test_compare_summary_and_worse_days(metrics):
         assert [w["date"] for w in s[f"worse_days_{name}"]] == [d.isoformat() for d in worse]
         assert s[f"days_worse_than_conventional_{name}"] == len(worse)
         assert s[f"share_days_no_worse_{name}"] == pytest.approx(1 - len(worse) / 3)
-        for w in s[f"worse_days_{name}"]:
-            assert w["unmet_min"] > w["unmet_min_baseline"]
-    assert s["limit_exceed_minutes_warmest"] == pytest.approx(per_day["limit_exceed_min_warmest"].sum())
+        for w in s[f"worse_days_{name}"]:  # worse: more than 5 extra minutes unmet or above the limit
+            assert (w["unmet_min_all_floors"] > w["unmet_min_all_floors_baseline"] + TOLERANCE_MIN
+                    or w["limit_exceed_min"] > w["limit_exceed_min_baseline"] + TOLERANCE_MIN)
+    assert s["days_worse_than_conventional_warmest"] >= 1       # 13 C misses the limit for hours
+    assert s["exceed_minutes_warmest"] == pytest.approx(per_day["limit_exceed_min_warmest"].sum())
+    assert s["unmet_minutes_all_floors_warm"] == pytest.approx(per_day["unmet_min_all_floors_warm"].sum())
     assert s["hp_electricity_kwh_warm"] == pytest.approx(per_day["hp_kwh_warm"].sum())
     with pytest.raises(ValueError, match="baseline"):
         compare({"warm": metrics[11.0]})
@@ -149,7 +148,9 @@ def test_planned_room_trajectory_is_followed(runs, metrics):
     rise = (tr.loc[late, "t_room_c__f3"] - base.loc[late, "t_room_c__f3"]).mean()
     assert rise == pytest.approx(1.0, abs=0.15)         # the room follows the raised setpoint
     m = day_metrics(r)
-    assert m.at[D1, "unmet_min"] <= metrics[6.0].at[D1, "unmet_min"] + 5  # judged against the plan's setpoint
+    # judged against the occupants' 26 C, not the raised schedule: the warmer afternoon is unmet
+    assert m.at[D1, "unmet_min"] > metrics[6.0].at[D1, "unmet_min"] + 60
+    assert m.at[D1, "unmet_min_all_floors"] > metrics[6.0].at[D1, "unmet_min_all_floors"] + 60
     assert m.at[D1, "coil_kwh"] < metrics[6.0].at[D1, "coil_kwh"]
     assert m.at[D1, "t_tank_end_c"] < metrics[6.0].at[D1, "t_tank_end_c"]
 
@@ -169,3 +170,181 @@ def test_bad_arguments_are_refused():
                      zone_setpoint_c=pd.Series(27.0, index=pd.date_range(f"{D2} 13:00", periods=3, freq="5min")))
     plan = charge_plan({D1: 9.0}, [D1, D2])
     assert plan["fallback"].tolist() == [False, True] and plan["applied_c"].tolist() == [9.0, 6.0]
+
+
+# ---------------------------------------------------------------------------
+# the judging rules on a doctored trace: every minute's value is set by the test
+TZ = "Asia/Seoul"
+
+
+def _at(day, hhmm):
+    return pd.Timestamp(f"{day} {hhmm}", tz=TZ)
+
+
+@pytest.fixture(scope="module")
+def doctored(runs):
+    """The 6 C run with its trace rewritten so that every count is known in advance.
+
+    Every floor sits at 25 C in occupied hours (08-18 h of a working day) and at 30 C outside
+    them. D1: a shaping-style zone schedule of 27 C from 13:00 with every room at 26.8 C.
+    D2: an optimal start, the AHUs on from 06:00 with the rooms at 29 C, the coil inlet at 30 C
+    above a 10 C limit and the tank mean at 3 C before 08:00. D3: the first floor at 27 C for
+    60 min, the third for 30 min (the reference floor, second in the list, comfortable), and the
+    tank outlet at 17.5 C in the last occupied minute.
+    """
+    r = runs[6.0]
+    cfg = r.config
+    tr, bas = r.trace.copy(), r.bas.copy()
+    names = [f.name for f in cfg.floors]
+    assert names[1] == cfg.reference_floor
+    idx = tr.index
+    h = idx.hour + idx.minute / 60.0
+    occupied = working_days(idx) & (h >= 8) & (h < 18)
+    for nm in names:
+        tr[f"t_room_c__{nm}"] = np.where(occupied, 25.0, 30.0)
+    shaped = (idx >= _at(D1, "13:00")) & (idx < _at(D1, "18:00"))
+    tr.loc[shaped, "t_set_c"] = 27.0
+    for nm in names:
+        tr.loc[shaped, f"t_room_c__{nm}"] = 26.8
+    pre = (idx >= _at(D2, "06:00")) & (idx < _at(D2, "08:00"))
+    tr.loc[pre, "fan_on"] = 1
+    tr.loc[pre, "t_chws_c"] = 30.0
+    tr.loc[pre, "t_tes_avg_c"] = 3.0
+    for nm in names:
+        tr.loc[pre, f"t_room_c__{nm}"] = 29.0
+    bas.loc[(bas.index >= _at(D2, "06:00")) & (bas.index < _at(D2, "08:00")), "true_t_lim_c"] = 10.0
+    tr.loc[(idx >= _at(D3, "10:00")) & (idx < _at(D3, "11:00")), f"t_room_c__{names[0]}"] = 27.0
+    tr.loc[(idx >= _at(D3, "14:00")) & (idx < _at(D3, "14:30")), f"t_room_c__{names[2]}"] = 27.0
+    tr.loc[_at(D3, "17:59"), "t_tes_out_c"] = 17.5
+    return dataclasses.replace(r, trace=tr, bas=bas, daily=daily_summary(tr, cfg))
+
+
+def test_unmet_is_judged_against_the_occupants_setpoint(doctored):
+    """A zone schedule that follows the planned room must not hide the warmer room: 300 min
+    at 26.8 C are unmet on every floor against the occupants' 26 C (+ 0.5 K)."""
+    m = day_metrics(doctored)
+    n_floors = len(doctored.config.floors)
+    assert m.at[D1, "unmet_min"] == 300.0
+    assert m.at[D1, "unmet_min_all_floors"] == 300.0 * n_floors
+    assert m.at[D1, "unmet_min_worst_floor"] == 300.0
+    assert m.at[D1, "unmet_max_k"] == pytest.approx(0.8)
+    # an explicit occupant schedule is the rule instead: at 27 C nobody is unmet
+    m27 = day_metrics(doctored, occupant_setpoint_c=27.0)
+    assert m27.at[D1, "unmet_min_all_floors"] == 0.0 and m27.at[D3, "unmet_min_all_floors"] == 0.0
+    sched = pd.Series(27.0, index=pd.DatetimeIndex([_at(D1, "00:00")]))
+    mS = day_metrics(doctored, occupant_setpoint_c=sched)
+    assert mS.at[D1, "unmet_min_all_floors"] == 0.0
+    with pytest.raises(ValueError, match="occupant_setpoint_c"):
+        day_metrics(doctored, occupant_setpoint_c=pd.Series(27.0, index=pd.date_range(f"{D1}", periods=2, freq="h")))
+    with pytest.raises(ValueError, match="occupant_setpoint_c"):
+        day_metrics(doctored, occupant_setpoint_c=float("nan"))
+
+
+def test_pre_cooling_minutes_are_not_occupied(doctored, metrics):
+    """AHUs on from 06:00 (optimal start): hot rooms and a coil inlet above the limit before
+    08:00 count neither as unmet nor as exceedance, and the start temperature is read at 08:00."""
+    m = day_metrics(doctored)
+    assert doctored.trace.at[_at(D2, "06:00"), "fan_on"] == 1      # the AHUs run before the occupants come
+    assert m.at[D2, "unmet_min_all_floors"] == 0.0 and m.at[D2, "unmet_min"] == 0.0
+    assert m.at[D2, "limit_exceed_min"] == metrics[6.0].at[D2, "limit_exceed_min"]
+    assert m.at[D2, "t0_actual_c"] == doctored.trace.at[_at(D2, "08:00"), "t_tes_avg_c"] != 3.0
+    assert m.at[D2, "t0_gap_k"] == pytest.approx(m.at[D2, "t0_actual_c"] - m.at[D2, "charge_setpoint_c"])
+
+
+def test_unmet_minutes_on_every_floor(doctored):
+    m = day_metrics(doctored)
+    assert m.at[D3, "unmet_min"] == 0.0                             # the reference floor was comfortable
+    assert m.at[D3, "unmet_min_all_floors"] == 90.0
+    assert m.at[D3, "unmet_min_worst_floor"] == 60.0
+    assert m.at[D3, "unmet_any_floor_min"] == 90.0
+
+
+def test_end_of_day_outlet_and_the_end_limit(doctored):
+    m = day_metrics(doctored)
+    tr = doctored.trace
+    assert m.at[D3, "t_tes_out_end_c"] == 17.5 and not m.at[D3, "end_limit_held"]
+    for d in (D1, D2):
+        end = tr.at[_at(d, "17:59"), "t_tes_out_c"]
+        assert m.at[d, "t_tes_out_end_c"] == end and m.at[d, "end_limit_held"] == bool(end <= 17.0)
+        assert m.at[d, "t_tank_end_c"] == tr.at[_at(d, "17:59"), "t_tes_avg_c"]
+
+
+# ---------------------------------------------------------------------------
+# compare on synthetic per-day frames
+def _frame(days, **cols) -> pd.DataFrame:
+    """Per-day metrics with every column of :data:`DAY_COLUMNS`; ``cols`` override the defaults."""
+    n = len(days)
+    base = {c: np.zeros(n) for c in DAY_COLUMNS}
+    base.update(operating=np.ones(n, bool), fallback=np.zeros(n, bool), collapse=np.zeros(n, bool),
+                end_limit_held=np.ones(n, bool), charge_setpoint_c=np.full(n, 6.0), t0_planned_c=np.full(n, 6.0),
+                hp_kwh=np.full(n, 100.0), charge_kwh=np.full(n, 480.0), cop=np.full(n, 4.8))
+    for k, v in cols.items():
+        base[k] = np.asarray(v) if np.ndim(v) else np.full(n, v)
+    return pd.DataFrame(base, index=pd.Index(days, name="date"))[list(DAY_COLUMNS)]
+
+
+def test_no_worse_needs_both_counts_within_the_tolerance():
+    days = [date(2025, 7, 21 + i) for i in range(5)]  # Mon 21 - Fri 25 July
+    conv = _frame(days, unmet_min_all_floors=[0, 10, 0, 0, 3], limit_exceed_min=[0, 0, 0, 0, 2])
+    s = _frame(days, unmet_min_all_floors=[5, 16, 0, 6, 3], limit_exceed_min=[0, 0, 5, 0, 2])
+    per_day, summ = compare({"conventional": conv, "s": s})
+    assert TOLERANCE_MIN == 5.0 and summ["tolerance_min"] == TOLERANCE_MIN
+    assert per_day["no_worse_s"].tolist() == [True, False, True, False, True]
+    assert per_day["no_worse_strict_s"].tolist() == [False, False, False, False, True]
+    assert summ["days_no_worse_s"] == 3 and summ["days_no_worse_strict_s"] == 1
+    assert summ["days_no_worse_conventional"] == summ["days_no_worse_strict_conventional"] == 5
+    assert summ["share_days_no_worse_s"] == pytest.approx(3 / 5)
+    assert [w["date"] for w in summ["worse_days_s"]] == [days[1].isoformat(), days[3].isoformat()]
+    assert summ["unmet_minutes_all_floors_s"] == 30.0 and summ["exceed_minutes_s"] == 7.0
+    # an exceedance alone makes a day worse
+    s2 = _frame(days, unmet_min_all_floors=[0, 10, 0, 0, 3], limit_exceed_min=[6, 0, 0, 0, 2])
+    assert compare({"conventional": conv, "s2": s2})[1]["days_no_worse_s2"] == 4
+    # a non-operating day is not judged
+    conv_we = _frame(days, unmet_min_all_floors=[0, 10, 0, 0, 3], operating=[True, False, True, True, True])
+    assert compare({"conventional": conv_we, "s": s})[1]["days_no_worse_s"] == 3
+    assert compare({"conventional": conv_we, "s": s})[1]["days_s"] == 4
+    with pytest.raises(ValueError, match="tolerance_min"):
+        compare({"conventional": conv, "s": s}, tolerance_min=-1.0)
+
+
+def test_days_after_a_break_are_reported_apart():
+    """Mondays and the first working day after a holiday (Fri 10 Oct 2025 follows Hangul Day)."""
+    days = [date(2025, 7, 28), date(2025, 7, 29), date(2025, 8, 14), date(2025, 8, 15), date(2025, 8, 18),
+            date(2025, 10, 10)]
+    op = [True, True, True, False, True, True]  # 15 August: Liberation Day
+    conv = _frame(days, operating=op)
+    s = _frame(days, operating=op, unmet_min_all_floors=[9, 3, 0, 50, 2, 8])
+    per_day, summ = compare({"conventional": conv, "s": s})
+    assert per_day["after_break"].tolist() == [True, False, False, False, True, True]
+    assert summ["days_s"] == 5 and summ["days_after_break_s"] == 3
+    assert summ["days_no_worse_s"] == 3 and summ["days_no_worse_after_break_s"] == 1
+    assert summ["days_no_worse_other_s"] == 2
+    assert summ["days_no_worse_strict_s"] == 1 and summ["days_no_worse_strict_after_break_s"] == 0
+    assert summ["days_no_worse_strict_other_s"] == 1
+
+
+def test_oracle_relative_figures():
+    days = [date(2025, 7, 21 + i) for i in range(4)]
+    op = [True, True, True, False]
+    conv = _frame(days, operating=op, hp_kwh=[100, 100, 100, 90])
+    oracle = _frame(days, operating=op, hp_kwh=[60, 60, 60, 90], charge_setpoint_c=[10.0, 10.0, 11.0, 6.0])
+    s = _frame(days, operating=op, hp_kwh=[80, 80, 80, 90], charge_setpoint_c=[10.2, 10.5, 10.0, 6.0])
+    _, summ = compare({"conventional": conv, "s": s, "oracle": oracle})
+    assert summ["saving_vs_oracle_s"] == pytest.approx((300 - 240) / (300 - 180))
+    assert summ["saving_vs_oracle_oracle"] == pytest.approx(1.0)
+    assert summ["saving_vs_oracle_conventional"] == pytest.approx(0.0)
+    assert summ["median_abs_t0_gap_to_oracle_k_s"] == pytest.approx(0.5)
+    assert summ["days_above_oracle_s"] == 1                       # 10.5 vs 10.0; 10.2 is within 0.3 K
+    assert summ["days_above_oracle_oracle"] == 0
+    assert summ["mean_t0_oracle_c"] == pytest.approx(31.0 / 3)
+    # without an oracle the oracle-relative figures are null
+    _, no = compare({"conventional": conv, "s": s})
+    assert no["saving_vs_oracle_s"] is None and no["mean_t0_oracle_c"] is None
+    assert no["median_abs_t0_gap_to_oracle_k_s"] is None and no["days_above_oracle_s"] is None
+
+
+def test_compare_refuses_frames_without_the_day_columns():
+    days = [date(2025, 7, 21)]
+    conv = _frame(days)
+    with pytest.raises(ValueError, match="unmet_min_all_floors"):
+        compare({"conventional": conv, "s": conv.drop(columns=["unmet_min_all_floors"])})

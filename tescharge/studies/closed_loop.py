@@ -36,14 +36,25 @@ from ..emulator.schedule import ahu_on, working_days
 log = logging.getLogger("tescharge.studies.closed_loop")
 
 UNMET_BAND_K = 0.5
-"""A minute is unmet when the room air is more than this above its setpoint [K]."""
+"""A minute is unmet when the room air is more than this above the occupants' setpoint [K]."""
+
+TOLERANCE_MIN = 5.0
+"""A day is *no worse* than the baseline when its all-floor unmet minutes and its exceedance minutes
+each exceed the baseline's by at most this [min]; the strict reading (0 min) is reported beside it."""
+
+T0_ABOVE_ORACLE_K = 0.3
+"""A charge warmer than the oracle's by more than this counts as a day above the oracle [K]."""
 
 DAY_COLUMNS = (
-    "operating", "charge_setpoint_c", "t0_planned_c", "fallback", "t0_actual_c", "t0_outlet_c",
-    "t_tank_end_c", "t_tes_out_max_c", "collapse", "unmet_min", "unmet_max_k", "unmet_any_floor_min",
+    "operating", "charge_setpoint_c", "t0_planned_c", "fallback", "t0_actual_c", "t0_gap_k", "t0_outlet_c",
+    "t_tank_end_c", "t_tes_out_end_c", "end_limit_held", "t_tes_out_max_c", "collapse",
+    "unmet_min", "unmet_min_all_floors", "unmet_min_worst_floor", "unmet_any_floor_min", "unmet_max_k",
     "limit_exceed_min", "limit_margin_min_k", "charge_kwh", "hp_kwh", "cop", "coil_kwh",
 )
-"""Columns of :func:`day_metrics`, in order."""
+"""Columns of :func:`day_metrics`, in order (the oracle's per-day frame has the same)."""
+
+BOOL_COLUMNS = ("operating", "fallback", "end_limit_held", "collapse")
+"""The boolean columns of :data:`DAY_COLUMNS` (for readers of a CSV copy)."""
 
 
 # ---------------------------------------------------------------------------
@@ -287,8 +298,82 @@ def _planned_map(result: EmulationResult, planned_charge_c):
     return planned, applied, None
 
 
-def day_metrics(result: EmulationResult, planned_charge_c=None) -> pd.DataFrame:
+def occupied_mask(index: pd.DatetimeIndex, config: BuildingConfig | None = None) -> np.ndarray:
+    """Occupied samples: a working day and ``control.start_hour <= h < control.stop_hour``.
+
+    Parameters
+    ----------
+    index : DatetimeIndex
+        Tz-aware sample times (local clock).
+    config : BuildingConfig, optional
+        Gives the occupied hours (default 08-18 h).
+
+    Returns
+    -------
+    ndarray of bool
+        Whether the occupants are in at each sample. Not the fan status: an optimal start
+        runs the AHUs before the occupants arrive, and those minutes are not occupied.
+    """
+    cfg = config or BuildingConfig()
+    return np.asarray(ahu_on(index, working_days(index), cfg.control.start_hour, cfg.control.stop_hour), bool)
+
+
+def occupant_setpoint(occupant_setpoint_c, index: pd.DatetimeIndex, *,
+                      config: BuildingConfig | None = None) -> np.ndarray:
+    """The occupants' setpoint on a grid [C], the yardstick of unmet minutes.
+
+    Parameters
+    ----------
+    occupant_setpoint_c : None, float or Series
+        None: ``config.control.setpoint_c`` (26 C). A float: that setpoint at every sample [C].
+        A Series on a tz-aware index: each value [C] holds until the next one; before its
+        first value the default applies.
+    index : DatetimeIndex
+        The grid (tz-aware).
+    config : BuildingConfig, optional
+        Gives the default setpoint.
+
+    Returns
+    -------
+    ndarray
+        Setpoint [C] per sample of ``index``.
+
+    Raises
+    ------
+    ValueError
+        A non-finite setpoint, or a schedule without a tz-aware DatetimeIndex.
+    """
+    cfg = config or BuildingConfig()
+    default = float(cfg.control.setpoint_c)
+    if occupant_setpoint_c is None:
+        return np.full(len(index), default)
+    if isinstance(occupant_setpoint_c, pd.Series):
+        s = occupant_setpoint_c
+        if not isinstance(s.index, pd.DatetimeIndex) or s.index.tz is None:
+            raise ValueError("occupant_setpoint_c: a schedule needs a tz-aware DatetimeIndex")
+        s = s.sort_index().astype(float)
+        if not np.isfinite(s.to_numpy()).all():
+            raise ValueError("occupant_setpoint_c: the schedule holds non-finite values")
+        s = s[~s.index.duplicated(keep="last")]
+        pos = s.index.searchsorted(index, side="right") - 1
+        return np.where(pos >= 0, s.to_numpy()[np.maximum(pos, 0)], default)
+    try:
+        v = float(occupant_setpoint_c)
+    except (TypeError, ValueError):
+        raise ValueError(f"occupant_setpoint_c must be a number [C] or a Series, got {occupant_setpoint_c!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"occupant_setpoint_c must be finite, got {v!r}")
+    return np.full(len(index), v)
+
+
+def day_metrics(result: EmulationResult, planned_charge_c=None, *, occupant_setpoint_c=None) -> pd.DataFrame:
     """One row per judged day of a run: comfort, coil limit, tank, heat pump.
+
+    Comfort and the coil limit are judged in **occupied** minutes (:func:`occupied_mask`:
+    working day, 08-18 h), not while the fans run (an optimal start runs them earlier), and
+    comfort against the **occupants'** setpoint (:func:`occupant_setpoint`), not the zone
+    setpoint a strategy gave the AHUs: a shaping plan that plays a warmer room trajectory as
+    the zone setpoint is charged with the minutes its room spends above what the occupants asked for.
 
     Parameters
     ----------
@@ -299,6 +384,9 @@ def day_metrics(result: EmulationResult, planned_charge_c=None) -> pd.DataFrame:
     planned_charge_c : float or mapping date -> float, optional
         The plan to record in ``t0_planned_c``; a day it leaves out or gives as NaN is
         ``fallback``. Default: the plan :func:`run_strategy` stored in ``meta``.
+    occupant_setpoint_c : float or Series, optional
+        The occupants' setpoint [C] (see :func:`occupant_setpoint`); default
+        ``config.control.setpoint_c``.
 
     Returns
     -------
@@ -306,36 +394,43 @@ def day_metrics(result: EmulationResult, planned_charge_c=None) -> pd.DataFrame:
         Index ``date`` (calendar days, tz-naive), columns :data:`DAY_COLUMNS`:
 
         ``operating``
-            The AHUs ran that day (working day).
+            The day has occupied minutes (a working day).
         ``charge_setpoint_c``
             Charge setpoint applied for the night into the day [C] (NaN if unknown).
         ``t0_planned_c``, ``fallback``
             The plan's value [C] (NaN: none or failed) and whether the conventional
             charge replaced it.
-        ``t0_actual_c``
-            Tank mean temperature at the first operating minute [C] (the emulator's
-            ``daily.t_tes_start_c``, i.e. ``true_t_tes_avg_c``); ``t0_outlet_c`` the tank
-            outlet (bottom) water then [C].
-        ``t_tank_end_c``
-            Tank mean temperature at the last operating minute [C]
-            (``daily.t_tes_end_c``, the season report's ``mean_t_tes_end_c``);
-            ``t_tes_out_max_c`` the highest tank outlet in operation [C].
+        ``t0_actual_c``, ``t0_gap_k``, ``t0_outlet_c``
+            Tank mean temperature at the first occupied minute [C] (``t_tes_avg_c`` of the
+            trace, ``true_t_tes_avg_c`` of the BAS frame); its gap to the charge setpoint,
+            ``t0_actual_c - charge_setpoint_c`` [K] (positive: the heat pump did not reach
+            the setpoint, e.g. after a heavy day; negative: a tank still colder, e.g. from a
+            weekend); the tank outlet (bottom) water then [C].
+        ``t_tank_end_c``, ``t_tes_out_end_c``, ``end_limit_held``
+            Tank mean and tank outlet at the last occupied minute [C], and whether that
+            outlet met the end limit ``config.tank.discharge_limit_c`` (17 C; True on a day
+            without operation).
+        ``t_tes_out_max_c``
+            The highest tank outlet in occupied minutes [C].
         ``collapse``
             Stratification collapsed by the end of operation (``daily.collapsed``: the
             bottom sensor within 2 K of the top one while the top is above 12 C).
-        ``unmet_min``
-            Minutes with the AHU running and the reference floor's *true room air*
-            (trace ``t_room_c__<ref>`` / BAS ``true_t_room_c``) more than
-            :data:`UNMET_BAND_K` above the setpoint in force (``t_set_c``) [min];
-            ``unmet_max_k`` the largest excess over the setpoint [K] (0 if none);
-            ``unmet_any_floor_min`` the minutes in which any floor is unmet (trace only).
-            The emulator's ``daily.unmet_minutes_reference`` counts the *return* air
-            instead, which reads 0.4 K (the plenum rise) above the room.
-        ``limit_exceed_min``
-            Minutes with the AHU running and the coil's water inlet (the chilled-water
-            supply leaving the plate heat exchanger, ``t_chws_c``) above the coil's true
-            limit temperature ``true_t_lim_c`` [min]; ``limit_margin_min_k`` the smallest
-            ``true_t_lim_c - t_chws_c`` in operation [K] (negative: exceeded).
+        ``unmet_min``, ``unmet_min_all_floors``, ``unmet_min_worst_floor``, ``unmet_any_floor_min``
+            Occupied minutes with a floor's *true room air* (trace ``t_room_c__<floor>``)
+            more than :data:`UNMET_BAND_K` above the occupants' setpoint [min]: on the
+            reference floor; summed over every floor; on the worst floor of the day; and
+            the minutes in which at least one floor is unmet. From the BAS frame alone
+            (reference floor ``true_t_room_c`` only) the last three are NaN. The emulator's
+            ``daily.unmet_minutes_reference`` counts the *return* air against the zone
+            setpoint instead.
+        ``unmet_max_k``
+            The reference floor's largest excess over the occupants' setpoint in occupied
+            minutes [K] (0 if none).
+        ``limit_exceed_min``, ``limit_margin_min_k``
+            Occupied minutes with the coil's water inlet (the chilled-water supply leaving
+            the plate heat exchanger, ``t_chws_c``) above the coil's true limit temperature
+            ``true_t_lim_c`` [min]; the smallest ``true_t_lim_c - t_chws_c`` then [K]
+            (negative: exceeded).
         ``charge_kwh``, ``hp_kwh``, ``cop``
             Heat removed from the tank [kWh_th], heat-pump electricity [kWh_el] and
             their ratio, the mean COP [-], of the charge *leading into* the day: the
@@ -344,6 +439,11 @@ def day_metrics(result: EmulationResult, planned_charge_c=None) -> pd.DataFrame:
             emulator run).
         ``coil_kwh``
             Cooling delivered by all floors' coils that day [kWh] (``daily.coil_energy_kwh``).
+
+    Raises
+    ------
+    ValueError
+        A bad ``occupant_setpoint_c`` (see :func:`occupant_setpoint`).
 
     Notes
     -----
@@ -363,36 +463,37 @@ def day_metrics(result: EmulationResult, planned_charge_c=None) -> pd.DataFrame:
     if trace is not None:
         frame = trace
         step_min = cfg.step_s / 60.0
-        on = frame["fan_on"].to_numpy().astype(bool)
-        t_set = frame["t_set_c"].to_numpy()
-        t_room = frame[f"t_room_c__{ref}"].to_numpy()
-        excess_any = np.stack([frame[f"t_room_c__{nm}"].to_numpy() - t_set for nm in names], axis=1)
-        unmet_any = (excess_any > UNMET_BAND_K).any(axis=1) & on
+        rooms = np.stack([frame[f"t_room_c__{nm}"].to_numpy(float) for nm in names], axis=1)
         t_chws = frame["t_chws_c"].to_numpy()
         t_lim = bas["true_t_lim_c"].reindex(frame.index, method="ffill").to_numpy()
+        t_avg, t_out = frame["t_tes_avg_c"].to_numpy(), frame["t_tes_out_c"].to_numpy()
         p_hp, q_hp = frame["p_hp_kw"].to_numpy(), frame["q_hp_kw"].to_numpy()
         resolution = f"{step_min:g} min (trace)"
     else:
         frame = bas
         step_min = float(cfg.bas.output_step_min)
-        on = frame["fan_on"].to_numpy().astype(bool)
-        t_set = frame["t_set_c"].to_numpy()
-        t_room = frame["true_t_room_c"].to_numpy()
-        unmet_any = None
+        rooms = np.full((len(frame), len(names)), np.nan)
+        rooms[:, names.index(ref)] = frame["true_t_room_c"].to_numpy(float)
         t_chws = frame["t_chws_c"].to_numpy()
         t_lim = frame["true_t_lim_c"].to_numpy()
+        t_avg, t_out = frame["true_t_tes_avg_c"].to_numpy(), frame["true_t_tes_out_c"].to_numpy()
         p_hp, q_hp = frame["p_hp_kw"].to_numpy(), frame["q_hp_kw"].to_numpy()
         resolution = f"{step_min:g} min (BAS)"
     idx = frame.index
+    occ = occupied_mask(idx, cfg)
+    t_set = occupant_setpoint(occupant_setpoint_c, idx, config=cfg)
     step = pd.Timedelta(minutes=step_min)
     dt_h = step_min / 60.0
-    excess = t_room - t_set
-    unmet = (excess > UNMET_BAND_K) & on
+    ref_j = names.index(ref)
+    excess = rooms - t_set[:, None]
     with np.errstate(invalid="ignore"):
+        unmet_floor = (excess > UNMET_BAND_K) & occ[:, None]
         margin = t_lim - t_chws
-        exceed = on & np.isfinite(t_lim) & (margin < 0)
+        exceed = occ & np.isfinite(t_lim) & (margin < 0)
+    all_floors = trace is not None
     night = _night_label(idx, cfg)
     day_of = _day_number(idx)
+    end_limit = float(cfg.tank.discharge_limit_c)
 
     if "report_start" in result.meta:
         first, last = _as_date(result.meta["report_start"]), _as_date(result.meta["report_end"])
@@ -405,27 +506,39 @@ def day_metrics(result: EmulationResult, planned_charge_c=None) -> pd.DataFrame:
     for d in days:
         code = np.datetime64(d, "D").astype(np.int64)
         sel = day_of == code
-        dsel = sel & on
+        dsel = sel & occ
         drow = daily.loc[d]
-        row = {"date": d, "operating": bool(drow["operating"])}
+        row = {"date": d, "operating": bool(dsel.any())}
         row["charge_setpoint_c"] = float(applied.get(d, applied.get("*", np.nan)))
         p = planned.get(d, planned.get("*", np.nan))
         row["t0_planned_c"] = float(p)
         row["fallback"] = bool(fallback[d]) if fallback is not None and d in fallback else bool(
             planned and math.isnan(float(p)))
         if dsel.any():
-            first_on = np.flatnonzero(dsel)[0]
-            row["t0_actual_c"] = float(drow["t_tes_start_c"])
-            row["t0_outlet_c"] = float(trace["t_tes_out_c"].iloc[first_on]) if trace is not None else float(
-                bas["true_t_tes_out_c"].iloc[first_on])
+            on_idx = np.flatnonzero(dsel)
+            i0, i1 = on_idx[0], on_idx[-1]
+            row["t0_actual_c"] = float(t_avg[i0])
+            row["t0_outlet_c"] = float(t_out[i0])
+            row["t_tank_end_c"] = float(t_avg[i1])
+            row["t_tes_out_end_c"] = float(t_out[i1])
+            row["end_limit_held"] = bool(t_out[i1] <= end_limit)
+            row["t_tes_out_max_c"] = float(np.max(t_out[dsel]))
+            row["unmet_max_k"] = float(max(np.max(excess[dsel, ref_j]), 0.0))
         else:
-            row["t0_actual_c"] = row["t0_outlet_c"] = np.nan
-        row["t_tank_end_c"] = float(drow["t_tes_end_c"])
-        row["t_tes_out_max_c"] = float(drow["t_tes_out_max_c"])
+            row["t0_actual_c"] = row["t0_outlet_c"] = row["t_tank_end_c"] = np.nan
+            row["t_tes_out_end_c"] = row["t_tes_out_max_c"] = np.nan
+            row["end_limit_held"] = True
+            row["unmet_max_k"] = 0.0
+        row["t0_gap_k"] = row["t0_actual_c"] - row["charge_setpoint_c"]
         row["collapse"] = bool(drow["collapsed"])
-        row["unmet_min"] = float(unmet[sel].sum() * step_min)
-        row["unmet_max_k"] = float(max(np.max(excess[dsel]), 0.0)) if dsel.any() else 0.0
-        row["unmet_any_floor_min"] = float(unmet_any[sel].sum() * step_min) if unmet_any is not None else np.nan
+        per_floor = unmet_floor[sel].sum(axis=0) * step_min
+        row["unmet_min"] = float(per_floor[ref_j])
+        if all_floors:
+            row["unmet_min_all_floors"] = float(per_floor.sum())
+            row["unmet_min_worst_floor"] = float(per_floor.max())
+            row["unmet_any_floor_min"] = float(unmet_floor[sel].any(axis=1).sum() * step_min)
+        else:
+            row["unmet_min_all_floors"] = row["unmet_min_worst_floor"] = row["unmet_any_floor_min"] = np.nan
         row["limit_exceed_min"] = float(exceed[sel].sum() * step_min)
         m = margin[dsel]
         m = m[np.isfinite(m)]
@@ -440,20 +553,47 @@ def day_metrics(result: EmulationResult, planned_charge_c=None) -> pd.DataFrame:
         row["coil_kwh"] = float(drow["coil_energy_kwh"])
         rows.append(row)
     out = pd.DataFrame(rows, columns=["date", *DAY_COLUMNS]).set_index("date")
-    out["operating"] = out["operating"].astype(bool)
-    out["fallback"] = out["fallback"].astype(bool)
-    out["collapse"] = out["collapse"].astype(bool)
+    for c in BOOL_COLUMNS:
+        out[c] = out[c].astype(bool)
     out.attrs["resolution"] = resolution
     out.attrs["reference_floor"] = ref
+    out.attrs["floors"] = names
+    out.attrs["occupant_setpoint"] = ("default" if occupant_setpoint_c is None else
+                                      "schedule" if isinstance(occupant_setpoint_c, pd.Series) else
+                                      f"{float(occupant_setpoint_c):g} C")
     out.attrs["timezone"] = str(tz)
     return out
 
 
 # ---------------------------------------------------------------------------
 # comparing strategies
-PER_DAY_QUANTITIES = ("unmet_min", "limit_exceed_min", "hp_kwh", "cop", "charge_setpoint_c", "t0_actual_c",
-                      "t_tank_end_c", "collapse", "fallback")
+PER_DAY_QUANTITIES = ("unmet_min", "unmet_min_all_floors", "unmet_min_worst_floor", "limit_exceed_min", "hp_kwh",
+                      "cop", "charge_setpoint_c", "t0_actual_c", "t0_gap_k", "t_tank_end_c", "t_tes_out_end_c",
+                      "end_limit_held", "collapse", "fallback")
 """Day metrics that :func:`compare` puts side by side, one column per strategy."""
+
+
+def after_break(days) -> np.ndarray:
+    """Whether each day is the first working day after one or more non-working days (a
+    Monday, or the day after a holiday) [-].
+
+    Parameters
+    ----------
+    days : sequence of date
+        Calendar days.
+
+    Returns
+    -------
+    ndarray of bool
+        True where the day is a working day and the day before is not
+        (:func:`tescharge.emulator.schedule.working_days`, Korean calendar).
+    """
+    ds = [_as_date(d) for d in days]
+    if not ds:
+        return np.zeros(0, bool)
+    today = pd.DatetimeIndex([pd.Timestamp(d) for d in ds])
+    before = pd.DatetimeIndex([pd.Timestamp(d - timedelta(days=1)) for d in ds])
+    return np.asarray(working_days(today), bool) & ~np.asarray(working_days(before), bool)
 
 
 def _f(v):
@@ -463,48 +603,94 @@ def _f(v):
     return None if not math.isfinite(v) else v
 
 
+def _check_frames(metrics_by_strategy: dict, baseline: str, tolerance_min: float) -> None:
+    if baseline not in metrics_by_strategy:
+        raise ValueError(f"baseline {baseline!r} is not among the strategies {sorted(metrics_by_strategy)}")
+    if not (isinstance(tolerance_min, (int, float)) and math.isfinite(tolerance_min) and tolerance_min >= 0):
+        raise ValueError(f"tolerance_min must be a finite number of minutes >= 0, got {tolerance_min!r}")
+    for s, m in metrics_by_strategy.items():
+        missing = [c for c in DAY_COLUMNS if c not in m.columns]
+        if missing:
+            raise ValueError(f"compare: the metrics of strategy {s!r} lack column(s) {missing} "
+                             "(expected the columns of day_metrics, DAY_COLUMNS)")
+        op = m["operating"].to_numpy(bool)
+        if op.any() and not np.isfinite(m["unmet_min_all_floors"].to_numpy(float)[op]).all():
+            raise ValueError(f"compare: strategy {s!r} has no all-floor unmet minutes on some operating day "
+                             "(day_metrics needs the emulator's 1-min trace for them)")
+
+
 def compare(metrics_by_strategy: dict[str, pd.DataFrame], baseline: str = "conventional", *,
-            tolerance_min: float = 0.0) -> tuple[pd.DataFrame, dict]:
-    """Strategies against the baseline, day by day and over the period.
+            tolerance_min: float = TOLERANCE_MIN, oracle: str = "oracle") -> tuple[pd.DataFrame, dict]:
+    """Strategies against the baseline (and the oracle, when present), day by day and over the period.
+
+    A day is **no worse** than the baseline when the strategy's all-floor unmet minutes are at
+    most the baseline's + ``tolerance_min`` *and* its minutes above the coil limit are at most
+    the baseline's + ``tolerance_min``; **strictly** no worse with 0 min instead. Only
+    operating days are judged; Mondays and days after holidays (:func:`after_break`), when the
+    tank starts from a weekend's state, are reported apart as well as in the total.
 
     Parameters
     ----------
     metrics_by_strategy : dict name -> DataFrame
-        :func:`day_metrics` of each strategy (same days, same seed, for a fair
-        comparison); must include ``baseline``.
+        Per-day metrics with the columns :data:`DAY_COLUMNS` (from :func:`day_metrics`, or the
+        oracle's module), same days and seed for a fair comparison; must include ``baseline``.
     baseline : str
         The reference strategy (conventional charging).
     tolerance_min : float
-        A day is *worse* when a strategy's ``unmet_min`` exceeds the baseline's on that
-        day by more than this [min] (default 0: any extra minute).
+        The tolerance of "no worse" [min] (default :data:`TOLERANCE_MIN`).
+    oracle : str
+        The name of the oracle strategy (the warmest charge found on the emulator itself whose
+        day is no worse than conventional); its figures are the yardstick of the
+        ``*_oracle_*`` keys, which are None when it is absent.
 
     Returns
     -------
     per_day : DataFrame
-        Index ``date`` (the days all strategies have); ``operating`` (baseline's), then per
-        strategy ``s`` the columns ``<q>_<s>`` for ``q`` in :data:`PER_DAY_QUANTITIES` and
-        ``worse_<s>`` (bool).
+        Index ``date`` (the days all strategies have); ``operating`` (baseline's) and
+        ``after_break``; per strategy ``s`` the columns ``<q>_<s>`` for ``q`` in
+        :data:`PER_DAY_QUANTITIES`, ``no_worse_<s>``, ``no_worse_strict_<s>`` and
+        ``worse_<s>`` (an operating day not no worse) (bool).
     summary : dict
-        Per strategy ``s`` (the baseline included):
+        ``baseline``, ``strategies``, ``oracle`` (its name or None), ``tolerance_min`` [min],
+        ``mean_t0_oracle_c`` [C] (the oracle's mean charge on operating days, or None), and per
+        strategy ``s`` (the baseline included):
 
-        * ``days_<s>``: operating days compared; comfort figures count over these;
-        * ``unmet_minutes_<s>``, ``limit_exceed_minutes_<s>`` [min], totals;
-        * ``days_worse_than_<baseline>_<s>`` and ``share_days_no_worse_<s>`` (fraction of
-          the operating days, 0-1);
+        * ``days_<s>``, ``days_after_break_<s>``: operating days compared, and how many of them
+          follow a break; comfort and limit figures count over the operating days;
+        * ``unmet_minutes_<s>`` (reference floor), ``unmet_minutes_all_floors_<s>``,
+          ``unmet_minutes_worst_floor_<s>`` (sum of each day's worst floor), ``exceed_minutes_<s>``
+          (coil inlet above the true limit) [min], totals;
+        * ``days_no_worse_<s>``, ``days_no_worse_strict_<s>`` (counts), ``share_days_no_worse_<s>``,
+          ``share_days_no_worse_strict_<s>`` (fractions of the operating days, 0-1), the same counts
+          ``..._after_break_<s>`` and ``..._other_<s>``; ``days_worse_than_<baseline>_<s>`` the
+          operating days not no worse;
         * ``hp_electricity_kwh_<s>`` [kWh_el], over every compared day whose charge is
           known for both (weekends' charges included), and ``hp_saving_pct_<s>`` [%],
-          ``100 (1 - E_s / E_baseline)`` over those days;
-        * ``mean_cop_<s>`` [-]: total heat removed / total electricity;
-        * ``collapse_days_<s>``, ``fallback_days_<s>``;
+          ``100 (1 - E_s / E_baseline)`` over those days; ``mean_cop_<s>`` [-]: total heat
+          removed / total electricity;
+        * ``collapse_days_<s>``, ``end_limit_violations_<s>`` (operating days whose end-of-day
+          outlet exceeded the end limit), ``fallback_days_<s>``;
+        * ``mean_t0_gap_k_<s>``, ``max_t0_gap_k_<s>`` [K]: realised start (tank mean at the first
+          occupied minute) minus the charge setpoint, mean and largest over operating days;
+        * with an oracle: ``saving_vs_oracle_<s>`` [-], ``(E_baseline - E_s) / (E_baseline -
+          E_oracle)`` over the days all three charges are known (NaN when the oracle saves
+          nothing); ``median_abs_t0_gap_to_oracle_k_<s>`` [K], the median of ``|T0_s -
+          T0_oracle|`` of the applied charges on operating days; ``days_above_oracle_<s>``,
+          operating days whose charge is warmer than the oracle's by more than
+          :data:`T0_ABOVE_ORACLE_K`; all None without an oracle;
         * ``worse_days_<s>``: a list, one dict per worse day with its date, the strategy's
-          and the baseline's unmet minutes, largest excess, limit-exceed minutes, charge,
-          start-of-operation and end-of-day tank temperatures, collapse and fallback, so
-          that a report can say which days and why.
+          and the baseline's unmet minutes (all floors and reference floor), largest excess,
+          limit-exceed minutes, charge, start-of-operation and end-of-day tank temperatures,
+          collapse and fallback, so that a report can say which days and why.
 
-        ``baseline``, ``strategies`` and ``tolerance_min`` are recorded too.
+    Raises
+    ------
+    ValueError
+        No ``baseline`` frame, a negative or non-finite tolerance, a frame without the
+        columns of :data:`DAY_COLUMNS`, or one without all-floor unmet minutes on an
+        operating day.
     """
-    if baseline not in metrics_by_strategy:
-        raise ValueError(f"baseline {baseline!r} is not among the strategies {sorted(metrics_by_strategy)}")
+    _check_frames(metrics_by_strategy, baseline, tolerance_min)
     base = metrics_by_strategy[baseline]
     days = base.index
     for s, m in metrics_by_strategy.items():
@@ -515,21 +701,52 @@ def compare(metrics_by_strategy: dict[str, pd.DataFrame], baseline: str = "conve
         log.warning("compare: days not common to all strategies left out: %s", dropped)
     b = base.loc[days]
     op = b["operating"].to_numpy().astype(bool)
-    per_day = pd.DataFrame({"operating": op}, index=pd.Index(days, name="date"))
-    summary: dict = {"baseline": baseline, "strategies": list(metrics_by_strategy), "tolerance_min": tolerance_min}
+    brk = after_break(list(days)) & op
+    n_op = int(op.sum())
+    per_day = pd.DataFrame({"operating": op, "after_break": brk}, index=pd.Index(days, name="date"))
+    orc = metrics_by_strategy[oracle].loc[days] if oracle in metrics_by_strategy else None
+    summary: dict = {"baseline": baseline, "strategies": list(metrics_by_strategy), "tolerance_min": tolerance_min,
+                     "oracle": oracle if orc is not None else None, "t0_above_oracle_k": T0_ABOVE_ORACLE_K}
     b_hp = b["hp_kwh"].to_numpy(float)
+    b_unmet = b["unmet_min_all_floors"].to_numpy(float)
+    b_exceed = b["limit_exceed_min"].to_numpy(float)
+    if orc is not None:
+        o_hp = orc["hp_kwh"].to_numpy(float)
+        o_t0 = orc["charge_setpoint_c"].to_numpy(float)
+        summary["mean_t0_oracle_c"] = float(np.nanmean(o_t0[op])) if n_op else float("nan")
+    else:
+        summary["mean_t0_oracle_c"] = None
+
+    def share(k):
+        return float(k / n_op) if n_op else float("nan")
+
     for s, m in metrics_by_strategy.items():
         m = m.loc[days]
         for q in PER_DAY_QUANTITIES:
             per_day[f"{q}_{s}"] = m[q].to_numpy()
-        worse = (m["unmet_min"].to_numpy(float) > b["unmet_min"].to_numpy(float) + tolerance_min) & op
+        unmet = m["unmet_min_all_floors"].to_numpy(float)
+        exceed = m["limit_exceed_min"].to_numpy(float)
+        no_worse = op & (unmet <= b_unmet + tolerance_min) & (exceed <= b_exceed + tolerance_min)
+        strict = op & (unmet <= b_unmet) & (exceed <= b_exceed)
+        worse = op & ~no_worse
+        per_day[f"no_worse_{s}"] = no_worse
+        per_day[f"no_worse_strict_{s}"] = strict
         per_day[f"worse_{s}"] = worse
-        n_op = int(op.sum())
         summary[f"days_{s}"] = n_op
+        summary[f"days_after_break_{s}"] = int(brk.sum())
         summary[f"unmet_minutes_{s}"] = float(m["unmet_min"].to_numpy(float)[op].sum())
-        summary[f"limit_exceed_minutes_{s}"] = float(m["limit_exceed_min"].to_numpy(float)[op].sum())
+        summary[f"unmet_minutes_all_floors_{s}"] = float(unmet[op].sum())
+        summary[f"unmet_minutes_worst_floor_{s}"] = float(m["unmet_min_worst_floor"].to_numpy(float)[op].sum())
+        summary[f"exceed_minutes_{s}"] = float(exceed[op].sum())
+        summary[f"days_no_worse_{s}"] = int(no_worse.sum())
+        summary[f"days_no_worse_strict_{s}"] = int(strict.sum())
+        summary[f"share_days_no_worse_{s}"] = share(no_worse.sum())
+        summary[f"share_days_no_worse_strict_{s}"] = share(strict.sum())
+        summary[f"days_no_worse_after_break_{s}"] = int((no_worse & brk).sum())
+        summary[f"days_no_worse_strict_after_break_{s}"] = int((strict & brk).sum())
+        summary[f"days_no_worse_other_{s}"] = int((no_worse & ~brk).sum())
+        summary[f"days_no_worse_strict_other_{s}"] = int((strict & ~brk).sum())
         summary[f"days_worse_than_{baseline}_{s}"] = int(worse.sum())
-        summary[f"share_days_no_worse_{s}"] = float(1.0 - worse.sum() / n_op) if n_op else float("nan")
         hp = m["hp_kwh"].to_numpy(float)
         known = np.isfinite(hp) & np.isfinite(b_hp)
         e_s, e_b = float(hp[known].sum()), float(b_hp[known].sum())
@@ -538,9 +755,29 @@ def compare(metrics_by_strategy: dict[str, pd.DataFrame], baseline: str = "conve
         heat = float(m["charge_kwh"].to_numpy(float)[known].sum())
         summary[f"mean_cop_{s}"] = heat / e_s if e_s > 0 else float("nan")
         summary[f"collapse_days_{s}"] = int(m["collapse"].to_numpy(bool)[op].sum())
+        summary[f"end_limit_violations_{s}"] = int((~m["end_limit_held"].to_numpy(bool))[op].sum())
         summary[f"fallback_days_{s}"] = int(m["fallback"].to_numpy(bool).sum())
+        gap = m["t0_gap_k"].to_numpy(float)[op]
+        gap = gap[np.isfinite(gap)]
+        summary[f"mean_t0_gap_k_{s}"] = float(gap.mean()) if gap.size else float("nan")
+        summary[f"max_t0_gap_k_{s}"] = float(gap.max()) if gap.size else float("nan")
+        if orc is not None:
+            k3 = known & np.isfinite(o_hp)
+            e_b3, e_s3, e_o3 = float(b_hp[k3].sum()), float(hp[k3].sum()), float(o_hp[k3].sum())
+            summary[f"saving_vs_oracle_{s}"] = (e_b3 - e_s3) / (e_b3 - e_o3) if e_b3 - e_o3 > 0 else float("nan")
+            t0 = m["charge_setpoint_c"].to_numpy(float)
+            ok = op & np.isfinite(t0) & np.isfinite(o_t0)
+            summary[f"median_abs_t0_gap_to_oracle_k_{s}"] = (float(np.median(np.abs(t0[ok] - o_t0[ok])))
+                                                             if ok.any() else float("nan"))
+            summary[f"days_above_oracle_{s}"] = int((t0[ok] > o_t0[ok] + T0_ABOVE_ORACLE_K).sum())
+        else:
+            summary[f"saving_vs_oracle_{s}"] = None
+            summary[f"median_abs_t0_gap_to_oracle_k_{s}"] = None
+            summary[f"days_above_oracle_{s}"] = None
         summary[f"worse_days_{s}"] = [
-            {"date": d.isoformat() if hasattr(d, "isoformat") else str(d),
+            {"date": d.isoformat() if hasattr(d, "isoformat") else str(d), "after_break": bool(a),
+             "unmet_min_all_floors": _f(m.at[d, "unmet_min_all_floors"]),
+             "unmet_min_all_floors_baseline": _f(b.at[d, "unmet_min_all_floors"]),
              "unmet_min": _f(m.at[d, "unmet_min"]), "unmet_min_baseline": _f(b.at[d, "unmet_min"]),
              "unmet_max_k": _f(m.at[d, "unmet_max_k"]), "unmet_max_k_baseline": _f(b.at[d, "unmet_max_k"]),
              "limit_exceed_min": _f(m.at[d, "limit_exceed_min"]),
@@ -548,7 +785,7 @@ def compare(metrics_by_strategy: dict[str, pd.DataFrame], baseline: str = "conve
              "limit_margin_min_k": _f(m.at[d, "limit_margin_min_k"]),
              "charge_setpoint_c": _f(m.at[d, "charge_setpoint_c"]),
              "t0_actual_c": _f(m.at[d, "t0_actual_c"]), "t0_actual_c_baseline": _f(b.at[d, "t0_actual_c"]),
-             "t_tank_end_c": _f(m.at[d, "t_tank_end_c"]), "collapse": bool(m.at[d, "collapse"]),
-             "fallback": bool(m.at[d, "fallback"])}
-            for d, w in zip(days, worse) if w]
+             "t_tank_end_c": _f(m.at[d, "t_tank_end_c"]), "t_tes_out_end_c": _f(m.at[d, "t_tes_out_end_c"]),
+             "collapse": bool(m.at[d, "collapse"]), "fallback": bool(m.at[d, "fallback"])}
+            for d, w, a in zip(days, worse, brk) if w]
     return per_day, summary

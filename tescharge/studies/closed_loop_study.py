@@ -46,8 +46,9 @@ import pandas as pd
 
 from ..emulator import CONVENTIONAL_CHARGE_C, BuildingConfig
 from ..reporting import json_ready
+from . import closed_loop as closed_loop_mod
 from . import season as season_mod
-from .closed_loop import compare, day_metrics, run_strategy
+from .closed_loop import BOOL_COLUMNS, TOLERANCE_MIN, compare, day_metrics, run_strategy
 from .store import DayStore
 
 log = logging.getLogger("tescharge.studies.closed_loop_study")
@@ -67,9 +68,6 @@ CASES = (
 
 QUICK_START, QUICK_END = "2025-07-29", "2025-08-01"
 """``--quick``: Tue 29 July - Fri 1 August 2025 (four operating days)."""
-TOLERANCE_MIN = 5.0
-"""A second, lenient reading of "worse" [min]: more than this many extra unmet minutes on a day (the
-target itself counts any extra minute)."""
 SPINUP_DAYS = 7
 QUICK_SPINUP_DAYS = 2
 SEED = 0
@@ -129,7 +127,7 @@ def _emulate_metrics(weather, start, end, charges, zone, spinup, seed) -> pd.Dat
 def _read_metrics(path: Path) -> pd.DataFrame:
     m = pd.read_csv(path, index_col=0)
     m.index = pd.Index([date.fromisoformat(str(i)[:10]) for i in m.index], name="date")
-    for c in ("operating", "fallback", "collapse"):
+    for c in BOOL_COLUMNS:
         m[c] = m[c].astype(str).str.lower().eq("true")
     return m
 
@@ -140,7 +138,7 @@ def _read_metrics(path: Path) -> pd.DataFrame:
 def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: bool = True,
              emu_cache: Path | None = None, season_dir=None) -> dict:
     """Plan, emulate and compare one case; write ``out/<case>/``; return its summary (unprefixed)."""
-    from ..planning.datasets import emulation_key
+    from ..planning.datasets import emulation_key, files_digest
 
     weather = case["weather"]
     year = season_mod.season_year(weather)
@@ -170,7 +168,8 @@ def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: 
 
     t = time.perf_counter()
     spinup = QUICK_SPINUP_DAYS if quick else SPINUP_DAYS
-    src = emulation_key(weather=weather)[0]["src"]
+    # the emulator's sources and the judging code (day_metrics): a change in either re-runs the emulations
+    src = emulation_key(weather=weather)[0]["src"] + files_digest([Path(closed_loop_mod.__file__)])
     emu_cache = emu_cache or (out / "emulations")
     emu_cache.mkdir(parents=True, exist_ok=True)
     jobs = {}
@@ -208,12 +207,7 @@ def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: 
 
     for s, m in metrics.items():
         m.to_csv(folder / f"metrics_{s}.csv", float_format="%.6g")
-    per_day, summ = compare(metrics, "conventional")
-    # the same judged with a 5-min tolerance: the days a strategy is worse by more than noise-level minutes
-    _, summ5 = compare(metrics, "conventional", tolerance_min=TOLERANCE_MIN)
-    for st in STRATEGIES:
-        summ[f"days_worse_by_{TOLERANCE_MIN:g}min_{st}"] = summ5[f"days_worse_than_conventional_{st}"]
-        summ[f"share_days_no_worse_{TOLERANCE_MIN:g}min_{st}"] = summ5[f"share_days_no_worse_{st}"]
+    per_day, summ = compare(metrics, "conventional", tolerance_min=TOLERANCE_MIN)
     per_day.to_csv(folder / "per_day.csv", float_format="%.6g")
     fig = figure_case(per_day, metrics, case, folder / "closed_loop.png")
     for s in PROPOSED:
@@ -269,8 +263,8 @@ def figure_case(per_day: pd.DataFrame, metrics: dict, case: dict, path) -> Path:
 # the study
 # ---------------------------------------------------------------------------------------------
 KEYS = ("unmet_minutes", "days_worse_than_conventional", "hp_electricity_kwh", "hp_saving_pct",
-        "share_days_no_worse", "limit_exceed_minutes", "collapse_days", "mean_cop", "fallback_days",
-        "target_met", "worse_days", f"days_worse_by_{TOLERANCE_MIN:g}min", "mean_t0_applied")
+        "share_days_no_worse", "exceed_minutes", "collapse_days", "mean_cop", "fallback_days",
+        "target_met", "worse_days", "days_no_worse_strict", "mean_t0_applied")
 
 
 def run(out_dir="results/closed_loop", *, quick: bool = False, workers: int | None = None,
@@ -333,9 +327,9 @@ def table_text(doc: dict) -> str:
             tm = s.get(f"target_met_{st}")
             lines.append(
                 f"{st:<13}{_f(t0, '.2f'):>11}{_f(s[f'unmet_minutes_{st}'], '.0f'):>11}"
-                f"{s[f'days_worse_than_conventional_{st}']:>9}{s[f'days_worse_by_{TOLERANCE_MIN:g}min_{st}']:>8}"
+                f"{s[f'days_worse_than_conventional_{st}']:>9}{s[f'days_no_worse_strict_{st}']:>8}"
                 f"{_f(100 * s[f'share_days_no_worse_{st}'], '.0f') + '%':>10}"
-                f"{_f(s[f'limit_exceed_minutes_{st}'], '.0f'):>11}{s[f'collapse_days_{st}']:>10}"
+                f"{_f(s[f'exceed_minutes_{st}'], '.0f'):>11}{s[f'collapse_days_{st}']:>10}"
                 f"{_f(s[f'hp_electricity_kwh_{st}'], '.0f'):>10}{_f(s[f'hp_saving_pct_{st}']):>10}"
                 f"{_f(s[f'mean_cop_{st}'], '.2f'):>6}{'-' if tm is None else ('met' if tm else 'MISSED'):>8}")
         for st in PROPOSED:
