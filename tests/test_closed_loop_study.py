@@ -67,3 +67,47 @@ def test_every_known_study_has_a_runner_module():
         assert importlib.util.find_spec(module) is not None, module
     for name in ("season", "closed_loop", "submodel_validation"):
         assert callable(importlib.import_module(f"tescharge.studies.{STUDY_MODULES.get(name, name)}").run)
+
+
+# ---------------------------------------------------------------------------------------------
+# robust.margin_scale: the frontier's knob
+@pytest.mark.parametrize("value, match", [(-0.5, "robust.margin_scale"), (3.5, "robust.margin_scale"),
+                                          (float("nan"), "robust.margin_scale"), ("wide", "robust.margin_scale")])
+def test_margin_scale_is_validated(value, match):
+    from tescharge.planning.config import ConfigError, load_config
+
+    with pytest.raises(ConfigError, match=match):
+        load_config(overrides={"robust.margin_scale": value})
+    assert load_config()["robust.margin_scale"] == 1.0
+    assert load_config(overrides=["robust.margin_scale=2.5"])["robust.margin_scale"] == 2.5
+
+
+def test_backoffs_scale_each_margin():
+    from tescharge.formulation import Backoffs
+
+    b = Backoffs(load_factor=1.2, limit_k=0.8, outlet_k=0.4, source="test")
+    half = b.scaled(0.5)
+    assert (half.load_factor, half.limit_k, half.outlet_k) == pytest.approx((1.1, 0.4, 0.2))
+    none = b.scaled(0.0)
+    assert (none.load_factor, none.limit_k, none.outlet_k) == (1.0, 0.0, 0.0)
+    assert b.scaled(1.0) == b
+    with pytest.raises(ValueError, match="scale"):
+        b.scaled(-1.0)
+
+
+def test_margin_scale_reaches_the_robust_plan(submodels):
+    """Scale 0 removes the back-offs (the robust plan is the fixed one), larger scales charge colder."""
+    import tescharge
+
+    day = "2025-07-30"
+    fixed = tescharge.plan(day, mode="fixed", models=submodels)
+    t0 = {}
+    for k in (0.0, 1.0, 2.0):
+        res = tescharge.plan(day, mode="robust", overrides={"robust.margin_scale": k}, models=submodels)
+        assert res.status == "optimal", res.message
+        assert res.stats["plan"]["config"]["robust.margin_scale"] == k
+        assert res.stats["plan"]["backoffs"]["limit_k"] == pytest.approx(k * submodels.backoffs.limit_k)
+        t0[k] = res.t0_c
+    assert t0[0.0] == pytest.approx(fixed.t0_c, abs=1e-4)
+    assert t0[0.0] >= t0[1.0] >= t0[2.0]
+    assert t0[0.0] > t0[2.0] + 0.1   # the calibrated margins are not all zero

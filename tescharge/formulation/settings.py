@@ -124,6 +124,22 @@ class Backoffs:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    def scaled(self, scale: float) -> Backoffs:
+        """The margins times ``scale`` [-]: ``load_factor - 1``, ``limit_k`` and ``outlet_k`` each
+        multiplied by it (0: no margin, the fixed mode's answer; 1: these margins).
+
+        Raises
+        ------
+        ValueError
+            A negative or non-finite ``scale``.
+        """
+        if not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale < 0:
+            raise ValueError(f"Backoffs.scaled: scale must be a finite number >= 0, got {scale!r}")
+        if scale == 1:
+            return self
+        return replace(self, load_factor=1.0 + scale * (self.load_factor - 1.0), limit_k=scale * self.limit_k,
+                       outlet_k=scale * self.outlet_k, source=f"{self.source} (margins x{scale:g})")
+
     @classmethod
     def from_dict(cls, d: dict) -> Backoffs:
         known = {f.name for f in fields(cls)}

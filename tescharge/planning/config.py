@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from ..formulation.settings import Settings
+from ..formulation.settings import Backoffs, Settings
 
 DEFAULTS_FILE = "plan_defaults.toml"
 
@@ -24,6 +24,9 @@ SETTINGS_KEYS = {
 """Configuration keys that are the NLP's swept :class:`~tescharge.formulation.settings.Settings`."""
 
 CHOICES = {"forecast.error": ("perfect", "realistic"), "solver.fallback": ("bisection", "none")}
+
+MARGIN_SCALE_RANGE = (0.0, 3.0)
+"""The range of ``robust.margin_scale`` [-]."""
 
 
 class ConfigError(ValueError):
@@ -86,6 +89,12 @@ class PlanConfig:
             key = next((k for k, v in SETTINGS_KEYS.items() if v == name), name)
             raise ConfigError(f"{key}: {exc}") from None
 
+    def robust_backoffs(self, models) -> Backoffs:
+        """The robust mode's margins: the calibration's (``models.backoffs``; none if it has
+        none) scaled by ``robust.margin_scale`` (:meth:`Backoffs.scaled`)."""
+        base = getattr(models, "backoffs", None) or Backoffs()
+        return base.scaled(float(self.values["robust.margin_scale"]))
+
     @property
     def step_min(self) -> int:
         return int(self.values["horizon.step_min"])
@@ -128,6 +137,10 @@ def load_config(path=None, overrides=None) -> PlanConfig:
     cfg.settings()
     if not 1 <= values["robust.scenarios"] <= 50:
         raise ConfigError(f"robust.scenarios must lie in 1..50, got {values['robust.scenarios']}")
+    lo, hi = MARGIN_SCALE_RANGE
+    if not lo <= values["robust.margin_scale"] <= hi:
+        raise ConfigError(f"robust.margin_scale must lie in {lo:g}..{hi:g} (a multiple of the calibrated "
+                          f"back-offs), got {values['robust.margin_scale']}")
     step = values["horizon.step_min"]
     if step <= 0 or step % 5:
         raise ConfigError(f"horizon.step_min must be a positive multiple of 5 min (the submodels' step), got {step}")

@@ -79,7 +79,8 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
     date : date-like
         The day to serve (the charge is for the night before it).
     mode : {"fixed", "shaping", "robust"}
-        ``robust`` applies the calibration's back-offs; with ``robust.scenarios = S > 1`` the plan's own
+        ``robust`` applies the calibration's back-offs times ``robust.margin_scale``
+        (:meth:`PlanConfig.robust_backoffs`); with ``robust.scenarios = S > 1`` the plan's own
         forecast and ``S - 1`` seeded realistic forecasts share one charge (:func:`scenario_profiles`).
     method : one of :data:`tescharge.solvers.METHODS`
     weather : str
@@ -95,7 +96,8 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
     Returns
     -------
     Result
-        With ``stats["plan"]``: the date, weather and the configuration used.
+        With ``stats["plan"]``: the date, weather and the configuration used (robust mode: and the
+        applied ``backoffs``).
     """
     if mode not in MODES:
         raise ValueError(f"plan: mode must be one of {MODES}, got {mode!r}")
@@ -106,8 +108,11 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
     if mode == "robust" and cfg["robust.scenarios"] > 1:
         prof = [prof] + scenario_profiles(date, weather, cfg, models, cfg["robust.scenarios"] - 1)
     fallback = None if cfg["solver.fallback"] == "none" else cfg["solver.fallback"]
-    res = solve(prof, mode=mode, method=method, settings=cfg.settings(), fallback=fallback)
+    backoffs = cfg.robust_backoffs(models) if mode == "robust" else None
+    res = solve(prof, mode=mode, method=method, settings=cfg.settings(), backoffs=backoffs, fallback=fallback)
     res.stats["plan"] = {"date": str(pd.Timestamp(date).date()), "weather": str(weather), "config": dict(cfg.values)}
+    if backoffs is not None:
+        res.stats["plan"]["backoffs"] = backoffs.as_dict()
     log.info("plan %s: %s", res.stats["plan"]["date"], res.summary())
     return res
 

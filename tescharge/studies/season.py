@@ -10,7 +10,8 @@ charge tonight is decided four ways,
 * ``fixed``: the paper's problem, the warmest charge that keeps the tank outlet below the coil
   limit with the forecast load (Ipopt);
 * ``shaping``: the discharge duty a decision, the room allowed into its comfort band (Ipopt);
-* ``robust``: fixed mode with the calibrated back-offs (:attr:`Submodels.backoffs`).
+* ``robust``: fixed mode with the calibrated back-offs (:attr:`Submodels.backoffs`) times
+  ``robust.margin_scale`` (:meth:`~tescharge.planning.config.PlanConfig.robust_backoffs`).
 
 Each day's profiles come from :func:`tescharge.planning.plan.plan_profiles` (the day's
 forecast, perfect unless ``forecast.error=realistic``) with the submodels calibrated on the
@@ -285,6 +286,7 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
     mw = PLANNING_WEATHER.get(str(weather), str(weather))
     models = models or calibrated_submodels(mw)
     settings = cfg.settings()
+    backoffs = cfg.robust_backoffs(models)  # the calibration's margins times robust.margin_scale
     fallback = None if cfg["solver.fallback"] == "none" else cfg["solver.fallback"]
     op = operating_days(days)
     last: dict = {}
@@ -319,7 +321,7 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
                                 return conventional_record(prof, settings)
                             ws = last.get(s)
                             res = solve(prof, mode=s, method="ipopt", settings=settings, warm_start=ws,
-                                        fallback=fallback)
+                                        fallback=fallback, backoffs=backoffs if s == "robust" else None)
                             if res.status == "optimal" and res.method == "ipopt":
                                 last[s] = res
                             return solved_record(res, prof)
