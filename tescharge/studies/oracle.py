@@ -1,0 +1,259 @@
+r"""The oracle: the warmest charge the building itself could have taken, day by day.
+
+The physical limit of this decision (DESIGN.md §6, study 3). For each judged day in order, from
+the state the oracle's own previous days left, the oracle plays the day on the emulator
+(:class:`tescharge.emulator.Building`) at trial charge setpoints and keeps the warmest whose day
+is **no worse than conventional charging from the same state**:
+
+* unmet minutes on all floors at most the conventional day's plus ``tolerance_min``,
+* minutes with the coil inlet above the coil's true limit at most the conventional day's plus
+  ``tolerance_min``,
+* the tank outlet at the end of occupied operation at most the discharge limit (17 °C) - or, on a
+  day whose conventional charge breaks that limit itself, at most the conventional day's outlet
+  (no worse than conventional there too).
+
+Both are judged with :func:`tescharge.studies.closed_loop.day_metrics`, the yardstick every
+strategy is judged with. The conventional charge meets the rule by definition, so the search runs
+by bisection on [6 °C, 13 °C]: first 13 °C, then halving the bracket until it is at most
+``resolution_k`` wide (9 trials at 0.05 K); the answer is the bracket's feasible end. The search
+assumes that a warmer charge never makes a day better; where the building is not monotone in the
+charge the oracle may miss a warmer feasible charge, never report an infeasible one. Days without
+occupancy are charged conventionally.
+
+Every finished day is stored at once (a :class:`~tescharge.studies.store.DayStore` record with its
+trials, plus the plant's end state as bytes beside it), so a killed run resumes from the last
+finished day and gives the same answers.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import tempfile
+import time
+from datetime import date, timedelta
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..emulator import CONVENTIONAL_CHARGE_C, Building, BuildingConfig, PlantState
+from .closed_loop import DAY_COLUMNS, TOLERANCE_MIN, day_metrics
+from .store import DayStore
+
+log = logging.getLogger("tescharge.studies.oracle")
+
+RESOLUTION_K = 0.05
+"""Width of the final bisection bracket [K]."""
+STRATEGY = "oracle"
+
+
+def _as_date(d) -> date:
+    return pd.Timestamp(d).date()
+
+
+def oracle_key(weather, start, end, *, seed: int, spinup_days: int, config: BuildingConfig,
+               tolerance_min: float, resolution_k: float) -> tuple[dict, str]:
+    """The inputs that decide the oracle's days and their 16-hex-digit digest (its store folder)."""
+    from ..planning.datasets import emulation_key
+
+    inputs = {"weather": str(weather), "start": str(start), "end": str(end), "seed": int(seed),
+              "spinup_days": int(spinup_days), "config": repr(config), "tolerance_min": float(tolerance_min),
+              "resolution_k": float(resolution_k), "src": emulation_key(weather=str(weather))[0]["src"],
+              "oracle_src": hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]}
+    return inputs, hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _judge(result, charge_c: float, day: date) -> pd.Series:
+    """The closed loop's metrics of one emulated charge day."""
+    result.meta.update(report_start=day.isoformat(), report_end=day.isoformat(),
+                       charge_plan={day.isoformat(): {"planned_c": charge_c, "applied_c": charge_c, "fallback": False}})
+    return day_metrics(result).loc[day]
+
+
+def acceptable(trial: pd.Series, conventional: pd.Series, *, tolerance_min: float, end_limit_c: float) -> bool:
+    """Whether a trial day is no worse than the conventional day from the same state (module docstring)."""
+    end_limit = max(end_limit_c, float(conventional["t_tes_out_end_c"]))
+    return bool(trial["unmet_min_all_floors"] <= conventional["unmet_min_all_floors"] + tolerance_min
+                and trial["limit_exceed_min"] <= conventional["limit_exceed_min"] + tolerance_min
+                and trial["t_tes_out_end_c"] <= end_limit + 1e-9)
+
+
+def search_day(building: Building, state: PlantState, *, tolerance_min: float = TOLERANCE_MIN,
+               resolution_k: float = RESOLUTION_K) -> tuple[float, pd.Series, PlantState, list[dict]]:
+    """The oracle's charge for the day ``state`` starts (module docstring).
+
+    Returns
+    -------
+    (charge [C], the day's metrics row, the state after the day, the trials)
+        Each trial: ``charge_setpoint_c``, ``unmet_min_all_floors``, ``limit_exceed_min``,
+        ``t_tes_out_end_c``, ``acceptable``.
+    """
+    cfg = building.config
+    day = building.day_of(state)
+    conv_res, conv_state = building.run_day(state, CONVENTIONAL_CHARGE_C)
+    conv = _judge(conv_res, CONVENTIONAL_CHARGE_C, day)
+    trials = []
+
+    def record(t, m, ok):
+        trials.append({"charge_setpoint_c": t, "unmet_min_all_floors": float(m["unmet_min_all_floors"]),
+                       "limit_exceed_min": float(m["limit_exceed_min"]),
+                       "t_tes_out_end_c": float(m["t_tes_out_end_c"]), "acceptable": ok})
+
+    record(CONVENTIONAL_CHARGE_C, conv, True)
+    if not bool(conv["operating"]):
+        return CONVENTIONAL_CHARGE_C, conv, conv_state, trials
+    best = (CONVENTIONAL_CHARGE_C, conv, conv_state)
+    lo, hi = CONVENTIONAL_CHARGE_C, float(cfg.tank.max_charge_c)
+    probe = hi
+    while True:
+        res, st = building.run_day(state, probe)
+        m = _judge(res, probe, day)
+        ok = acceptable(m, conv, tolerance_min=tolerance_min, end_limit_c=cfg.tank.discharge_limit_c)
+        record(probe, m, ok)
+        if ok:
+            lo, best = probe, (probe, m, st)
+        else:
+            hi = probe
+        if (ok and probe == cfg.tank.max_charge_c) or hi - lo <= resolution_k:
+            break
+        probe = round(0.5 * (lo + hi), 6)
+    t0, m, st = best
+    return t0, m, st, trials
+
+
+def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config: BuildingConfig | None = None,
+                   store_dir=None, tolerance_min: float = TOLERANCE_MIN, resolution_k: float = RESOLUTION_K,
+                   progress: bool = False) -> pd.DataFrame:
+    """The oracle over consecutive ``days``: per-day metrics of what the building did under it.
+
+    Parameters
+    ----------
+    weather : str or path
+        A :func:`tescharge.weather.load_weather` source.
+    days : sequence of date-like
+        The judged days (consecutive, in order).
+    seed, spinup_days, config
+        As for :func:`tescharge.studies.closed_loop.run_strategy` (the same seed gives the same
+        occupancy and noise as the strategies judged beside it); the spin-up is charged
+        conventionally.
+    store_dir : path, optional
+        Where finished days are kept (under a folder named by :func:`oracle_key`); a rerun
+        resumes from the last finished day. None: nothing is kept.
+    tolerance_min : float
+        The "no worse" tolerance [min].
+    resolution_k : float
+        Width of the final bisection bracket [K].
+    progress : bool
+        Show a bar over the days.
+
+    Returns
+    -------
+    DataFrame
+        Index ``date``, the columns of :func:`~tescharge.studies.closed_loop.day_metrics` with
+        ``charge_setpoint_c`` the oracle's charge, plus ``trials`` (emulated days tried) and
+        ``conventional_unmet_min_all_floors``, ``conventional_limit_exceed_min`` (the same day
+        charged conventionally from the same state). ``attrs``: ``wall_s``, ``days_computed``,
+        ``days_reused``, ``store``.
+    """
+    from ..weather import load_weather
+
+    t_wall = time.perf_counter()
+    cfg = config or BuildingConfig()
+    days = [_as_date(d) for d in days]
+    if not days:
+        raise ValueError("oracle_metrics: no days to judge")
+    if any(b - a != timedelta(days=1) for a, b in zip(days, days[1:])):
+        raise ValueError("oracle_metrics: the days must be consecutive and in order (each starts from the "
+                         "state the one before left)")
+    if spinup_days < 1:
+        raise ValueError(f"spinup_days={spinup_days}: at least one spin-up day is needed")
+    first_sim = days[0] - timedelta(days=spinup_days)
+    step_min = int(cfg.step_s / 60)
+    w = load_weather(weather, step_min=step_min, start=pd.Timestamp(first_sim), end=pd.Timestamp(days[-1]))
+    building = Building(w, config=cfg, seed=seed)
+
+    store = None
+    if store_dir is not None:
+        _, digest = oracle_key(weather, days[0], days[-1], seed=seed, spinup_days=spinup_days, config=cfg,
+                               tolerance_min=tolerance_min, resolution_k=resolution_k)
+        store = DayStore(Path(store_dir) / digest)
+    # resume: the longest run of finished days whose end state is kept
+    state, done = None, 0
+    if store is not None:
+        for i, d in enumerate(days):
+            path = store.directory / "states" / f"{d.isoformat()}.npz"
+            if store.get(STRATEGY, d) is None or not path.exists():
+                break
+            try:
+                state = PlantState.from_bytes(path.read_bytes())
+            except (OSError, ValueError, KeyError) as exc:
+                log.warning("oracle: unreadable state %s (%s); the day is redone", path, exc)
+                break
+            done = i + 1
+        if done and state.step >= len(building.index):
+            state, done = None, 0
+    if state is None:
+        done = 0
+        state = building.initial_state(CONVENTIONAL_CHARGE_C)
+        while building.day_of(state) < days[0]:
+            _, state = building.run_day(state, CONVENTIONAL_CHARGE_C, keep_trace=False)
+    computed: dict[date, dict] = {}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(days), initial=done, unit="day", desc="oracle")
+    try:
+        for d in days[done:]:
+            if building.day_of(state) != d:
+                raise RuntimeError(f"oracle: the plant is at {building.day_of(state)}, expected {d}")
+            t_day = time.perf_counter()
+            t0, m, state, trials = search_day(building, state, tolerance_min=tolerance_min,
+                                              resolution_k=resolution_k)
+            rec = {"t0_oracle_c": t0, "metrics": m.to_dict(), "trials": trials,
+                   "wall_s": time.perf_counter() - t_day}
+            if store is not None:
+                _write_atomic(store.directory / "states" / f"{d.isoformat()}.npz", state.to_bytes())
+                store.put(STRATEGY, d, rec)
+            computed[d] = rec
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    rows = []
+    for d in days:
+        rec = computed[d] if d in computed else store.get(STRATEGY, d)
+        row = dict(rec["metrics"])
+        conv = rec["trials"][0]
+        row.update(date=d, trials=len(rec["trials"]) - 1,
+                   conventional_unmet_min_all_floors=conv["unmet_min_all_floors"],
+                   conventional_limit_exceed_min=conv["limit_exceed_min"])
+        rows.append(row)
+    extra = ["trials", "conventional_unmet_min_all_floors", "conventional_limit_exceed_min"]
+    out = pd.DataFrame(rows).set_index("date")[[*DAY_COLUMNS, *extra]]
+    for c in ("operating", "fallback", "end_limit_held", "collapse"):
+        if c in out:
+            out[c] = out[c].astype(bool)
+    out.attrs.update(wall_s=time.perf_counter() - t_wall, days_computed=len(days) - done, days_reused=done,
+                     store=None if store is None else str(store.directory))
+    return out

@@ -1,0 +1,78 @@
+"""The oracle: the warmest charge the emulated building takes without a worse day than conventional."""
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from tescharge.emulator import CONVENTIONAL_CHARGE_C, Building
+from tescharge.studies.closed_loop import TOLERANCE_MIN
+from tescharge.studies.oracle import RESOLUTION_K, acceptable, oracle_metrics, search_day
+
+DAYS = list(pd.date_range("2025-07-28", "2025-07-30").date)  # Monday to Wednesday
+
+
+def _row(unmet, exceed, end):
+    return pd.Series({"unmet_min_all_floors": unmet, "limit_exceed_min": exceed, "t_tes_out_end_c": end})
+
+
+def test_acceptable_is_no_worse_than_conventional_within_the_tolerance():
+    conv = _row(10.0, 3.0, 15.0)
+    assert acceptable(_row(15.0, 8.0, 17.0), conv, tolerance_min=5.0, end_limit_c=17.0)
+    assert not acceptable(_row(15.5, 0.0, 12.0), conv, tolerance_min=5.0, end_limit_c=17.0)
+    assert not acceptable(_row(0.0, 8.5, 12.0), conv, tolerance_min=5.0, end_limit_c=17.0)
+    assert not acceptable(_row(0.0, 0.0, 17.2), conv, tolerance_min=5.0, end_limit_c=17.0)
+    # a day whose conventional charge breaks the end limit itself: no worse than that
+    hot = _row(10.0, 3.0, 18.5)
+    assert acceptable(_row(10.0, 3.0, 18.4), hot, tolerance_min=0.0, end_limit_c=17.0)
+    assert not acceptable(_row(10.0, 3.0, 18.6), hot, tolerance_min=0.0, end_limit_c=17.0)
+
+
+@pytest.fixture(scope="module")
+def oracle(tmp_path_factory):
+    store = tmp_path_factory.mktemp("oracle")
+    return oracle_metrics("seoul-tmyx", DAYS, spinup_days=1, store_dir=store), store
+
+
+def test_the_oracle_charge_is_acceptable_and_the_next_warmer_one_is_not(oracle):
+    m, _ = oracle
+    assert list(m.index) == DAYS
+    assert m["operating"].all()
+    t0 = m["charge_setpoint_c"]
+    assert (t0 >= CONVENTIONAL_CHARGE_C).all() and (t0 <= 13.0).all()
+    assert (m["unmet_min_all_floors"] <= m["conventional_unmet_min_all_floors"] + TOLERANCE_MIN).all()
+    assert (m["limit_exceed_min"] <= m["conventional_limit_exceed_min"] + TOLERANCE_MIN).all()
+    assert (m["t_tes_out_end_c"] <= 17.0 + 1e-9).all() or (t0 == CONVENTIONAL_CHARGE_C).any()
+    assert (m["trials"] >= 1).all() and (m["trials"] <= 10).all()
+    # the warmer end of the final bracket fails: replay the first day from its own start state
+    from tescharge.weather import load_weather
+
+    w = load_weather("seoul-tmyx", step_min=1, start=pd.Timestamp("2025-07-27"), end=pd.Timestamp(DAYS[-1]))
+    b = Building(w)
+    s = b.initial_state(CONVENTIONAL_CHARGE_C)
+    while b.day_of(s) < DAYS[0]:
+        _, s = b.run_day(s, CONVENTIONAL_CHARGE_C, keep_trace=False)
+    t, row, _, trials = search_day(b, s)
+    assert t == pytest.approx(t0.iloc[0], abs=1e-12)
+    failed = [tr["charge_setpoint_c"] for tr in trials if not tr["acceptable"]]
+    if t < 13.0:
+        assert min(failed) - t <= RESOLUTION_K + 1e-9
+    assert row["unmet_min_all_floors"] == m["unmet_min_all_floors"].iloc[0]
+
+
+def test_the_oracle_resumes_from_its_last_finished_day(oracle):
+    m, store = oracle
+    folder = next(p for p in store.iterdir() if p.is_dir())
+    (folder / "oracle" / f"{DAYS[-1].isoformat()}.json").unlink()
+    again = oracle_metrics("seoul-tmyx", DAYS, spinup_days=1, store_dir=store)
+    assert again.attrs["days_reused"] == 2 and again.attrs["days_computed"] == 1
+    pd.testing.assert_frame_equal(again, m)
+    # an unreadable state file makes that day (and the ones after it) be redone, not an error
+    (folder / "states" / f"{DAYS[1].isoformat()}.npz").write_bytes(b"not a state")
+    third = oracle_metrics("seoul-tmyx", DAYS, spinup_days=1, store_dir=store)
+    assert third.attrs["days_reused"] == 1
+    pd.testing.assert_frame_equal(third, m)
+
+
+def test_the_oracle_refuses_days_that_are_not_consecutive():
+    with pytest.raises(ValueError, match="consecutive"):
+        oracle_metrics("seoul-tmyx", [DAYS[0], DAYS[2]], spinup_days=1)
