@@ -27,6 +27,7 @@ finished day and gives the same answers.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import logging
 import os
@@ -35,7 +36,6 @@ import time
 from datetime import date, timedelta
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from ..emulator import CONVENTIONAL_CHARGE_C, Building, BuildingConfig, PlantState
@@ -181,7 +181,7 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
     days = [_as_date(d) for d in days]
     if not days:
         raise ValueError("oracle_metrics: no days to judge")
-    if any(b - a != timedelta(days=1) for a, b in zip(days, days[1:])):
+    if any(b - a != timedelta(days=1) for a, b in itertools.pairwise(days)):
         raise ValueError("oracle_metrics: the days must be consecutive and in order (each starts from the "
                          "state the one before left)")
     if spinup_days < 1:
