@@ -109,6 +109,8 @@ def bas_frame(trace: pd.DataFrame, weather: pd.DataFrame, truths: pd.DataFrame,
     index = trace.index[::block]
     cols = {name: trimmed_block_mean(v, block) for name, v in analog.items()}
     cols["fan_on"] = majority_vote(fan, block)
+    # the BAS schedule's occupied mode (the AHUs may run before it: optimal start)
+    cols["occupied_on"] = majority_vote(trace["occupied"].to_numpy(), block)
     cols["hp_on"] = majority_vote(trace["q_hp_kw"].to_numpy() > 0, block)
     cols["q_hp_kw"] = block_mean(trace["q_hp_kw"].to_numpy(), block)
     cols["p_hp_kw"] = block_mean(trace["p_hp_kw"].to_numpy(), block)

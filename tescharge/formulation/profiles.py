@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from .. import psychrometrics as psy
-from ..surrogates.data import SUPPLY_AIR_KGS
+from ..surrogates.data import SUPPLY_AIR_KGS, operating_mask
 from ..surrogates.zone_load import BUILDING_SCALE
 from .settings import Backoffs, Settings
 
@@ -415,11 +415,13 @@ def day_profiles(models: Submodels, day_frame: pd.DataFrame, t_room0_c: float | 
     Returns
     -------
     DayProfiles
-        Over the day's operating (``fan_on``) steps, which must be consecutive.
+        Over the day's operating steps, which must be consecutive: the BAS schedule's occupied
+        steps (``occupied_on``) where the frame has them, else the fan's (``fan_on``). The AHUs may
+        run before occupancy (an optimal start); the plan covers the occupied period.
     """
     if not isinstance(day_frame, pd.DataFrame) or "fan_on" not in day_frame.columns:
         raise ValueError("day_profiles: day_frame must be a DataFrame with a fan_on column")
-    on = day_frame["fan_on"].to_numpy(float) > 0.5
+    on = operating_mask(day_frame)
     if not on.any():
         raise ValueError(f"day_profiles: {day_frame.index[0].date()} has no operating step")
     idx = np.flatnonzero(on)
@@ -438,5 +440,5 @@ def day_profiles(models: Submodels, day_frame: pd.DataFrame, t_room0_c: float | 
     return DayProfiles(day_frame.index[on], step_s, q_req_kw=q[on],
                        dq_dbias_kw_k=(zone_b["q_req_kw"].to_numpy(float) - q)[on] / OA_BIAS_PROBE_K,
                        t_room_c=t[on], dt_room_dbias=(zone_b["t_room_c"].to_numpy(float) - t)[on] / OA_BIAS_PROBE_K,
-                       w_room=hum["w_room"].to_numpy(float), p_pa=p_pa[on],
+                       w_room=hum["w_room"].reindex(day_frame.index[on]).to_numpy(float), p_pa=p_pa[on],
                        t_set_c=day_frame["t_set_c"].to_numpy(float)[on], models=models)

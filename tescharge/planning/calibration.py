@@ -45,7 +45,7 @@ from ..surrogates import coil as coil_mod
 from ..surrogates import humidity as hum_mod
 from ..surrogates import tes as tes_mod
 from ..surrogates import zone_load as zone_mod
-from ..surrogates.data import bas_view, operating_days, select_days, split
+from ..surrogates.data import bas_view, operating_days, operating_mask, select_days, split
 from .datasets import cache_dir, emulated_season, emulation_key, files_digest
 
 log = logging.getLogger("tescharge.planning")
@@ -181,7 +181,7 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
     ratios = []
     for d in operating_days(test):
         day = select_days(test, str(d), str(d))
-        on = day["fan_on"].to_numpy(float) > 0.5
+        on = operating_mask(day)
         pred = models.zone_load.predict(day)["q_req_kw"].to_numpy(float)
         e_pred = float(pred[on].sum() * step_h)
         e_meas = float(_measured_load_kw(day)[on].sum() * step_h)
@@ -200,7 +200,7 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
     diffs, outside, n_days = [], 0, 0
     for d in operating_days(test):
         day = select_days(test, str(d), str(d))
-        on = day["fan_on"].to_numpy(float) > 0.5
+        on = operating_mask(day)
         plan = derive(day_profiles(models, day), settings)
         lim_meas, inside_meas = _limit_at_measured(models, day.loc[on], settings)
         diffs.append(plan.t_lim_c - lim_meas)

@@ -155,5 +155,13 @@ def summary_text(result: Result) -> str:
                 f"{where}; charge to 5 °C and expect the coil to fall short")
     else:
         body = f"FAILED: {result.message}"
+    from ..solvers.verify import envelope_counts
+
+    n_out, n, binding_out = envelope_counts(result.trajectory, result.binding_step)
+    if binding_out:
+        body += (f"\n  WARNING: the binding step's coil inputs lie outside the coil limit's fitted envelope "
+                 f"({n_out} of {n} steps outside); its limit is the envelope's boundary value, not a fitted one")
+    elif n_out:
+        body += f"\n  note: {n_out} of {n} steps have coil inputs outside the coil limit's fitted envelope"
     return (f"{head}\n  {body}\n  {result.iterations} iterations, build {result.build_s:.3f} s, "
             f"solve {result.solve_s * 1e3:.1f} ms")

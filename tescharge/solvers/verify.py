@@ -30,15 +30,22 @@ def stacked_trajectory(profiles, evs) -> pd.DataFrame:
     return pd.concat([f.assign(scenario=i) for i, f in enumerate(frames)], ignore_index=True)
 
 
+def envelope_counts(traj: pd.DataFrame, step) -> tuple[int, int, bool]:
+    """``(steps outside, steps, whether the binding step is outside)`` of the coil limit's fitted envelope."""
+    if "coil_in_envelope" not in traj or not len(traj):
+        return 0, 0, False
+    inside = traj["coil_in_envelope"].to_numpy(bool)
+    return int((~inside).sum()), int(inside.size), bool(step is not None and step < inside.size and not inside[step])
+
+
 def envelope_note(traj: pd.DataFrame, step) -> str:
     """A warning when the binding step's coil inputs lie outside the smooth limit's fitted envelope."""
-    inside = traj["coil_in_envelope"].to_numpy(bool)
-    n_out = int((~inside).sum())
-    if step is not None and not inside[step]:
+    n_out, n, binding_out = envelope_counts(traj, step)
+    if binding_out:
         return (f"; WARNING: the binding step's coil inputs lie outside the coil limit's fitted envelope "
-                f"(T_lim extrapolated; {n_out} of {inside.size} steps outside)")
+                f"(T_lim held at the envelope's boundary limit; {n_out} of {n} steps outside)")
     if n_out:
-        return f"; note: {n_out} of {inside.size} steps have coil inputs outside the fitted envelope"
+        return f"; note: {n_out} of {n} steps have coil inputs outside the fitted envelope"
     return ""
 
 

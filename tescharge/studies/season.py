@@ -87,7 +87,8 @@ QUICK_STEP_MIN = 15
 """``--quick``: the planning step [min] (``horizon.step_min=15``)."""
 
 RECORD_FIELDS = ("operating", "t0_c", "status", "binding", "binding_time", "shortfall_k", "iterations",
-                 "solve_s", "build_s", "t_tank_end_c", "t_out_end_c", "load_kwh", "solver", "message")
+                 "solve_s", "build_s", "t_tank_end_c", "t_out_end_c", "load_kwh", "solver", "message",
+                 "envelope_outside_steps", "binding_outside_envelope")
 """Fields of every operating day's record, in the order of the per-day table."""
 
 _PKG = Path(__file__).resolve().parents[1]
@@ -185,6 +186,7 @@ def conventional_record(prof, settings) -> dict:
     ev = evaluate(prof, CONVENTIONAL_CHARGE_C, settings)
     slack = np.asarray(ev["coil_slack_k"], float)
     k = int(np.argmin(slack))
+    inside = np.asarray(ev["derived"].coil_in_envelope, bool)
     q = np.asarray(ev["derived"].q_tes_kw, float)
     binding = "coil" if slack[k] <= ev["end_slack_k"] else "end"
     return {
@@ -196,12 +198,17 @@ def conventional_record(prof, settings) -> dict:
         "t_tank_end_c": _float(ev["t_avg_c"][-1]), "t_out_end_c": _float(ev["t_out_end_c"]),
         "load_kwh": float(q.sum() * prof.step_s / 3600.0), "solver": "forward simulation", "message": "",
         "potential_planned_k": float(slack.mean()), "potential_steps_k": slack.tolist(),
+        "envelope_outside_steps": int((~inside).sum()),
+        "binding_outside_envelope": bool(binding == "coil" and not inside[k]),
     }
 
 
 def solved_record(res, prof) -> dict:
     """One optimized strategy's day from its :class:`~tescharge.solvers.Result`."""
+    from ..solvers.verify import envelope_counts
+
     traj = res.trajectory
+    n_out, _, binding_out = envelope_counts(traj, res.binding_step)
     rec = {
         "operating": True, "t0_c": _float(res.t0_c), "status": res.status, "binding": res.binding,
         "binding_time": res.binding_time.isoformat() if res.binding_time is not None else None,
@@ -211,6 +218,7 @@ def solved_record(res, prof) -> dict:
         "t_tank_end_c": _float(traj["t_avg_c"].iloc[-1]) if len(traj) else None,
         "load_kwh": float(traj["q_tes_kw"].sum() * prof.step_s / 3600.0) if len(traj) else None,
         "warm_start": bool(res.stats.get("warm_start", False)),
+        "envelope_outside_steps": n_out, "binding_outside_envelope": binding_out,
     }
     if res.mode == "shaping" and len(traj) and res.status == "optimal":
         # the planned room trajectory, the zone setpoint schedule of the closed-loop study
@@ -367,7 +375,7 @@ def wide_table(long: pd.DataFrame, strategies=STRATEGIES) -> pd.DataFrame:
     for s in strategies:
         g = long[long["strategy"] == s].set_index("date").reindex(days)
         for q in ("t0_c", "status", "binding", "shortfall_k", "t_tank_end_c", "t_out_end_c", "load_kwh",
-                  "iterations", "solve_s"):
+                  "iterations", "solve_s", "binding_outside_envelope", "envelope_outside_steps"):
             out[f"{q}_{s}"] = g[q].to_numpy()
     out["potential_planned_k"] = conv["potential_planned_k"].reindex(days).to_numpy()
     return out
@@ -414,9 +422,11 @@ def conventional_season(weather: str = "seoul-tmyx") -> tuple[pd.DataFrame, pd.D
 
 
 def truth_potential(bas: pd.DataFrame, days) -> pd.Series:
-    """``true_t_lim_c - t_chws_c`` [K] at every BAS step of ``days`` with the AHU on."""
+    """``true_t_lim_c - t_chws_c`` [K] at every occupied BAS step of ``days`` (:func:`operating_mask`)."""
+    from ..surrogates.data import operating_mask
+
     sel = bas.index.tz_localize(None).normalize()
-    keep = np.isin(np.asarray(sel.date), list(days)) & (bas["fan_on"].to_numpy() > 0.5)
+    keep = np.isin(np.asarray(sel.date), list(days)) & operating_mask(bas)
     v = (bas["true_t_lim_c"] - bas["t_chws_c"])[keep]
     return v[np.isfinite(v.to_numpy(float))]
 
@@ -447,6 +457,9 @@ def summarize(long: pd.DataFrame, *, potential_truth: pd.Series, daily: pd.DataF
                                       for r in inf.itertuples()]
             out[f"failed_{s}"] = [{"date": str(r.date), "status": r.status, "message": r.message}
                                   for r in fail.itertuples()]
+            outside = g[g["binding_outside_envelope"].fillna(False).astype(bool)]
+            out[f"days_binding_outside_envelope_{s}"] = len(outside)
+            out[f"binding_outside_envelope_{s}"] = [str(d) for d in outside["date"]]
             out[f"mean_iterations_{s}"] = _float(pd.to_numeric(g["iterations"], errors="coerce").mean())
             out[f"mean_solve_s_{s}"] = _float(g["solve_s"].mean())
             out[f"mean_t_tank_end_{s}_c"] = _float(ok["t_tank_end_c"].mean()) if len(ok) else None
@@ -660,6 +673,12 @@ def table_text(s: dict) -> str:
         if s[f"infeasible_{st}"]:
             lines.append(f"infeasible days ({st}): " + ", ".join(
                 f"{r['date']} (short {_fmt(r['shortfall_k'])} K)" for r in s[f"infeasible_{st}"]))
+    for st in OPTIMIZED:
+        days = s.get(f"binding_outside_envelope_{st}") or []
+        if days:
+            lines.append(f"WARNING ({st}): on {len(days)} day(s) the binding step's coil inputs lie outside the "
+                         "coil limit's fitted envelope (its limit is the envelope's boundary value): "
+                         + ", ".join(days))
     for st in OPTIMIZED:
         for r in s[f"failed_{st}"]:
             lines.append(f"FAILED {st} {r['date']}: {r['status']} {r['message']}")

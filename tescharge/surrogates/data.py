@@ -37,6 +37,13 @@ def require_columns(frame: pd.DataFrame, columns, what: str) -> None:
         raise ValueError(f"{what}: frame lacks column(s) {missing}")
 
 
+def operating_mask(frame: pd.DataFrame) -> np.ndarray:
+    """The steps a day-ahead plan covers: the BAS schedule's occupied mode (``occupied_on``) where the
+    frame records it, else the fan status (``fan_on``). An optimal start runs the fans earlier."""
+    col = "occupied_on" if "occupied_on" in frame.columns else "fan_on"
+    return frame[col].to_numpy(float) > 0.5
+
+
 def operating_days(frame: pd.DataFrame) -> list:
     """Dates on which the AHU ran (``fan_on``), in order."""
     on = frame["fan_on"].to_numpy().astype(bool)
