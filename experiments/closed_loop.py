@@ -5,10 +5,12 @@ study 3).
     python experiments/closed_loop.py [--quick] [--out DIR]
 
 Cases: the typical year with the perfect and with the realistic (seeded) forecast, and the
-Seoul 2018 heat-wave summer planned with the typical year's models. Writes per-day metrics,
-the comparison, figures, summary.json and summary.md into DIR (default results/closed_loop/).
-``--quick``: four days, 15-min planning step, the perfect forecast only. The logic lives in
-:mod:`tescharge.studies.closed_loop_study`.
+Seoul 2018 heat-wave summer planned with the typical year's models; the oracle beside them
+when tescharge.studies.oracle exists; the safety-saving frontier (robust margins scaled 0-2x)
+for the perfect forecast. Writes per-day metrics, the comparison, figures (closed_loop.png,
+frontier.png), frontier.csv, summary.json and summary.md into DIR (default results/closed_loop/).
+``--quick``: four days, 15-min planning step, the perfect forecast only, a two-scale frontier.
+The logic lives in :mod:`tescharge.studies.closed_loop_study`.
 """
 from __future__ import annotations
 
@@ -21,7 +23,7 @@ from tescharge.studies.closed_loop_study import run, table_text
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="4 days, 15-min planning step, one case")
+    parser.add_argument("--quick", action="store_true", help="4 days, 15-min planning step, one case, two frontier scales")
     parser.add_argument("--out", type=Path, default=Path("results/closed_loop"), metavar="DIR",
                         help="output folder (default results/closed_loop/)")
     args = parser.parse_args(argv)

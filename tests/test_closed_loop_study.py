@@ -1,21 +1,31 @@
 """Closed-loop study, quick mode (Tue 29 Jul - Fri 1 Aug 2025, 15-min plans, perfect forecast,
-two spin-up days) and the ``tescharge study`` dispatcher."""
+two spin-up days, a two-scale frontier) and the ``tescharge study`` dispatcher."""
 from __future__ import annotations
 
 import json
+import shutil
+import sys
+import types
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from tescharge.cli import STUDIES, main
 from tescharge.studies import closed_loop_study as cls
-from tescharge.studies.closed_loop import DAY_COLUMNS
+from tescharge.studies.closed_loop import DAY_COLUMNS, TOLERANCE_MIN
+
+ORACLE_MODULE = "tescharge.studies.oracle"
 
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
+    """The quick study as it runs while there is no oracle module."""
     out = tmp_path_factory.mktemp("closed_loop_quick")
-    return out, cls.run(out, quick=True, progress=False)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setitem(sys.modules, ORACLE_MODULE, None)   # import fails as for a missing module
+        doc = cls.run(out, quick=True, progress=False)
+    return out, doc
 
 
 def test_per_day_metrics_for_each_strategy(quick):
@@ -32,20 +42,85 @@ def test_per_day_metrics_for_each_strategy(quick):
     fixed = pd.read_csv(folder / "metrics_fixed.csv", index_col=0)
     assert (fixed["charge_setpoint_c"] > 6.0).all()  # the planned charges reached the emulator
     assert (folder / "closed_loop.png").is_file() and (out / "summary.md").is_file()
+    assert not (folder / "metrics_oracle.csv").exists()
 
 
 def test_summary_keys(quick):
     out, _ = quick
     summary = json.loads((out / "summary.json").read_text())
-    for s in cls.STRATEGIES:
-        for k in ("unmet_minutes", "days_worse_than_conventional", "hp_electricity_kwh"):
+    per_day = pd.read_csv(out / "tmy_perfect" / "per_day.csv", index_col=0)
+    op = per_day["operating"].to_numpy(bool)
+    for s in cls.SUMMARY_STRATEGIES:
+        for k in cls.SUMMARY_KEYS:
             assert f"{k}_{s}" in summary, f"{k}_{s}"
+    for s in cls.STRATEGIES:
+        for k in ("unmet_minutes", "days_worse_than_conventional", "hp_saving_pct", "days_no_worse_after_break"):
+            assert f"{k}_{s}" in summary, f"{k}_{s}"
+        assert summary[f"unmet_minutes_all_floors_{s}"] == pytest.approx(
+            per_day[f"unmet_min_all_floors_{s}"].to_numpy(float)[op].sum())
+        assert summary[f"exceed_minutes_{s}"] == pytest.approx(per_day[f"limit_exceed_min_{s}"].to_numpy(float)[op].sum())
+        assert summary[f"days_no_worse_{s}"] == per_day[f"no_worse_{s}"].sum() >= summary[f"days_no_worse_strict_{s}"]
+        assert summary[f"days_no_worse_{s}"] + summary[f"days_worse_than_conventional_{s}"] == summary["days_operating"]
+        assert summary[f"saving_vs_oracle_{s}"] is None and summary[f"days_above_oracle_{s}"] is None
+    assert all(summary[f"{k}_oracle"] is None for k in cls.SUMMARY_KEYS)
+    assert summary["mean_t0_oracle_c"] is None
+    assert summary["days_no_worse_conventional"] == summary["days_no_worse_strict_conventional"] == 4
     assert summary["days_worse_than_conventional_conventional"] == 0
     assert summary["hp_saving_pct_conventional"] == pytest.approx(0.0)
+    assert summary["tolerance_min"] == TOLERANCE_MIN
     for s in cls.PROPOSED:
         assert isinstance(summary[f"target_met_{s}"], bool)
         assert len(summary[f"worse_days_{s}"]) == summary[f"days_worse_than_conventional_{s}"]
     assert list(summary["cases"]) == ["tmy_perfect"]
+
+
+def test_quick_frontier(quick):
+    out, doc = quick
+    folder = out / "tmy_perfect"
+    front = pd.read_csv(folder / "frontier.csv")
+    assert tuple(front.columns) == cls.FRONTIER_COLUMNS and (folder / "frontier.png").is_file()
+    rob = front[front["strategy"] == "robust"].set_index("margin_scale")
+    assert list(rob.index) == list(cls.QUICK_FRONTIER_SCALES) == doc["frontier"]["scales"]
+    assert front["strategy"].tolist()[len(rob):] == ["conventional"]      # no oracle: no oracle point
+    # scale 1 is the robust strategy itself; scale 0 drops the margins: a warmer charge, less electricity
+    assert rob.at[1.0, "hp_electricity_kwh"] == pytest.approx(doc["hp_electricity_kwh_robust"], rel=1e-5)  # %.6g
+    assert rob.at[1.0, "exceed_min"] == pytest.approx(doc["exceed_minutes_robust"], rel=1e-5)
+    assert rob.at[0.0, "limit_k"] == 0.0 and rob.at[0.0, "load_factor"] == 1.0 and rob.at[1.0, "limit_k"] > 0
+    assert rob.at[0.0, "mean_t0_applied_c"] > rob.at[1.0, "mean_t0_applied_c"]
+    assert rob.at[0.0, "hp_saving_pct"] > rob.at[1.0, "hp_saving_pct"]
+    text = cls.table_text(doc)
+    for word in ("unmet all", "exceed", "strict", "end>lim", "vs orc", "frontier"):
+        assert word in text
+    with pytest.raises(ValueError, match="robust.margin_scale"):
+        cls.frontier(cls.CASES[0], out, scales=(5.0,), quick=True)
+
+
+def test_oracle_hook_adds_the_oracle_relative_keys(quick, tmp_path, monkeypatch):
+    """A stand-in oracle module (the fixed strategy's own days as the oracle): the study calls it and
+    the oracle-relative keys follow from it."""
+    src, _ = quick
+    out = tmp_path / "with_oracle"
+    shutil.copytree(src, out)                     # plans and emulations cached: only the comparison reruns
+    calls = {}
+    fixed = cls._read_metrics(out / "tmy_perfect" / "metrics_fixed.csv")
+
+    def oracle_metrics(weather, days, **kw):
+        calls.update(weather=weather, days=list(days), **kw)
+        return fixed.copy()
+
+    fake = types.ModuleType(ORACLE_MODULE)
+    fake.oracle_metrics = oracle_metrics
+    monkeypatch.setitem(sys.modules, ORACLE_MODULE, fake)
+    doc = cls.run(out, quick=True, progress=False, frontier_scales=())
+    assert calls["weather"] == "seoul-tmyx" and len(calls["days"]) == 4
+    assert calls["seed"] == cls.SEED and calls["tolerance_min"] == TOLERANCE_MIN
+    assert doc["saving_vs_oracle_fixed"] == pytest.approx(1.0)
+    assert doc["saving_vs_oracle_conventional"] == pytest.approx(0.0)
+    assert doc["median_abs_t0_gap_to_oracle_k_fixed"] == pytest.approx(0.0, abs=1e-4)  # the CSV keeps 6 digits
+    assert doc["days_above_oracle_fixed"] == 0
+    assert doc["mean_t0_oracle_c"] == pytest.approx(float(np.mean(fixed["charge_setpoint_c"])))
+    assert doc["days_no_worse_oracle"] == doc["days_no_worse_fixed"]
+    assert "oracle" in cls.table_text(doc) and (out / "tmy_perfect" / "metrics_oracle.csv").is_file()
 
 
 def test_cli_unknown_study_names_the_known_ones(capsys):

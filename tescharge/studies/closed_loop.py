@@ -13,12 +13,19 @@ Conventions
   from ``window_start_hour`` (22:00) on D-1 to ``window_end_hour`` (08:00) on D; that is
   the energy :func:`day_metrics` attributes to D (columns ``charge_kwh``, ``hp_kwh``, ``cop``).
   The heat pump starts at 22:00 on D-1 (at 480 kW, two hours before midnight are a quarter
-  or more of a night's charge), so the evening of D-1 must be in the result: :func:`run_strategy` keeps the last spin-up day in
-  it (``meta["report_start"]`` names the first judged day).
+  or more of a night's charge), so the evening of D-1 must be in the result: :func:`run_strategy`
+  keeps the last spin-up day in it (``meta["report_start"]`` names the first judged day).
 * **Fallback.** A day the plan leaves out, or gives as NaN (a failed plan), is charged to
   :data:`~tescharge.emulator.CONVENTIONAL_CHARGE_C` and marked ``fallback=True``.
 * **Resolution.** With the emulator's 1-min trace (the default of :func:`run_strategy`)
   every minute counts; from the 5-min BAS frame alone each 5-min point counts 5 min.
+* **The yardstick.** Comfort is judged against the *occupants'* setpoint
+  (``control.setpoint_c``, or an explicit occupant schedule), never against the zone schedule
+  a strategy played (a shaping plan's room trajectory), and, like the coil limit, over
+  *occupied* minutes (:func:`occupied_mask`), not while an optimal start runs the AHUs
+  early; on every floor. A day is *no worse* than conventional when its all-floor unmet
+  minutes and its minutes above the coil limit are each within :data:`TOLERANCE_MIN` of
+  conventional's (:func:`compare`, which reports the strict count beside it).
 """
 from __future__ import annotations
 

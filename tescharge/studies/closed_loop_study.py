@@ -5,7 +5,8 @@ by the season study's strategies (:func:`tescharge.studies.season.plan_season`, 
 day so a killed run resumes), the plans are played on the emulator with
 :func:`tescharge.studies.closed_loop.run_strategy` (same seed for every strategy: common random
 numbers), judged per day with :func:`~tescharge.studies.closed_loop.day_metrics` and set against
-conventional 6 °C charging with :func:`~tescharge.studies.closed_loop.compare`.
+conventional 6 °C charging - and the oracle, when :mod:`tescharge.studies.oracle` exists - with
+:func:`~tescharge.studies.closed_loop.compare`.
 
 Cases (:data:`CASES`)
 ---------------------
@@ -26,9 +27,27 @@ What is applied
 * A day planned *infeasible* (even 5 °C misses the limit) is charged to the tank's coldest
   setpoint, :attr:`TankConfig.min_charge_c` (5 °C): the plan's own advice. A *failed* plan falls
   back to the conventional 6 °C (``fallback``). Days without operation keep the conventional 6 °C.
+* ``oracle`` (when present): the warmest charge found on the emulator itself whose day is no worse
+  than conventional (:func:`tescharge.studies.oracle.oracle_metrics`).
 
-The target (:data:`TARGET_SHARE_NO_WORSE`): each proposed strategy no worse than conventional in
-unmet minutes (any extra minute counts) on at least 95 % of the operating days.
+How a day is judged
+-------------------
+Unmet minutes are counted on every floor against the occupants' setpoint (26 °C + 0.5 K),
+whatever zone schedule a strategy played, over occupied hours (not while an optimal start runs
+the AHUs early); so are the minutes with the coil inlet above the true coil limit. A day is *no
+worse* than conventional when both counts exceed conventional's by at most
+:data:`~tescharge.studies.closed_loop.TOLERANCE_MIN` (5 min); the strict count (0 min) is reported
+beside it, and Mondays and days after holidays apart.
+
+The target (:data:`TARGET_SHARE_NO_WORSE`): each proposed strategy no worse than conventional (with
+the 5-min tolerance) on at least 95 % of the operating days.
+
+The safety-saving frontier (:func:`frontier`)
+---------------------------------------------
+The robust mode with its back-offs scaled by ``robust.margin_scale`` (:data:`FRONTIER_SCALES`; two
+scales under ``--quick``), each planned, played and judged like the strategies: heat-pump saving
+against exceedance and against all-floor unmet minutes (``frontier.csv``, ``frontier.png``), for
+the perfect-forecast case.
 """
 from __future__ import annotations
 
@@ -55,6 +74,9 @@ log = logging.getLogger("tescharge.studies.closed_loop_study")
 
 STRATEGIES = season_mod.STRATEGIES
 PROPOSED = season_mod.OPTIMIZED
+ORACLE = "oracle"
+SUMMARY_STRATEGIES = (*STRATEGIES, ORACLE)
+"""The strategies ``summary.json`` reports (the oracle's keys are null when it did not run)."""
 TARGET_SHARE_NO_WORSE = 0.95
 """Share of operating days on which a proposed strategy must be no worse than conventional [-]."""
 
@@ -71,6 +93,19 @@ QUICK_START, QUICK_END = "2025-07-29", "2025-08-01"
 SPINUP_DAYS = 7
 QUICK_SPINUP_DAYS = 2
 SEED = 0
+
+FRONTIER_SCALES = (0.0, 0.5, 1.0, 1.5, 2.0)
+"""``robust.margin_scale`` values of the full study's frontier [-]."""
+QUICK_FRONTIER_SCALES = (0.0, 1.0)
+"""... and of ``--quick``'s [-]."""
+FRONTIER_CASE = "tmy_perfect"
+"""The case the frontier is drawn for."""
+FRONTIER_COLUMNS = ("strategy", "margin_scale", "load_factor", "limit_k", "outlet_k", "mean_t0_applied_c",
+                    "hp_electricity_kwh", "hp_saving_pct", "exceed_min", "unmet_min_all_floors", "days_operating",
+                    "days_no_worse", "days_no_worse_strict", "collapse_days", "end_limit_violations",
+                    "saving_vs_oracle")
+"""Columns of ``frontier.csv``: one row per margin scale (``strategy`` = ``robust``), then conventional
+and the oracle (``margin_scale`` and the margins empty)."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -132,26 +167,9 @@ def _read_metrics(path: Path) -> pd.DataFrame:
     return m
 
 
-# ---------------------------------------------------------------------------------------------
-# one case
-# ---------------------------------------------------------------------------------------------
-def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: bool = True,
-             emu_cache: Path | None = None, season_dir=None) -> dict:
-    """Plan, emulate and compare one case; write ``out/<case>/``; return its summary (unprefixed)."""
-    from ..planning.datasets import emulation_key, files_digest
-
+def _plans(case: dict, cfg, days, folder: Path, season_dir, *, strategies=STRATEGIES, progress: bool = False):
+    """Plan ``days`` (or reuse the season study's records); return (store, long table, digest, counts)."""
     weather = case["weather"]
-    year = season_mod.season_year(weather)
-    if quick:
-        days = season_mod.season_days(weather, start=QUICK_START.replace("2025", str(year)),
-                                      end=QUICK_END.replace("2025", str(year)))
-    else:
-        days = season_mod.season_days(weather)
-    cfg = season_mod.run_config(quick=quick, overrides=case["overrides"])
-    folder = out / case["name"]
-    folder.mkdir(parents=True, exist_ok=True)
-    timings = {}
-    t = time.perf_counter()
     inputs, digest = season_mod.run_digest(weather, cfg)
     shared = Path(season_dir) / "records" / digest if season_dir is not None else None
     if shared is not None and shared.is_dir():
@@ -161,34 +179,32 @@ def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: 
     else:
         store = DayStore(folder / "plans" / digest)
     (store.directory / "inputs.json").write_text(json.dumps(inputs, indent=1, default=str))
-    counts = season_mod.plan_season(weather, days, cfg, store, progress=progress)
-    long = season_mod.records_table(store, days)
-    long.to_csv(folder / "plans.csv", index=False, float_format="%.6g")
-    timings["plan_s"] = time.perf_counter() - t
+    counts = season_mod.plan_season(weather, days, cfg, store, strategies=strategies, progress=progress)
+    return store, season_mod.records_table(store, days, strategies=strategies), digest, counts
 
-    t = time.perf_counter()
-    spinup = QUICK_SPINUP_DAYS if quick else SPINUP_DAYS
+
+def _emulate_all(runs: dict, weather: str, days, *, spinup: int, emu_cache: Path, workers: int,
+                 label: str) -> dict:
+    """Per name the judged run of ``runs[name] = (charges, zone schedule or None)``, from the cache of
+    emulated metrics (keyed on the charges, the room schedule, the seed, the spin-up, the emulator's
+    sources and the judging code) or emulated now (``workers`` processes)."""
+    from ..planning.datasets import emulation_key, files_digest
+
     # the emulator's sources and the judging code (day_metrics): a change in either re-runs the emulations
     src = emulation_key(weather=weather)[0]["src"] + files_digest([Path(closed_loop_mod.__file__)])
-    emu_cache = emu_cache or (out / "emulations")
     emu_cache.mkdir(parents=True, exist_ok=True)
-    jobs = {}
-    for s in STRATEGIES:
-        charges = applied_charges(long, s, days)
-        zone = room_schedule(store, days) if s == "shaping" else None
+    metrics, todo = {}, {}
+    for name, (charges, zone) in runs.items():
         key_in = {"weather": weather, "start": str(days[0]), "end": str(days[-1]), "seed": SEED, "spinup": spinup,
                   "charges": {str(d): (None if np.isnan(v) else round(v, 9)) for d, v in charges.items()},
                   "zone": _series_digest(zone), "src": src}
         key = hashlib.sha256(json.dumps(key_in, sort_keys=True).encode()).hexdigest()[:20]
-        jobs[s] = (key, (weather, str(days[0]), str(days[-1]), charges, zone, spinup, SEED))
-    metrics, todo = {}, {}
-    for s, (key, args) in jobs.items():
         path = emu_cache / f"metrics_{key}.csv"
         if path.exists():
-            metrics[s] = _read_metrics(path)
+            metrics[name] = _read_metrics(path)
         else:
-            todo[s] = (path, args)
-    log.info("%s: %d emulations to run (%d cached)", case["name"], len(todo), len(metrics))
+            todo[name] = (path, (weather, str(days[0]), str(days[-1]), charges, zone, spinup, SEED))
+    log.info("%s: %d emulations to run (%d cached)", label, len(todo), len(metrics))
     if todo:
         if workers > 1 and len(todo) > 1:
             with ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
@@ -202,20 +218,91 @@ def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: 
             m.to_csv(tmp)
             tmp.replace(path)
             metrics[s] = _read_metrics(path)
-    metrics = {s: metrics[s] for s in STRATEGIES}
+    return {name: metrics[name] for name in runs}
+
+
+def _oracle(weather, days, *, spinup: int, out: Path, progress: bool) -> pd.DataFrame | None:
+    """The oracle's per-day metrics, or None while :mod:`tescharge.studies.oracle` does not exist."""
+    # ---- ORACLE HOOK: tescharge/studies/oracle.py (the lead's module) --------------------------
+    try:
+        from .oracle import oracle_metrics
+    except ModuleNotFoundError as exc:
+        if exc.name != f"{__package__}.oracle":
+            raise  # the module exists but something it imports does not: that is an error
+        log.info("closed loop: no tescharge.studies.oracle yet; the oracle and the oracle-relative keys are left out")
+        return None
+    # ---------------------------------------------------------------------------------------------
+    return oracle_metrics(weather, days, seed=SEED, spinup_days=spinup, store_dir=out / "oracle",
+                          tolerance_min=TOLERANCE_MIN, progress=progress)
+
+
+# ---------------------------------------------------------------------------------------------
+# one case
+# ---------------------------------------------------------------------------------------------
+def case_days(case: dict, *, quick: bool) -> list[date]:
+    """The judged days of a case: July-August of its weather's year, or the quick four days."""
+    weather = case["weather"]
+    year = season_mod.season_year(weather)
+    if quick:
+        return season_mod.season_days(weather, start=QUICK_START.replace("2025", str(year)),
+                                      end=QUICK_END.replace("2025", str(year)))
+    return season_mod.season_days(weather)
+
+
+def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: bool = True,
+             emu_cache: Path | None = None, season_dir=None, frontier_scales=None) -> dict:
+    """Plan, emulate and compare one case; write ``out/<case>/``; return its summary (unprefixed).
+
+    ``frontier_scales``: the margin scales of the case's :func:`frontier` (None: no frontier).
+    """
+    weather = case["weather"]
+    days = case_days(case, quick=quick)
+    cfg = season_mod.run_config(quick=quick, overrides=case["overrides"])
+    folder = out / case["name"]
+    folder.mkdir(parents=True, exist_ok=True)
+    timings = {}
+    t = time.perf_counter()
+    store, long, digest, counts = _plans(case, cfg, days, folder, season_dir, progress=progress)
+    long.to_csv(folder / "plans.csv", index=False, float_format="%.6g")
+    timings["plan_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    spinup = QUICK_SPINUP_DAYS if quick else SPINUP_DAYS
+    emu_cache = emu_cache or (out / "emulations")
+    runs = {s: (applied_charges(long, s, days), room_schedule(store, days) if s == "shaping" else None)
+            for s in STRATEGIES}
+    metrics = _emulate_all(runs, weather, days, spinup=spinup, emu_cache=emu_cache, workers=workers,
+                           label=case["name"])
     timings["emulate_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    orc = _oracle(weather, days, spinup=spinup, out=out, progress=progress)
+    if orc is not None:
+        metrics[ORACLE] = orc
+        timings["oracle_s"] = time.perf_counter() - t
 
     for s, m in metrics.items():
         m.to_csv(folder / f"metrics_{s}.csv", float_format="%.6g")
-    per_day, summ = compare(metrics, "conventional", tolerance_min=TOLERANCE_MIN)
+    per_day, summ = compare(metrics, "conventional", tolerance_min=TOLERANCE_MIN, oracle=ORACLE)
     per_day.to_csv(folder / "per_day.csv", float_format="%.6g")
     fig = figure_case(per_day, metrics, case, folder / "closed_loop.png")
     for s in PROPOSED:
         share = summ.get(f"share_days_no_worse_{s}")
         summ[f"target_met_{s}"] = None if share is None or np.isnan(share) else bool(share >= TARGET_SHARE_NO_WORSE)
-        summ[f"mean_t0_applied_{s}"] = float(np.nanmean(
-            [v for d, v in applied_charges(long, s, days).items() if metrics[s].at[d, "operating"]]))
         summ[f"days_infeasible_planned_{s}"] = int(((long["strategy"] == s) & (long["status"] == "infeasible")).sum())
+    for s, m in metrics.items():
+        op = m["operating"].to_numpy(bool)
+        summ[f"mean_t0_applied_{s}"] = float(np.nanmean(m["charge_setpoint_c"].to_numpy(float)[op])) if op.any() \
+            else float("nan")
+    if frontier_scales:
+        t = time.perf_counter()
+        front = frontier(case, out, scales=frontier_scales, quick=quick, metrics=metrics, workers=workers,
+                         progress=progress, emu_cache=emu_cache, season_dir=season_dir)
+        timings["frontier_s"] = time.perf_counter() - t
+        summ["frontier"] = {"scales": [float(k) for k in frontier_scales], "csv": str((folder / "frontier.csv")
+                                                                                    .relative_to(out)),
+                            "figure": str((folder / "frontier.png").relative_to(out)),
+                            "rows": front.to_dict(orient="records")}
     summ.update(case=case["name"], weather=weather, first_day=str(days[0]), last_day=str(days[-1]),
                 forecast_error=cfg["forecast.error"], step_min=cfg.step_min, plan_digest=digest,
                 plans_computed=counts["computed"], plans_reused=counts["skipped"], timings_s=timings,
@@ -225,13 +312,12 @@ def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: 
 
 
 def figure_case(per_day: pd.DataFrame, metrics: dict, case: dict, path) -> Path:
-    """Three panels per day: unmet minutes, heat-pump electricity, and the tank at the start of operation."""
+    """Three panels per day: unmet minutes on all floors, heat-pump electricity, and the tank at the
+    start of occupancy."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from .season import COLORS
 
     path = Path(path)
     x = pd.to_datetime([str(d) for d in per_day.index])
@@ -239,20 +325,166 @@ def figure_case(per_day: pd.DataFrame, metrics: dict, case: dict, path) -> Path:
     w = 0.8 / len(metrics)
     for i, s in enumerate(metrics):
         off = pd.to_timedelta((i - (len(metrics) - 1) / 2) * w, unit="D")
-        axes[0].bar(x + off, per_day[f"unmet_min_{s}"], width=w, color=COLORS[s], label=s)
-        axes[1].plot(x, per_day[f"hp_kwh_{s}"], "o-", ms=3, lw=0.9, color=COLORS[s], label=s)
-        axes[2].plot(x, per_day[f"t0_actual_c_{s}"], "o-", ms=3, lw=0.9, color=COLORS[s], label=s)
+        axes[0].bar(x + off, per_day[f"unmet_min_all_floors_{s}"], width=w, color=_color(s), label=s)
+        axes[1].plot(x, per_day[f"hp_kwh_{s}"], "o-", ms=3, lw=0.9, color=_color(s), label=s)
+        axes[2].plot(x, per_day[f"t0_actual_c_{s}"], "o-", ms=3, lw=0.9, color=_color(s), label=s)
         worse = per_day[f"worse_{s}"].to_numpy(bool)
         if worse.any() and s != "conventional":
-            axes[0].plot(x[worse] + off, per_day[f"unmet_min_{s}"][worse] + 2, "v", color="red", ms=5)
-    axes[0].set_ylabel("unmet minutes, reference floor [min]")
-    axes[0].set_title(f"Closed loop on the emulator: {case['name']} ({case['weather']}); red marks: worse than "
-                      "conventional")
+            axes[0].plot(x[worse] + off, per_day[f"unmet_min_all_floors_{s}"][worse] + 2, "v", color="red", ms=5)
+    axes[0].set_ylabel("unmet minutes, all floors [min]")
+    axes[0].set_title(f"Closed loop on the emulator: {case['name']} ({case['weather']})\nred marks: worse than "
+                      f"conventional (unmet minutes on all floors or minutes above the coil limit, "
+                      f"> {TOLERANCE_MIN:g} min more)", fontsize=10)
     axes[1].set_ylabel("heat-pump electricity of the night's charge [kWh]")
-    axes[2].set_ylabel("tank mean at start of operation [°C]")
+    axes[2].set_ylabel("tank mean at start of occupancy [°C]")
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, ncol=4, loc="upper left")
+        ax.legend(fontsize=8, ncol=5, loc="upper left")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _color(s: str) -> str:
+    from .season import COLORS
+
+    return COLORS.get(s, {"oracle": "tab:purple"}.get(s, "tab:red"))
+
+
+# ---------------------------------------------------------------------------------------------
+# the safety-saving frontier
+# ---------------------------------------------------------------------------------------------
+def _frontier_row(strategy: str, scale, backoffs, summ: dict, name: str, m: pd.DataFrame) -> dict:
+    op = m["operating"].to_numpy(bool)
+    return {"strategy": strategy, "margin_scale": scale,
+            "load_factor": None if backoffs is None else backoffs.load_factor,
+            "limit_k": None if backoffs is None else backoffs.limit_k,
+            "outlet_k": None if backoffs is None else backoffs.outlet_k,
+            "mean_t0_applied_c": float(np.nanmean(m["charge_setpoint_c"].to_numpy(float)[op])) if op.any() else None,
+            "hp_electricity_kwh": summ[f"hp_electricity_kwh_{name}"], "hp_saving_pct": summ[f"hp_saving_pct_{name}"],
+            "exceed_min": summ[f"exceed_minutes_{name}"],
+            "unmet_min_all_floors": summ[f"unmet_minutes_all_floors_{name}"],
+            "days_operating": summ[f"days_{name}"], "days_no_worse": summ[f"days_no_worse_{name}"],
+            "days_no_worse_strict": summ[f"days_no_worse_strict_{name}"],
+            "collapse_days": summ[f"collapse_days_{name}"],
+            "end_limit_violations": summ[f"end_limit_violations_{name}"],
+            "saving_vs_oracle": summ[f"saving_vs_oracle_{name}"]}
+
+
+def frontier(case: dict, out, *, scales=FRONTIER_SCALES, quick: bool = False, metrics: dict | None = None,
+             workers: int = 1, progress: bool = False, emu_cache: Path | None = None,
+             season_dir=None) -> pd.DataFrame:
+    """Safety against saving: the robust mode with its back-offs scaled, each scale planned, played and judged.
+
+    For each ``robust.margin_scale`` in ``scales`` the case's days are planned in the robust mode
+    (the calibrated back-offs times the scale, :meth:`~tescharge.planning.config.PlanConfig.robust_backoffs`),
+    played on the emulator and judged against conventional charging (and the oracle, when
+    ``metrics`` has one) with :func:`~tescharge.studies.closed_loop.compare`.
+
+    Parameters
+    ----------
+    case : dict
+        One of :data:`CASES`.
+    out : path
+        The study folder; writes ``<out>/<case>/frontier.csv`` (:data:`FRONTIER_COLUMNS`) and
+        ``frontier.png`` (saving [%] against exceedance minutes and against all-floor unmet
+        minutes, conventional and the oracle as points).
+    scales : sequence of float
+        Margin scales [-], each within the configuration's 0-3.
+    quick : bool
+        The quick days and planning step (:func:`case_days`, :func:`tescharge.studies.season.run_config`).
+    metrics : dict, optional
+        The case's per-day metrics already judged: ``conventional`` (emulated here if absent) and
+        ``oracle`` (optional).
+    workers : int
+        Processes for the emulations.
+    progress : bool
+        Show the planning progress.
+    emu_cache : path, optional
+        The cache of emulated metrics (default ``<out>/emulations``); scale 1 finds the robust
+        strategy's run there.
+    season_dir : path, optional
+        A season study whose records to reuse where the configuration matches.
+
+    Returns
+    -------
+    DataFrame
+        :data:`FRONTIER_COLUMNS`, one row per scale, then conventional and the oracle.
+
+    Raises
+    ------
+    ValueError
+        No scales, or a scale the configuration refuses (``robust.margin_scale`` outside 0-3).
+    """
+    from ..planning.calibration import calibrated_submodels
+    from ..planning.config import ConfigError
+
+    if scales is None or not len(scales):
+        raise ValueError("frontier: no margin scales given")
+    out = Path(out)
+    folder = out / case["name"]
+    folder.mkdir(parents=True, exist_ok=True)
+    weather = case["weather"]
+    days = case_days(case, quick=quick)
+    spinup = QUICK_SPINUP_DAYS if quick else SPINUP_DAYS
+    emu_cache = emu_cache or (out / "emulations")
+    metrics = dict(metrics or {})
+    models = calibrated_submodels(season_mod.PLANNING_WEATHER.get(weather, weather))
+    runs, margins = {}, {}
+    for k in scales:
+        try:
+            cfg = season_mod.run_config(quick=quick, overrides={**case["overrides"], "robust.margin_scale": float(k)})
+        except ConfigError as exc:
+            raise ValueError(f"frontier: scale {k!r}: {exc}") from None
+        _, long, _, _ = _plans(case, cfg, days, folder, season_dir, strategies=("robust",), progress=progress)
+        runs[f"robust_x{float(k):g}"] = (applied_charges(long, "robust", days), None)
+        margins[f"robust_x{float(k):g}"] = (float(k), cfg.robust_backoffs(models))
+    if "conventional" not in metrics:
+        runs["conventional"] = ({d: CONVENTIONAL_CHARGE_C for d in days}, None)
+    emulated = _emulate_all(runs, weather, days, spinup=spinup, emu_cache=emu_cache, workers=workers,
+                            label=f"{case['name']} frontier")
+    judged = {"conventional": emulated.get("conventional", metrics.get("conventional"))}
+    judged.update({n: emulated[n] for n in margins})
+    if ORACLE in metrics:
+        judged[ORACLE] = metrics[ORACLE]
+    _, summ = compare(judged, "conventional", tolerance_min=TOLERANCE_MIN, oracle=ORACLE)
+    rows = [_frontier_row("robust", k, b, summ, n, judged[n]) for n, (k, b) in margins.items()]
+    rows.append(_frontier_row("conventional", None, None, summ, "conventional", judged["conventional"]))
+    if ORACLE in judged:
+        rows.append(_frontier_row(ORACLE, None, None, summ, ORACLE, judged[ORACLE]))
+    front = pd.DataFrame(rows, columns=list(FRONTIER_COLUMNS))
+    front.to_csv(folder / "frontier.csv", index=False, float_format="%.6g")
+    figure_frontier(front, case, folder / "frontier.png")
+    return front
+
+
+def figure_frontier(front: pd.DataFrame, case: dict, path) -> Path:
+    """Two panels: heat-pump saving [%] against exceedance minutes and against all-floor unmet minutes;
+    the robust mode's margin scales as a line, conventional and the oracle as points."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True, constrained_layout=True)
+    rob = front[front["strategy"] == "robust"].sort_values("margin_scale")
+    for ax, col, label in ((axes[0], "exceed_min", "minutes above the true coil limit (occupied) [min]"),
+                           (axes[1], "unmet_min_all_floors", "unmet minutes, all floors (occupied) [min]")):
+        ax.plot(rob[col], rob["hp_saving_pct"], "o-", color=_color("robust"), label="robust, margins × scale")
+        for _, r in rob.iterrows():
+            ax.annotate(f"×{r['margin_scale']:g}", (r[col], r["hp_saving_pct"]), textcoords="offset points",
+                        xytext=(5, 4), fontsize=8)
+        for s, marker in (("conventional", "s"), (ORACLE, "*")):
+            p = front[front["strategy"] == s]
+            if len(p):
+                ax.plot(p[col], p["hp_saving_pct"], marker, ms=10 if marker == "*" else 7, color=_color(s), label=s)
+        ax.set_xlabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[0].set_ylabel("heat-pump electricity saving vs conventional [%]")
+    fig.suptitle(f"Safety-saving frontier: {case['name']} ({case['weather']})")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -262,46 +494,70 @@ def figure_case(per_day: pd.DataFrame, metrics: dict, case: dict, path) -> Path:
 # ---------------------------------------------------------------------------------------------
 # the study
 # ---------------------------------------------------------------------------------------------
-KEYS = ("unmet_minutes", "days_worse_than_conventional", "hp_electricity_kwh", "hp_saving_pct",
-        "share_days_no_worse", "exceed_minutes", "collapse_days", "mean_cop", "fallback_days",
-        "target_met", "worse_days", "days_no_worse_strict", "mean_t0_applied")
+SUMMARY_KEYS = ("unmet_minutes_all_floors", "exceed_minutes", "days_no_worse", "days_no_worse_strict",
+                "collapse_days", "end_limit_violations", "hp_electricity_kwh", "saving_vs_oracle",
+                "median_abs_t0_gap_to_oracle_k", "days_above_oracle")
+"""Per-strategy keys ``summary.json`` always holds for every strategy of :data:`SUMMARY_STRATEGIES`
+(null where not computed, e.g. the oracle's figures while it does not run)."""
+KEYS = SUMMARY_KEYS + (
+    "unmet_minutes", "unmet_minutes_worst_floor", "days_worse_than_conventional", "hp_saving_pct",
+    "share_days_no_worse", "share_days_no_worse_strict", "days_after_break", "days_no_worse_after_break",
+    "days_no_worse_strict_after_break", "days_no_worse_other", "days_no_worse_strict_other", "mean_cop",
+    "fallback_days", "mean_t0_gap_k", "max_t0_gap_k", "target_met", "worse_days", "mean_t0_applied",
+    "days_infeasible_planned")
+"""Per-strategy keys copied from each case's summary into ``summary.json`` when the case has them."""
 
 
 def run(out_dir="results/closed_loop", *, quick: bool = False, workers: int | None = None,
-        progress: bool = True, cases=None, season_dir="results/season", **_ignored) -> dict:
+        progress: bool = True, cases=None, season_dir="results/season", frontier_scales=None,
+        **_ignored) -> dict:
     """Run the closed-loop cases and write ``summary.json``, ``summary.md`` and one folder per case.
 
-    ``summary.json``: per case prefix (``""`` for the perfect-forecast typical year, ``realistic_``,
-    ``heatwave_``) and strategy ``s``: ``<p>unmet_minutes_<s>``, ``<p>days_worse_than_conventional_<s>``,
-    ``<p>hp_electricity_kwh_<s>``, ``<p>hp_saving_pct_<s>``, ``<p>share_days_no_worse_<s>``,
-    ``<p>target_met_<s>``, ``<p>worse_days_<s>`` (which days and their figures), and more; ``cases`` holds
-    each case's full summary; ``wall_s``.
+    ``summary.json``: per case prefix ``p`` (``""`` for the perfect-forecast typical year, ``realistic_``,
+    ``heatwave_``) and strategy ``s`` of :data:`SUMMARY_STRATEGIES`: the :data:`SUMMARY_KEYS`
+    ``<p>unmet_minutes_all_floors_<s>``, ``<p>exceed_minutes_<s>`` [min], ``<p>days_no_worse_<s>`` (5-min
+    tolerance) and ``<p>days_no_worse_strict_<s>`` (counts), ``<p>collapse_days_<s>``,
+    ``<p>end_limit_violations_<s>``, ``<p>hp_electricity_kwh_<s>`` [kWh], ``<p>saving_vs_oracle_<s>`` [-],
+    ``<p>median_abs_t0_gap_to_oracle_k_<s>`` [K], ``<p>days_above_oracle_<s>``, and ``<p>mean_t0_oracle_c``
+    [°C] (the oracle's keys null while it does not run); the further :data:`KEYS` (``hp_saving_pct``,
+    ``target_met``, ``worse_days``, the after-break split, ...); ``<p>days_operating``; ``frontier`` (the
+    frontier case's rows); ``cases`` holds each case's full summary; ``wall_s``.
 
     The plans of a case are read from ``<season_dir>/records/<digest>/`` when the season study has
     planned the same days with the same configuration and code (:func:`tescharge.studies.season.run_digest`),
     else made and kept under ``<out>/<case>/plans/<digest>/``; each strategy's emulated per-day metrics are
-    kept under ``<out>/emulations/`` keyed by its charges, room schedule, seed and the emulator's sources,
-    so a rerun redoes only what changed.
+    kept under ``<out>/emulations/`` keyed by its charges, room schedule, seed, the emulator's sources and
+    the judging code, so a rerun redoes only what changed. The frontier (:func:`frontier`) is drawn for
+    :data:`FRONTIER_CASE` with ``frontier_scales`` (default :data:`FRONTIER_SCALES`, under ``quick``
+    :data:`QUICK_FRONTIER_SCALES`; an empty sequence skips it).
     """
     t_wall = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     workers = workers or min(2, os.cpu_count() or 1)
     chosen = cases or (CASES[:1] if quick else CASES)
-    doc: dict = {"quick": bool(quick), "target_share_no_worse": TARGET_SHARE_NO_WORSE, "strategies": list(STRATEGIES),
-                 "unmet_band_k": 0.5, "cases": {}}
+    if frontier_scales is None:
+        frontier_scales = QUICK_FRONTIER_SCALES if quick else FRONTIER_SCALES
+    doc: dict = {"quick": bool(quick), "target_share_no_worse": TARGET_SHARE_NO_WORSE,
+                 "strategies": list(SUMMARY_STRATEGIES), "unmet_band_k": closed_loop_mod.UNMET_BAND_K,
+                 "tolerance_min": TOLERANCE_MIN, "t0_above_oracle_k": closed_loop_mod.T0_ABOVE_ORACLE_K, "cases": {}}
     for case in chosen:
         log.info("closed-loop case %s", case["name"])
         summ = run_case(case, out, quick=quick, workers=workers, progress=progress,
-                        season_dir=None if quick else season_dir)
+                        season_dir=None if quick else season_dir,
+                        frontier_scales=frontier_scales if case["name"] == FRONTIER_CASE else None)
         doc["cases"][case["name"]] = summ
         p = case["prefix"]
-        for s in STRATEGIES:
-            for k in KEYS:
-                key = f"{k}_{s}"
-                if key in summ:
-                    doc[f"{p}{key}"] = summ[key]
+        for s in SUMMARY_STRATEGIES:
+            for k in SUMMARY_KEYS:
+                doc[f"{p}{k}_{s}"] = summ.get(f"{k}_{s}")
+            for k in KEYS[len(SUMMARY_KEYS):]:
+                if f"{k}_{s}" in summ:
+                    doc[f"{p}{k}_{s}"] = summ[f"{k}_{s}"]
+        doc[f"{p}mean_t0_oracle_c"] = summ.get("mean_t0_oracle_c")
         doc[f"{p}days_operating"] = summ["days_operating"]
+        if "frontier" in summ:
+            doc["frontier"] = {"case": case["name"], **summ["frontier"]}
     doc["wall_s"] = time.perf_counter() - t_wall
     doc = json_ready(doc)
     (out / "summary.json").write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
@@ -313,34 +569,76 @@ def _f(v, spec=".1f"):
     return "n/a" if v is None else format(v, spec)
 
 
+def _pct(v):
+    return "n/a" if v is None else f"{100 * v:.0f}%"
+
+
+def _strategy_line(s: dict, st: str) -> str:
+    tm = s.get(f"target_met_{st}")
+    sv = s.get(f"hp_saving_pct_{st}")
+    above = s.get(f"days_above_oracle_{st}")
+    cells = [
+        f"{st:<13}", f"{_f(s.get(f'mean_t0_applied_{st}'), '.2f'):>7}",
+        f"{_f(s[f'unmet_minutes_all_floors_{st}'], '.0f'):>10}", f"{_f(s[f'exceed_minutes_{st}'], '.0f'):>8}",
+        f"{s[f'days_no_worse_{st}']:>7}", f"{s[f'days_no_worse_strict_{st}']:>7}",
+        f"{str(s[f'days_no_worse_after_break_{st}']) + '/' + str(s[f'days_after_break_{st}']):>7}",
+        f"{s[f'collapse_days_{st}']:>9}", f"{s[f'end_limit_violations_{st}']:>8}",
+        f"{_f(s[f'hp_electricity_kwh_{st}'], '.0f'):>8}", f"{'n/a' if sv is None else _f(sv) + '%':>8}",
+        f"{_pct(s.get(f'saving_vs_oracle_{st}')):>7}", f"{_f(s.get(f'median_abs_t0_gap_to_oracle_k_{st}'), '.2f'):>7}",
+        f"{'n/a' if above is None else above:>5}", f"{'-' if tm is None else ('met' if tm else 'MISSED'):>8}"]
+    return "".join(cells)
+
+
+def _worse_text(w: dict) -> str:
+    return (f"{w['date']} unmet {_f(w['unmet_min_all_floors'], '.0f')} vs "
+            f"{_f(w['unmet_min_all_floors_baseline'], '.0f')} min, exceed {_f(w['limit_exceed_min'], '.0f')} vs "
+            f"{_f(w['limit_exceed_min_baseline'], '.0f')} min, T0 {_f(w['charge_setpoint_c'], '.2f')} °C"
+            + (", after a break" if w.get("after_break") else "") + (", collapse" if w["collapse"] else ""))
+
+
+def _frontier_lines(fr: dict) -> list[str]:
+    lines = [f"  frontier ({fr['figure']}): robust margins scaled",
+             (f"  {'':<13}{'scale':>6}{'T0 °C':>7}{'saving %':>9}{'exceed':>8}{'unmet all':>10}{'ok':>4}"
+              f"{'strict':>7}{'vs orc':>7}")]
+    for r in fr["rows"]:
+        scale = "" if r["margin_scale"] is None else _f(r["margin_scale"], "g")
+        lines.append(f"  {r['strategy']:<13}{scale:>6}{_f(r['mean_t0_applied_c'], '.2f'):>7}"
+                     f"{_f(r['hp_saving_pct']):>9}{_f(r['exceed_min'], '.0f'):>8}"
+                     f"{_f(r['unmet_min_all_floors'], '.0f'):>10}{r['days_no_worse']:>4}"
+                     f"{r['days_no_worse_strict']:>7}{_pct(r['saving_vs_oracle']):>7}")
+    return lines + [""]
+
+
 def table_text(doc: dict) -> str:
-    """Per case: each strategy's comfort, limit, energy figures and the target, then the worse days."""
+    """Per case: each strategy's charge, comfort (all floors), limit, no-worse days (5-min tolerance and
+    strict, after breaks), collapse, end limit, energy and saving figures and the target, then the worse
+    days and the frontier."""
     lines = []
+    tol = doc.get("tolerance_min", TOLERANCE_MIN)
     for name, s in doc["cases"].items():
         lines += [(f"{name}: {s['weather']} {s['first_day']}..{s['last_day']}, forecast {s['forecast_error']}, "
-                  f"{s['step_min']}-min plans, {s['days_operating']} operating days"),
-                  (f"{'strategy':<13}{'T0 applied':>11}{'unmet min':>11}{'worse d':>9}{'>5 min':>8}{'no worse':>10}"
-                  f"{'limit>min':>11}{'collapse':>10}{'HP kWh':>10}{'saving %':>10}{'COP':>6}{'target':>8}"),
-                  "-" * 117]
-        for st in STRATEGIES:
-            t0 = s.get(f"mean_t0_applied_{st}", 6.0 if st == "conventional" else None)
-            tm = s.get(f"target_met_{st}")
-            lines.append(
-                f"{st:<13}{_f(t0, '.2f'):>11}{_f(s[f'unmet_minutes_{st}'], '.0f'):>11}"
-                f"{s[f'days_worse_than_conventional_{st}']:>9}{s[f'days_no_worse_strict_{st}']:>8}"
-                f"{_f(100 * s[f'share_days_no_worse_{st}'], '.0f') + '%':>10}"
-                f"{_f(s[f'exceed_minutes_{st}'], '.0f'):>11}{s[f'collapse_days_{st}']:>10}"
-                f"{_f(s[f'hp_electricity_kwh_{st}'], '.0f'):>10}{_f(s[f'hp_saving_pct_{st}']):>10}"
-                f"{_f(s[f'mean_cop_{st}'], '.2f'):>6}{'-' if tm is None else ('met' if tm else 'MISSED'):>8}")
+                   f"{s['step_min']}-min plans, {s['days_operating']} operating days "
+                   f"({s.get('days_after_break_conventional', 0)} after a weekend or holiday)"),
+                  (f"{'strategy':<13}{'T0 °C':>7}{'unmet all':>10}{'exceed':>8}{f'ok ≤{tol:g}':>7}{'strict':>7}"
+                   f"{'ok brk':>7}{'collapse':>9}{'end>lim':>8}{'HP kWh':>8}{'saving':>8}{'vs orc':>7}"
+                   f"{'T0-orc':>7}{'>orc':>5}{'target':>8}"),
+                  "-" * 121]
+        lines += [_strategy_line(s, st) for st in doc.get("strategies", STRATEGIES) if f"days_no_worse_{st}" in s]
         for st in PROPOSED:
             worse = s.get(f"worse_days_{st}") or []
             if worse:
                 more = f"; and {len(worse) - 6} more (summary.json worse_days_{st})" if len(worse) > 6 else ""
-                lines.append(f"  {st} worse on {len(worse)} days: " + "; ".join(
-                    f"{w['date']} unmet {_f(w['unmet_min'], '.0f')} vs {_f(w['unmet_min_baseline'], '.0f')} min, "
-                    f"T0 {_f(w['charge_setpoint_c'], '.2f')} °C, max excess {_f(w['unmet_max_k'], '.2f')} K"
-                    + (", collapse" if w["collapse"] else "") for w in worse[:6]) + more)
+                lines.append(f"  {st} worse on {len(worse)} days: " + "; ".join(map(_worse_text, worse[:6])) + more)
         lines += [f"  figure: {s['figure']}", ""]
-    lines.append(f"target: proposed strategies no worse than conventional in unmet minutes on >= "
-                 f"{100 * doc['target_share_no_worse']:.0f} % of operating days; wall time {doc['wall_s']:.0f} s")
+        if s.get("frontier"):
+            lines += _frontier_lines(s["frontier"])
+    lines += [(f"columns: unmet all = occupied minutes above the occupants' setpoint + {doc.get('unmet_band_k', 0.5)}"
+               " K, summed over floors; exceed = occupied minutes with the coil inlet above the true limit;"),
+              (f"  ok ≤{tol:g} / strict = days no worse than conventional in both (within {tol:g} / 0 min); ok brk = "
+               "the same among days after a weekend or holiday; end>lim = days the tank outlet ended above the"),
+              ("  end limit (17 °C); saving = heat-pump electricity vs conventional; vs orc = saving / the oracle's "
+               f"saving; T0-orc = median |T0 - T0 oracle| [K]; >orc = days > {doc.get('t0_above_oracle_k', 0.3)} K "
+               "above the oracle"),
+              (f"target: proposed strategies no worse than conventional (within {tol:g} min) on >= "
+               f"{100 * doc['target_share_no_worse']:.0f} % of operating days; wall time {doc['wall_s']:.0f} s")]
     return "\n".join(lines)
