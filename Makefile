@@ -28,8 +28,10 @@ emulate: $(STAMP)
 study: $(STAMP)
 	$(BIN)/tescharge study $(STUDY)
 
-## The test suite (quick path; the slow marker holds the season-long checks).
+## Lint (the rule set is in pyproject.toml), then the test suite (quick path; the slow marker
+## holds the season-long checks).
 test: $(STAMP)
+	$(BIN)/python -m ruff check tescharge tests experiments benchmarks
 	$(BIN)/python -m pytest -q
 
 test-all: $(STAMP)

@@ -102,7 +102,7 @@ def main(argv=None):
         for x0 in ("closed-form", "midpoint"):
             its, ts = [], []
             for p in profs:
-                r, t = _timed(lambda p=p: solve(p, mode=mode, x0=x0), args.repeats)
+                r, t = _timed(lambda p=p, mode=mode, x0=x0: solve(p, mode=mode, x0=x0), args.repeats)
                 its.append(r.iterations)
                 ts.append(t)
             print(f"   {mode:8s} x0={x0:12s} iterations {_med(its):5.1f}   solve {_med(ts) * 1e3:7.2f} ms")
@@ -112,8 +112,8 @@ def main(argv=None):
         cold_i, warm_i, cold_t, warm_t = [], [], [], []
         prev = solve(profs[0], mode=mode)
         for p in profs[1:]:
-            rc, tc = _timed(lambda p=p: solve(p, mode=mode), args.repeats)
-            rw, tw = _timed(lambda p=p, prev=prev: solve(p, mode=mode, warm_start=prev), args.repeats)
+            rc, tc = _timed(lambda p=p, mode=mode: solve(p, mode=mode), args.repeats)
+            rw, tw = _timed(lambda p=p, prev=prev, mode=mode: solve(p, mode=mode, warm_start=prev), args.repeats)
             assert abs(rc.t0_c - rw.t0_c) < 1e-6 or rc.status != "optimal"
             cold_i.append(rc.iterations)
             warm_i.append(rw.iterations)
@@ -131,7 +131,7 @@ def main(argv=None):
             prob = problem_mod.DayAheadProblem("shaping", profs[0].n_steps, profs[0].step_s, models)
             its, ts, t0s = [], [], []
             for p in profs:
-                r, t = _timed(lambda p=p: solve(p, prob, mode="shaping"), max(1, args.repeats // 2))
+                r, t = _timed(lambda p=p, prob=prob: solve(p, prob, mode="shaping"), max(1, args.repeats // 2))
                 its.append(r.iterations)
                 ts.append(t)
                 t0s.append(r.t0_c)
@@ -170,7 +170,7 @@ def main(argv=None):
                                                solver_options={"mu_strategy": strategy})
             its, ts = [], []
             for p in profs:
-                r, t = _timed(lambda p=p, prob=prob: solve(p, prob, mode=mode), max(1, args.repeats // 2))
+                r, t = _timed(lambda p=p, prob=prob, mode=mode: solve(p, prob, mode=mode), max(1, args.repeats // 2))
                 its.append(r.iterations)
                 ts.append(r.solve_s)
             print(f"   {mode:8s} {strategy:9s} iterations {_med(its):5.1f}   solve {_med(ts) * 1e3:7.2f} ms")

@@ -10,8 +10,7 @@ from hypothesis import strategies as st
 
 from tescharge.metrics import cvrmse_pct, guideline14, nmbe_pct, r2
 from tescharge.surrogates.base import NotFittedError, Surrogate, bounds_of
-from tescharge.surrogates.data import (SPLITS, bas_view, iso_weeks, require_columns, select_days,
-                                       split)
+from tescharge.surrogates.data import SPLITS, bas_view, iso_weeks, require_columns, select_days, split
 
 
 # --- metrics ----------------------------------------------------------------------------------

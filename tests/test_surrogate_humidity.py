@@ -11,9 +11,16 @@ from tescharge import psychrometrics as psy
 from tescharge.planning.datasets import emulated_season
 from tescharge.surrogates.base import NotFittedError
 from tescharge.surrogates.data import bas_view, operating_days, split
-from tescharge.surrogates.humidity import (FEATURES_A, INPUT_COLUMNS, IndoorHumidityModel,
-                                           casadi_relative_humidity_function, humidity_features,
-                                           metrics_table, night_equilibrium_rh_pct, validation_metrics)
+from tescharge.surrogates.humidity import (
+    FEATURES_A,
+    INPUT_COLUMNS,
+    IndoorHumidityModel,
+    casadi_relative_humidity_function,
+    humidity_features,
+    metrics_table,
+    night_equilibrium_rh_pct,
+    validation_metrics,
+)
 
 
 @pytest.fixture(scope="module")
@@ -99,7 +106,7 @@ def test_forecast_is_the_recursion_on_its_own_predictions(fitted, day):
     hist = [eq] * m + list(fc["rh_ra_pct"].to_numpy())
     a = fitted.booster_a_.inplace_predict(xa)
     for k in range(len(op)):
-        lags = np.array([hist[m + k - l] for l in fitted.lags])
+        lags = np.array([hist[m + k - lag] for lag in fitted.lags])
         expect = np.clip(w * float(a[k]) + (1 - w) * _b_row(fitted, xa[k], lags), 0, 100)
         # same float32 trees on the same inputs: equal to round-off of the weighted sum
         assert fc["rh_ra_pct"].iloc[k] == pytest.approx(expect, abs=1e-9)

@@ -4,7 +4,6 @@ from __future__ import annotations
 import numpy as np
 
 from .. import psychrometrics as psy
-
 from .config import HeatExchangerConfig, HeatPumpConfig
 
 CP_WATER_KJ_KGK = 4.186

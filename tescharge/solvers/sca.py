@@ -278,11 +278,11 @@ def run_sca(model: SCAModel, p, x0, opts: dict) -> dict:
     n_soc = n_soc_ok = 0
 
     def record(step, t_el, ratio, accepted):
-        hist["radius"].append(radius); hist["step"].append(step); hist["violation"].append(v)
-        hist["t"].append(t_el); hist["ratio"].append(ratio); hist["accepted"].append(bool(accepted))
-        hist["t0"].append(float(unscale_t(x[0]))); hist["mu"].append(mu)
+        for key, value in (("radius", radius), ("step", step), ("violation", v), ("t", t_el), ("ratio", ratio),
+                           ("accepted", bool(accepted)), ("t0", float(unscale_t(x[0]))), ("mu", mu)):
+            hist[key].append(value)
 
-    for it in range(1, int(opts["max_iter"]) + 1):
+    for _it in range(1, int(opts["max_iter"]) + 1):
         d, t_el, st, dt = model.subproblem(x, g, jnz, radius, rho, prox, solver_opts)
         t_qp += dt
         if d is None:

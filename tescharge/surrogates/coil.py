@@ -1557,8 +1557,9 @@ def validation_figures(model: HybridCoilModel, test_frame: pd.DataFrame, folder,
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from pathlib import Path
+
+    import matplotlib.pyplot as plt
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -99,8 +99,8 @@ import pandas as pd
 from .. import psychrometrics as psy
 from ..metrics import guideline14
 from .base import Surrogate, bounds_of
-from .trees import TreeEnsemble
 from .data import SUPPLY_AIR_M3H, TRUTH_PREFIX, iso_weeks, require_columns
+from .trees import TreeEnsemble
 
 __all__ = [
     "SUPPLY_AIRFLOW_M3S",
@@ -411,7 +411,7 @@ class IndoorHumidityModel(Surrogate):
         minutes = _minutes_since_start(index, periods, len(frame), self.step_s_)
         xa = self._feature_matrix(frame, frame["t_ra_c"].to_numpy(float), minutes)[rows]
         rh = frame[TARGET].to_numpy(float)
-        lagged = np.column_stack([np.concatenate([np.full(l, np.nan), rh[:-l]])[rows] for l in self.lags])
+        lagged = np.column_stack([np.concatenate([np.full(lag, np.nan), rh[:-lag]])[rows] for lag in self.lags])
         return xa, lagged, rh[rows], rows, periods
 
     # ---------------------------------------------------------------- fit
@@ -437,14 +437,14 @@ class IndoorHumidityModel(Surrogate):
         if not isinstance(frame.index, pd.DatetimeIndex) or not frame.index.is_monotonic_increasing:
             raise ValueError(f"{what}: frame needs an increasing DatetimeIndex (the lags and days are "
                              "counted in it)")
-        if any(l < 1 for l in self.lags):
+        if any(lag < 1 for lag in self.lags):
             raise ValueError(f"{what}: lags must be >= 1 step, got {self.lags}")
         self.step_s_ = _step_seconds(frame.index)
         xa, lagged, y, rows, periods = self._training_arrays(frame)
         if len(periods) < 2:
             raise ValueError(f"{what}: frame has {len(periods)} operating day(s); need at least 2")
         self.feature_names_a_ = list(FEATURES_A)
-        self.feature_names_b_ = self.feature_names_a_ + [f"rh_lag{l}" for l in self.lags]
+        self.feature_names_b_ = self.feature_names_a_ + [f"rh_lag{lag}" for lag in self.lags]
         xb = np.column_stack([xa, lagged])
 
         # hold out the last validation_days calendar days; pick w by recursive forecast error there

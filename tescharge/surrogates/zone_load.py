@@ -789,8 +789,8 @@ class ZoneLoadModel(Surrogate):
         self.params_ = p
         self.r_ahu_coef_ = {"a": float(coef[0]), "b1": float(coef[1]), "b2": float(coef[2]), "c": float(coef[3])}
         _, t, q, r = self._run(p, coef, prep, t_meas[0])
-        at_bound = [name for name, v, l, h in zip(list(PHYSICAL) + ["a", "b1", "b2", "c"], sol.x, lo, hi)
-                    if min(v - l, h - v) < 1e-6 * max(1.0, abs(v))]
+        at_bound = [name for name, v, low, high in zip(list(PHYSICAL) + ["a", "b1", "b2", "c"], sol.x, lo, hi)
+                    if min(v - low, high - v) < 1e-6 * max(1.0, abs(v))]
         self.fit_info_ = {
             "success": bool(sol.success), "status": int(sol.status), "message": str(sol.message),
             "cost": float(sol.cost), "nfev": int(sol.nfev), "njev": int(sol.njev or 0),
