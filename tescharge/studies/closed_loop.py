@@ -700,7 +700,7 @@ def compare(metrics_by_strategy: dict[str, pd.DataFrame], baseline: str = "conve
     _check_frames(metrics_by_strategy, baseline, tolerance_min)
     base = metrics_by_strategy[baseline]
     days = base.index
-    for s, m in metrics_by_strategy.items():
+    for m in metrics_by_strategy.values():
         days = days.intersection(m.index)
     days = days.sort_values()
     dropped = {s: len(m.index.difference(days)) for s, m in metrics_by_strategy.items()}
@@ -710,7 +710,7 @@ def compare(metrics_by_strategy: dict[str, pd.DataFrame], baseline: str = "conve
     op = b["operating"].to_numpy().astype(bool)
     brk = after_break(list(days)) & op
     n_op = int(op.sum())
-    per_day = pd.DataFrame({"operating": op, "after_break": brk}, index=pd.Index(days, name="date"))
+    cols: dict = {"operating": op, "after_break": brk}  # the per-day columns, made a frame at the end
     orc = metrics_by_strategy[oracle].loc[days] if oracle in metrics_by_strategy else None
     summary: dict = {"baseline": baseline, "strategies": list(metrics_by_strategy), "tolerance_min": tolerance_min,
                      "oracle": oracle if orc is not None else None, "t0_above_oracle_k": T0_ABOVE_ORACLE_K}
@@ -730,15 +730,15 @@ def compare(metrics_by_strategy: dict[str, pd.DataFrame], baseline: str = "conve
     for s, m in metrics_by_strategy.items():
         m = m.loc[days]
         for q in PER_DAY_QUANTITIES:
-            per_day[f"{q}_{s}"] = m[q].to_numpy()
+            cols[f"{q}_{s}"] = m[q].to_numpy()
         unmet = m["unmet_min_all_floors"].to_numpy(float)
         exceed = m["limit_exceed_min"].to_numpy(float)
         no_worse = op & (unmet <= b_unmet + tolerance_min) & (exceed <= b_exceed + tolerance_min)
         strict = op & (unmet <= b_unmet) & (exceed <= b_exceed)
         worse = op & ~no_worse
-        per_day[f"no_worse_{s}"] = no_worse
-        per_day[f"no_worse_strict_{s}"] = strict
-        per_day[f"worse_{s}"] = worse
+        cols[f"no_worse_{s}"] = no_worse
+        cols[f"no_worse_strict_{s}"] = strict
+        cols[f"worse_{s}"] = worse
         summary[f"days_{s}"] = n_op
         summary[f"days_after_break_{s}"] = int(brk.sum())
         summary[f"unmet_minutes_{s}"] = float(m["unmet_min"].to_numpy(float)[op].sum())
@@ -795,4 +795,4 @@ def compare(metrics_by_strategy: dict[str, pd.DataFrame], baseline: str = "conve
              "t_tank_end_c": _f(m.at[d, "t_tank_end_c"]), "t_tes_out_end_c": _f(m.at[d, "t_tes_out_end_c"]),
              "collapse": bool(m.at[d, "collapse"]), "fallback": bool(m.at[d, "fallback"])}
             for d, w, a in zip(days, worse, brk) if w]
-    return per_day, summary
+    return pd.DataFrame(cols, index=pd.Index(days, name="date")), summary
