@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import hashlib
+from dataclasses import replace
 from datetime import date
 
 import numpy as np
@@ -26,17 +27,34 @@ M_W = COIL.m_water_design_kgs
 
 
 # --- coil -------------------------------------------------------------------------------------
-def test_coil_delivers_design_duty_at_rating_through_open_valve():
+def test_clean_coil_delivers_design_duty_at_rating_through_open_valve():
     c = CFG.coil
     m_w = M_W * valve_flow_fraction(1.0, c.valve_rangeability, c.valve_authority)
     assert m_w == pytest.approx(33600 / 3600)
     w_in = psy.humidity_ratio(c.rated_air_in_c, c.rated_air_in_rh_pct)
-    s = COIL.evaluate(c.rated_air_in_c, w_in, c.rated_water_in_c, M_AIR, m_w)
+    s = rated_coil(c, M_AIR, clean=True).evaluate(c.rated_air_in_c, w_in, c.rated_water_in_c, M_AIR, m_w)
     assert float(s.q_kw) == pytest.approx(194.0, rel=0.05)
     # Table 1's 7/12 C design: 5 K water rise within 5 %.
     assert float(s.t_water_out_c) - 7.0 == pytest.approx(5.0, rel=0.05)
     assert bool(s.wet)
     assert psy.relative_humidity_pct(float(s.t_air_out_c), float(s.w_air_out)) > 85.0
+
+
+def test_fouled_coil_keeps_its_shares_of_the_clean_conductances_and_delivers_less():
+    c = CFG.coil
+    clean = rated_coil(c, M_AIR, clean=True)
+    assert COIL.ua_air_kw_k == pytest.approx((1 - c.air_side_fouling_derate) * clean.ua_air_kw_k, rel=1e-12)
+    assert COIL.ua_water_design_kw_k == pytest.approx(
+        (1 - c.water_side_fouling_derate) * clean.ua_water_design_kw_k, rel=1e-12)
+    w_in = psy.humidity_ratio(c.rated_air_in_c, c.rated_air_in_rh_pct)
+    q = [float(k.evaluate(c.rated_air_in_c, w_in, c.rated_water_in_c, M_AIR, M_W).q_kw) for k in (clean, COIL)]
+    assert q[1] < q[0]
+    assert q[1] > 0.8 * q[0]  # fouling costs part of the capacity, not most of it
+    # no fouling: the coil in service is the clean one
+    unfouled = replace(c, air_side_fouling_derate=0.0, water_side_fouling_derate=0.0)
+    assert rated_coil(unfouled, M_AIR).ua_air_kw_k == pytest.approx(clean.ua_air_kw_k, rel=1e-12)
+    with pytest.raises(ValueError, match="water_side_fouling_derate"):
+        rated_coil(replace(c, water_side_fouling_derate=1.0), M_AIR)
 
 
 def test_coil_dry_regime_when_air_dew_point_is_below_the_water():
@@ -82,7 +100,7 @@ def test_coil_physical_bounds(t_ai, rh, t_wi, frac):
 def test_limit_temperature_is_the_warmest_inlet_that_meets_the_target():
     t_ai = np.array([27.0, 28.0, 26.5, 27.0])
     w = psy.humidity_ratio(t_ai, np.array([55.0, 62.0, 50.0, 55.0]))
-    target = np.array([16.0, 15.0, 19.0, 30.0])  # the last needs no cooling
+    target = np.array([16.0, 16.5, 19.0, 30.0])  # the last needs no cooling
     m = np.full(4, M_AIR)
     t_lim = COIL.limit_inlet_temperature_c(t_ai, w, target, m)
     assert t_lim[3] == t_ai[3]
@@ -237,7 +255,9 @@ def test_season_is_sized_so_the_decision_is_not_trivial(season):
     assert op.loc[op["collapsed"], "coil_energy_kwh"].min() > e.median()
     # Charge reaches the setpoint before operation, except where a long optimal start (after a
     # weekend) drew on the tank faster than the heat pump refills it: then the tank starts warmer.
-    short = op["precool_minutes"] <= 60
+    # The dense reference floor is the warmest in the morning, so the start leads by about 80 min
+    # on a median day (2 h or less on most days; 3 h after weekends).
+    short = op["precool_minutes"] <= 120
     assert short.sum() >= len(op) // 2
     assert (op.loc[short, "t_tes_start_c"] - 6.0).abs().max() < 0.5
     assert (op["t_tes_start_c"] >= 6.0 - 0.5).all() and (op["t_tes_start_c"] <= 6.0 + 3.0).all()
@@ -249,7 +269,13 @@ def test_limit_temperature_lies_above_the_supply_on_most_minutes(season):
     on = bas["fan_on"] == 1
     pot = (bas["true_t_lim_c"] - bas["t_chws_c"])[on]
     assert pot.notna().all()
-    assert (pot > 0).mean() > 0.8
+    # Where the tank stays stratified the inlet is below the limit nearly always; on the days
+    # it collapses (the sizing wants 6-14 of 43) the exhausted tank's outlet exceeds the limit
+    # for much of the day, so the season-wide share is lower.
+    collapsed = {d for d, c in season.daily["collapsed"].items() if c}
+    held = ~np.isin(pot.index.date, sorted(collapsed))
+    assert (pot[held] > 0).mean() > 0.85
+    assert (pot > 0).mean() > 0.7
 
 
 def test_determinism_same_seed_same_bytes(week_weather, tmp_path):
@@ -270,13 +296,18 @@ def test_per_day_charge_schedule_is_followed(week_weather):
     schedule = {d: (9.0 if i % 2 else 6.0) for i, d in enumerate(days)}
     r = emulate(w, schedule, spinup_days=1)
     op = r.daily[r.daily["operating"]]
+    # A long optimal start (after the weekend, or after a collapsed day that the 480 kW heat pump
+    # cannot fully recharge in its 10-h window) draws on the tank before occupancy; otherwise the
+    # tank starts the day at or below that day's setpoint (it is never heated).
+    short = op["precool_minutes"] <= 120
+    assert short.sum() >= 3
     for d, row in op.iterrows():
-        # The tank starts the day at or below that day's setpoint (it is never heated).
-        assert row["t_tes_start_c"] <= schedule[d] + 0.5
+        assert row["t_tes_start_c"] <= schedule[d] + (0.5 if short[d] else 3.0)
     # After a discharged day the heat pump charges to the new setpoint (the first
     # day starts from the uniform 6 C tank of the first setpoint instead).
     ends = op["t_tes_end_c"].shift(1)
-    recharged = op.index[1:][ends.iloc[1:].to_numpy() > op["t_tes_start_c"].iloc[1:].to_numpy() + 1.0]
+    recharged = op.index[1:][(ends.iloc[1:].to_numpy() > op["t_tes_start_c"].iloc[1:].to_numpy() + 1.0)
+                             & short.iloc[1:].to_numpy()]
     assert len(recharged) >= 3
     for d in recharged:
         assert op.loc[d, "t_tes_start_c"] == pytest.approx(schedule[d], abs=0.5), d

@@ -68,7 +68,50 @@ def test_summary_json_has_finite_figures(quick):
     assert figs["tank_capacity_kwh_per_k"] == pytest.approx(317.0, rel=0.02)
     keys = {row["key"] for row in payload["targets"]}
     assert {"building_daily_kwh", "peak_reference_demand_kw", "collapse_days", "mean_potential_k",
-            "tank_capacity_kwh_per_k"} <= keys
+            "median_tank_discharge_kwh_per_day", "share_ref_coil_above_60pct", "tank_capacity_kwh_per_k"} <= keys
+
+
+def test_summary_json_carries_the_paper_regime_figures(quick):
+    result, outputs, out = quick
+    payload = json.loads((out / "summary.json").read_text())
+    figs, regime = payload["figures"], payload["regime"]
+    assert tuple(regime) == er.REGIME_KEYS == ("mean_potential_k", "median_tank_discharge_kwh_per_day",
+                                               "collapse_days", "share_ref_coil_above_60pct")
+    for key in er.REGIME_KEYS:
+        assert isinstance(figs[key], (int, float)) and math.isfinite(figs[key]), key
+        assert regime[key]["value"] == figs[key]
+        assert regime[key]["meets"] == "n/a"  # a week cannot judge a season target
+    op = result.daily[result.daily["operating"]]
+    assert figs["median_tank_discharge_kwh_per_day"] == pytest.approx(float(op["discharge_kwh"].median()))
+    bas = result.bas
+    on = bas["fan_on"].to_numpy() > 0
+    share = float((bas["true_q_coil_kw"].to_numpy()[on] > 0.6 * 194.0).mean())
+    assert figs["share_ref_coil_above_60pct"] == pytest.approx(share)
+    assert 0.0 <= share <= 1.0
+    assert "The paper's regime" in (out / "summary.md").read_text()
+
+
+@pytest.mark.parametrize("values, verdict", [
+    (dict(mean_potential_k=4.5, median_tank_discharge_kwh_per_day=3000.0, collapse_days=9,
+          share_ref_coil_above_60pct=0.12), "yes"),
+    (dict(mean_potential_k=9.3, median_tank_discharge_kwh_per_day=3900.0, collapse_days=2,
+          share_ref_coil_above_60pct=0.06), "no"),
+])
+def test_target_table_judges_the_paper_regime_on_a_season(quick, values, verdict):
+    _, outputs, _ = quick
+    fig = dict(outputs.figures, days=62, operating_days=43, **values)
+    rows = er.target_table(fig).set_index("key")
+    for key in er.REGIME_KEYS:
+        assert rows.loc[key, "meets"] == verdict, (key, rows.loc[key].to_dict())
+    assert "3.5-5.5" in rows.loc["mean_potential_k", "target"]
+    assert "2,500-3,800" in rows.loc["median_tank_discharge_kwh_per_day", "target"]
+    assert "6-14 of 43" in rows.loc["collapse_days", "target"]
+    assert ">= 10%" in rows.loc["share_ref_coil_above_60pct", "target"]
+    # the collapse span scales with the period's operating days: 6-14 of 43 is 3-7 of 21.5
+    half = er.target_table(dict(fig, days=31, operating_days=21, collapse_days=8)).set_index("key")
+    assert half.loc["collapse_days", "meets"] == "no"
+    half = er.target_table(dict(fig, days=31, operating_days=21, collapse_days=5)).set_index("key")
+    assert half.loc["collapse_days", "meets"] == "yes"
 
 
 def test_table_has_a_verdict_and_a_reason(quick):

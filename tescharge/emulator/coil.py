@@ -18,6 +18,11 @@ coil surface the dry result wins, otherwise the wet one does. The leaving
 air state of a wet coil follows from the effective surface state
 (``h_s,eff``, saturated) and the air-side NTU.
 
+The coil in service is fouled (:func:`rated_coil`): the conductances that give the
+clean rating are derated by ``CoilConfig.air_side_fouling_derate`` and
+``water_side_fouling_derate``, so the 194 kW nameplate stays a clean rating and the
+coil in the building delivers less at the rating point.
+
 All functions are vectorised over numpy arrays (one element per floor, or per
 sample for the post-hoc limit temperature).
 
@@ -191,13 +196,17 @@ class Coil:
         return np.where(target >= t_ai, t_ai, out)
 
 
-def rated_coil(cfg: CoilConfig, m_air_kgs: float) -> Coil:
-    """The coil whose conductances reproduce the rated duty at the rating point.
+def rated_coil(cfg: CoilConfig, m_air_kgs: float, *, clean: bool = False) -> Coil:
+    """The coil in service: the conductances that reproduce the rated duty at the
+    rating point (the clean coil), derated by the coil's fouling.
 
-    The air-side conductance is solved so that entering air at
-    ``rated_air_in_c`` / ``rated_air_in_rh_pct`` and water at
-    ``rated_water_in_c`` with the design water flow give ``rated_capacity_kw``;
-    the water side is ``water_to_air_ua_ratio`` times the air side at design flow.
+    The clean air-side conductance is solved so that entering air at
+    ``rated_air_in_c`` / ``rated_air_in_rh_pct`` and water at ``rated_water_in_c``
+    with the design water flow give ``rated_capacity_kw``; the clean water side is
+    ``water_to_air_ua_ratio`` times the clean air side at design flow. The coil in
+    service keeps ``1 - air_side_fouling_derate`` of the air side and
+    ``1 - water_side_fouling_derate`` of the water side; ``clean=True`` returns the
+    clean (as-rated) coil.
     """
     m_w = cfg.rated_water_kgh / 3600.0
     w_in = psy.humidity_ratio(cfg.rated_air_in_c, cfg.rated_air_in_rh_pct)
@@ -208,4 +217,12 @@ def rated_coil(cfg: CoilConfig, m_air_kgs: float) -> Coil:
         return float(q) - cfg.rated_capacity_kw
 
     ua_a = brentq(excess, 1.0, 500.0, xtol=1e-9)
-    return Coil(ua_a, cfg.water_to_air_ua_ratio * ua_a, m_w, cfg.water_ua_exponent)
+    ua_w = cfg.water_to_air_ua_ratio * ua_a
+    if not clean:
+        for name in ("air_side_fouling_derate", "water_side_fouling_derate"):
+            v = getattr(cfg, name)
+            if not 0.0 <= v < 1.0:
+                raise ValueError(f"CoilConfig.{name}={v!r} must lie in [0, 1)")
+        ua_a *= 1.0 - cfg.air_side_fouling_derate
+        ua_w *= 1.0 - cfg.water_side_fouling_derate
+    return Coil(ua_a, ua_w, m_w, cfg.water_ua_exponent)

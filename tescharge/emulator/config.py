@@ -8,8 +8,29 @@ chilled-water tank of 273 m3, charged at night by a water-source heat pump.
 Values that the paper gives are marked *paper*; the rest are engineering
 choices for a Korean office of 2007 (envelope after the 2008 Korean building
 energy code for the central region; gains after ASHRAE 90.1 / ISO 18523 office
-profiles), sized so that the day-ahead problem is not trivial (see the design's
-"Sizing the emulator" targets and ``experiments/emulator_report.py``).
+profiles and ASHRAE Fundamentals ch. 18 load factors), sized so that the
+day-ahead problem is not trivial (see the design's "Sizing the emulator"
+targets and ``experiments/emulator_report.py``).
+
+The nameplates stay the paper's (five floors on one 273 m3 tank, the 194 kW
+coil with its flows, Tables 1-3). What brings the building into the paper's
+regime (mean potential about 4.5 K, the reference coil near its rating on hot
+days, stratification collapsing on high-load days) is the load and its
+distribution, and the coil's condition:
+
+* the instrumented reference floor (``FloorConfig`` defaults) is the densest,
+  an open-plan floor at ASHRAE's heavy office densities with the outdoor air
+  the Korean rule asks for them;
+* the four other floors are lighter tenants (``_default_floors``): heavier
+  loads on all five floors exhaust the tank every hot day;
+* the coils are fouled (``CoilConfig.air_side_fouling_derate``,
+  ``water_side_fouling_derate``): their UA is below the clean rating's, which
+  lowers the limit temperature for the same load and lowers the coils' water
+  temperature rise (more water through the tank for the same energy).
+
+The values were set by measuring the emulator (July-August of ``seoul-tmyx``,
+conventional 6 C charging); ``experiments/emulator_report.py`` reports the
+resulting figures next to the targets.
 
 Every field carries its unit in its name or docstring.
 """
@@ -69,16 +90,22 @@ class FloorConfig:
     3 W/(m2 K)."""
     h_wall_in_w_m2k: float = 7.7
     """Inside surface coefficient of the walls [W/(m2 K)] (ISO 6946)."""
-    people_m2: float = 0.05
-    """Peak occupant density [persons/m2]."""
+    people_m2: float = 0.127
+    """Peak occupant density [persons/m2]: one workstation per 7.9 m2, the denser of the two
+    workstation spacings behind ASHRAE Fundamentals (2021) ch. 18's office-equipment load
+    factors (the reference floor, open plan; the other floors are set in ``_default_floors``)."""
     people_sensible_w: float = 70.0
     """Sensible heat per occupant [W] (ASHRAE Fundamentals ch. 18, office work)."""
     people_latent_w: float = 45.0
     """Latent heat per occupant [W]."""
-    lighting_w_m2: float = 5.0
-    """Peak lighting power density [W/m2]."""
-    equipment_w_m2: float = 6.5
-    """Peak plug-load density [W/m2]."""
+    lighting_w_m2: float = 10.8
+    """Peak lighting power density [W/m2]: 1.0 W/ft2, the ASHRAE 90.1-2004/2007
+    building-area allowance for offices, i.e. the fluorescent lighting of a building
+    completed in 2007 (reference floor)."""
+    equipment_w_m2: float = 11.0
+    """Peak plug-load density [W/m2]: ASHRAE Fundamentals (2021) ch. 18 office-equipment
+    load factor for 7.9 m2 per workstation, desktops with two screens, one printer per 8
+    ("heavy"; reference floor)."""
     radiant_fraction: float = 0.5
     """Part of internal gains and transmitted solar that reaches the internal mass first [-]."""
     infiltration_ach: float = 0.25
@@ -95,9 +122,10 @@ class FloorConfig:
     """Supply air flow, constant air volume [m3/h] (*paper*, Table 1)."""
     return_air_m3h: float = 30900.0
     """Return air flow [m3/h] (*paper*, Table 1)."""
-    outdoor_air_fraction: float = 0.15
-    """Minimum outdoor-air fraction of the supply [-]: 4,900 m3/h, about 58 m3/h per occupant at
-    the reference floor's peak density (twice the 29 m3/h of the Korean ventilation rule)."""
+    outdoor_air_fraction: float = 0.2
+    """Minimum outdoor-air fraction of the supply [-]: 6,560 m3/h, 30 m3/h per occupant at the
+    reference floor's peak density of 216 persons, i.e. the 29 m3/(h person) that the Korean
+    rule on building services (건축물의 설비기준 등에 관한 규칙) asks of offices."""
     return_air_rise_k: float = 0.4
     """Return air above room air from lights in the ceiling plenum [K]."""
     supply_fan_rise_k: float = 0.5
@@ -136,6 +164,21 @@ class CoilConfig:
     """Valve authority: installed characteristic of an equal-percentage valve [-]."""
     valve_hysteresis_pct: float = 1.5
     """Actuator dead band (backlash) [% stroke]; part of what makes the loop hunt."""
+    air_side_fouling_derate: float = 0.10
+    """Share of the clean air-side conductance lost to dust fouling of the fins in service [-].
+    Pak, Baek & Groll (2003, KSME Int. J. 17(11) 1801-1811) measured 4-12 % less heat
+    transfer on dust-fouled fin-and-tube coils (mostly a pressure-drop penalty); wet cooling
+    coils hold dust better than dry ones, so the upper part of that range. The rating
+    (``rated_capacity_kw``) stays the clean coil's, as coil ratings are."""
+    water_side_fouling_derate: float = 0.30
+    """Share of the clean water-side conductance lost to fouling in service [-]: a fouling
+    resistance of 0.000088 m2 K/W (0.0005 h ft2 F/Btu, the minimum allowance for closed-system
+    water in the handbooks' typical-fouling-factor tables; AHRI 550/590 rates new chiller
+    evaporators at a fifth of it) in series with a tube-side film coefficient of about
+    4,900 W/(m2 K) (Dittus-Boelter, water near 9 C at about 1.3 m/s in 14-mm tubes) keeps
+    1/(1 + 4,900 x 0.000088) = 0.70 of it: an 18-year-old secondary loop that was never
+    cleaned. Applied as a fixed share at every flow, which slightly overstates the loss at
+    part flow (where the film resistance weighs more)."""
 
 
 @dataclass(frozen=True)
@@ -256,19 +299,30 @@ class BasConfig:
 
 
 def _default_floors() -> tuple[FloorConfig, ...]:
+    """The five floors on the tank: the instrumented reference floor ``f3`` (the
+    ``FloorConfig`` defaults: the densest, an open-plan floor) and four lighter tenant floors.
+
+    The tenant floors keep the first sizing's densities: 0.05 persons/m2 (the ASHRAE 62.1
+    default for office space, 5 per 100 m2), 5 W/m2 of lighting, 6.5 W/m2 of plug loads and
+    15 % outdoor air (4,900 m3/h, about 58 m3/h per occupant, twice the Korean rule's 29), and
+    carry each a ``gain_scale`` 0.1 below the first sizing's (an assumption fitted to the
+    design's sizing targets: with the reference floor this dense, the first sizing's tenant
+    loads exhaust the tank on too many days; see the module docstring).
+    """
     ref = FloorConfig(name="f3")
+    tenant = replace(ref, people_m2=0.05, lighting_w_m2=5.0, equipment_w_m2=6.5, outdoor_air_fraction=0.15)
     return (
         # Floor 2 above the lobby, in the wing turned by 90 degrees: long façades east and
         # west, more infiltration, shaded by neighbours.
-        replace(ref, name="f2", facade_length_m=(37.0, 46.0, 37.0, 46.0), infiltration_ach=0.45,
-                window_ratio=(0.35, 0.3, 0.35, 0.3), gain_scale=1.05),
+        replace(tenant, name="f2", facade_length_m=(37.0, 46.0, 37.0, 46.0), infiltration_ach=0.45,
+                window_ratio=(0.35, 0.3, 0.35, 0.3), gain_scale=0.95),
         ref,
-        # Floor 4: call-centre tenant, denser and with more equipment.
-        replace(ref, name="f4", people_m2=0.07, equipment_w_m2=8.5, gain_scale=1.0),
+        # Floor 4: call-centre tenant, denser and with more equipment than the other tenants.
+        replace(tenant, name="f4", people_m2=0.07, equipment_w_m2=8.5, gain_scale=0.9),
         # Floor 5: glassier west façade (meeting rooms).
-        replace(ref, name="f5", window_ratio=(0.4, 0.4, 0.45, 0.6), gain_scale=0.85),
+        replace(tenant, name="f5", window_ratio=(0.4, 0.4, 0.45, 0.6), gain_scale=0.75),
         # Floor 6 (top): exposed roof, lighter internal load.
-        replace(ref, name="f6", roof_area_m2=1700.0, gain_scale=0.9, people_m2=0.045),
+        replace(tenant, name="f6", roof_area_m2=1700.0, gain_scale=0.8, people_m2=0.045),
     )
 
 

@@ -1,6 +1,23 @@
 """The emulator's realism report: one figure per subsystem and its season figures
 next to the sizing targets of the design (DESIGN.md §2, "Sizing the emulator").
 
+Four of the targets say whether the building is in the paper's regime, and
+``summary.json`` carries their figures under fixed keys (in ``figures`` and,
+with target and verdict, in ``regime``):
+
+=====================================  ==============================================
+``mean_potential_k``                   mean T_lim - t_chws over fan-on steps: 3.5-5.5 K
+                                       (paper 4.52 K)
+``median_tank_discharge_kwh_per_day``  median tank discharge per operating day:
+                                       2,500-3,800 kWh
+``collapse_days``                      operating days whose stratification collapsed:
+                                       6-14 of 43, scaled to the period's operating days
+``share_ref_coil_above_60pct``         share of fan-on steps on which the reference coil's
+                                       true duty exceeds 60 % of its 194 kW rating: >= 10 %
+=====================================  ==============================================
+
+Their verdicts need a season (at least 28 days); a shorter run gets "n/a".
+
 Every plotting function takes an :class:`~tescharge.emulator.EmulationResult`
 (or frames) and an output folder and returns the path it wrote; figures are
 drawn on :class:`matplotlib.figure.Figure` objects (no pyplot state, no display),
@@ -51,6 +68,27 @@ DAILY_KWH_TARGET = (1800.0, 3800.0)
 """Span of July-August weekday building cooling energy that the design derives [kWh]."""
 TANK_KWH_PER_K_TARGET = 317.0
 """Usable tank capacity M c_p the design derives [kWh/K]."""
+POTENTIAL_TARGET_K = (3.5, 5.5)
+"""Span of the season's mean potential that counts as the paper's regime [K]: its 4.52 K
+(Fig. 15) within about 1 K."""
+DISCHARGE_KWH_TARGET = (2500.0, 3800.0)
+"""Span of the median tank discharge per operating day [kWh]: above the paper's low-load days
+(about 2,200-2,500 kWh, DESIGN.md §2) and below the tank's 5 -> 17 C content."""
+COLLAPSE_DAYS_TARGET = (6, 14)
+"""Collapsed days per 43 operating days (July-August) [days]: around the paper's 9 of 62 days;
+scaled to the operating days of another period."""
+COLLAPSE_DAYS_TARGET_BASIS = 43
+"""Operating days of July-August 2025 (Korean calendar), the basis of the collapse span [days]."""
+REF_COIL_HIGH_LOAD = 0.6
+"""Part load of the reference coil, as a fraction of its rating, that counts as high [-]."""
+REF_COIL_HIGH_LOAD_SHARE_TARGET = 0.10
+"""Least share of fan-on steps with the reference coil above ``REF_COIL_HIGH_LOAD`` [-]: the
+paper's coil runs near its rating on the hottest days."""
+SEASON_MIN_DAYS = 28
+"""Shortest period whose season figures get a verdict [days]."""
+REGIME_KEYS = ("mean_potential_k", "median_tank_discharge_kwh_per_day", "collapse_days",
+               "share_ref_coil_above_60pct")
+"""Keys of the four paper-regime figures in ``summary.json``."""
 
 FIGURE_FILES = ("room.png", "ahu_coil.png", "tank_layers.png", "daily.png", "potential_histogram.png")
 DPI = 110
@@ -394,6 +432,8 @@ def plot_potential(result, out_dir) -> Path:
         ax.axvline(p.mean(), color="tab:blue", lw=1.5, label=f"emulator mean {p.mean():.2f} K")
     ax.axvline(PAPER_MEAN_POTENTIAL_K, color="tab:red", lw=1.5, ls="--",
                label=f"paper mean {PAPER_MEAN_POTENTIAL_K:.2f} K (Fig. 15)")
+    ax.axvspan(*POTENTIAL_TARGET_K, color="tab:red", alpha=0.08, lw=0,
+               label=f"target span of the mean, {POTENTIAL_TARGET_K[0]:g}-{POTENTIAL_TARGET_K[1]:g} K")
     ax.axvline(0.0, color="k", lw=0.6)
     ax.set_xlabel("potential $T_{lim} - t_{chws}$ [K]  (negative: the inlet is too warm for the load)")
     ax.set_ylabel("share of steps [%]")
@@ -469,6 +509,8 @@ def report_figures(result) -> dict:
         fig["peak_reference_demand_minutes_after_start"] = float((i - start.loc[i]).total_seconds() / 60.0)
         fig["peak_reference_demand_t_ma_c"] = _f(g.loc[i, "t_ma_c"])
     fig["mean_t_lim_fan_on_c"] = _f(g["true_t_lim_c"].mean()) if len(g) else float("nan")
+    fig["mean_potential_k_collapsed_days"] = _f(pot[on_collapsed].mean()) if on_collapsed.any() else float("nan")
+    fig["mean_potential_k_other_days"] = _f(pot[~on_collapsed].mean()) if (~on_collapsed).any() else float("nan")
     fig["median_potential_k"] = _f(np.median(pot)) if pot.size else float("nan")
     fig["share_potential_negative"] = _f((pot < 0).mean()) if pot.size else float("nan")
     rated = result.config.coil.rated_capacity_kw
@@ -490,6 +532,15 @@ def report_figures(result) -> dict:
     fig["mean_potential_k_limit_dry"] = _f(pot[dry].mean()) if dry.any() else float("nan")
     fig["mean_potential_k_limit_wet"] = _f(pot[~dry].mean()) if (~dry).any() else float("nan")
     fig["coil_rated_kw"] = float(rated)
+    # the paper-regime figures, under their fixed keys
+    fig["median_tank_discharge_kwh_per_day"] = _f(dis.median()) if len(dis) else float("nan")
+    q_ref = g["true_q_coil_kw"].to_numpy()
+    fig["share_ref_coil_above_60pct"] = (
+        _f((q_ref > REF_COIL_HIGH_LOAD * rated).mean()) if q_ref.size else float("nan"))
+    fig["mean_ref_coil_part_load"] = _f(q_ref.mean() / rated) if q_ref.size else float("nan")
+    fig["fan_on_steps"] = int(on.sum())
+    fig["share_fan_on_steps_before_occupancy"] = (
+        _f(1.0 - g["occupied_on"].to_numpy().astype(bool).mean()) if "occupied_on" in g and len(g) else float("nan"))
     return fig
 
 
@@ -517,7 +568,7 @@ def target_table(fig: dict, *, period_days: int | None = None) -> pd.DataFrame:
     ends_ok = abs(e_min - lo) <= 0.1 * lo and abs(e_max - hi) <= 0.1 * hi
     covers = e_min <= lo * 1.1 and e_max >= hi * 0.9
     meets = "yes" if ends_ok else ("partly" if covers else "no")
-    if days < 28:
+    if days < SEASON_MIN_DAYS:
         meets = "n/a"
     rows.append(dict(
         key="building_daily_kwh", figure="building coil energy per operating day, min / median / max", unit="kWh",
@@ -530,40 +581,76 @@ def target_table(fig: dict, *, period_days: int | None = None) -> pd.DataFrame:
     rows.append(dict(
         key="peak_reference_demand_kw", figure="reference floor peak demand (true)", unit="kW",
         emulator=f"{peak:,.0f}", target=f"approaches the coil's {rated:.0f}",
-        meets=_verdict(0.85 * rated <= peak <= 1.10 * rated) if days >= 28 else "n/a",
+        meets=_verdict(0.85 * rated <= peak <= 1.10 * rated) if days >= SEASON_MIN_DAYS else "n/a",
         rule="85-110 % of the rating over the season",
         note=f"{peak / rated:.0%} of the rating, reached {_after_start(fig)} "
              f"(morning pull-down, mixed air {fig.get('peak_reference_demand_t_ma_c', float('nan')):.1f} C "
              f"against the rating's 28 C); from one hour after start the peak is "
              f"{fig['peak_reference_demand_after_first_hour_kw']:,.0f} kW ({fig['peak_reference_demand_after_first_hour_kw'] / rated:.0%}); "
              f"peak duty delivered {fig['peak_reference_coil_kw']:,.0f} kW"))
-    n_col, n_exp = fig["collapse_days"], PAPER_COLLAPSE_RATE * days
+    season = days >= SEASON_MIN_DAYS
+    n_op = fig["operating_days"]
+    n_col = fig["collapse_days"]
+    c_lo, c_hi = (v * n_op / COLLAPSE_DAYS_TARGET_BASIS for v in COLLAPSE_DAYS_TARGET)
     rows.append(dict(
-        key="collapse_days", figure="days with collapsed stratification", unit="days",
-        emulator=f"{n_col} of {days} days ({fig['operating_days']} operating)",
-        target=f"paper 9 of 62 ({PAPER_COLLAPSE_RATE:.1%}), on high-load days",
-        meets=_verdict(abs(n_col - n_exp) <= max(3.0, 0.35 * n_exp)) if days >= 28 else "n/a",
-        rule="within +-3 days of 14.5 % of the period (needs >= 28 days)",
-        note=f"{n_col / max(fig['operating_days'], 1):.0%} of operating days (the paper does not say whether its 62 "
+        key="collapse_days", figure="operating days with collapsed stratification", unit="days",
+        emulator=f"{n_col} of {n_op} operating days ({days} days)",
+        target=f"{COLLAPSE_DAYS_TARGET[0]}-{COLLAPSE_DAYS_TARGET[1]} of {COLLAPSE_DAYS_TARGET_BASIS} operating days"
+               + ("" if n_op == COLLAPSE_DAYS_TARGET_BASIS else f", here {c_lo:.1f}-{c_hi:.1f} of {n_op}")
+               + f" (paper 9 of 62 days, {PAPER_COLLAPSE_RATE:.1%}, on high-load days)",
+        meets=_verdict(c_lo <= n_col <= c_hi) if season else "n/a",
+        rule=f"{COLLAPSE_DAYS_TARGET[0]}-{COLLAPSE_DAYS_TARGET[1]} per {COLLAPSE_DAYS_TARGET_BASIS} operating days, "
+             f"scaled to the period's (needs >= {SEASON_MIN_DAYS} days)",
+        note=f"{n_col / max(n_op, 1):.0%} of operating days (the paper does not say whether its 62 "
              "days include weekends); emulator criterion: at the end of operation top - bottom sensor < 2 K with "
              "the top > 12 C; the paper's: top - bottom <= 1 C"))
     pot = fig["mean_potential_k"]
+    p_lo, p_hi = POTENTIAL_TARGET_K
+    pot_note = ""
+    if pot == pot:
+        side = ("higher than" if pot > PAPER_MEAN_POTENTIAL_K + 0.05
+                else "lower than" if pot < PAPER_MEAN_POTENTIAL_K - 0.05 else "about")
+        pot_note = (
+            f"{side} the paper's. Where it comes from: (1) part load - "
+            f"{fig['share_steps_below_half_load']:.0%} of fan-on steps need under half the coil's rating "
+            f"(mean demand {fig['mean_part_load_ratio']:.0%}); mean potential "
+            f"{fig['mean_potential_k_load_below_25pct']:.1f} K below 25 % load, "
+            f"{fig['mean_potential_k_load_25_50pct']:.1f} K at 25-50 %, "
+            f"{fig['mean_potential_k_load_above_50pct']:.1f} K above 50 %; "
+            f"(2) the true limit includes the dry regime - on {fig['share_limit_above_dew_point']:.0%} of steps the "
+            f"limit lies above the mixed air's dew point (a sensible-only coil), potential there "
+            f"{fig['mean_potential_k_limit_dry']:.1f} K against {fig['mean_potential_k_limit_wet']:.1f} K; "
+            f"(3) the tank - {fig['mean_potential_k_other_days']:.1f} K on days that stay stratified, "
+            f"{fig['mean_potential_k_collapsed_days']:.1f} K on collapsed days (the inlet follows the exhausted "
+            f"tank's outlet); {fig['share_potential_negative']:.0%} of steps below zero")
     rows.append(dict(
         key="mean_potential_k", figure="mean potential T_lim - t_chws while the fan runs", unit="K",
-        emulator=f"{pot:.2f}", target=f"paper {PAPER_MEAN_POTENTIAL_K:.2f}",
-        meets=_verdict(abs(pot - PAPER_MEAN_POTENTIAL_K) <= 1.0), rule="within 1 K",
-        note=(f"higher than the paper's. Understood reasons: (1) part load - "
-              f"{fig['share_steps_below_half_load']:.0%} of fan-on steps need under half the coil's rating "
-              f"(mean {fig['mean_part_load_ratio']:.0%}); mean potential "
-              f"{fig['mean_potential_k_load_below_25pct']:.1f} K below 25 % load, "
-              f"{fig['mean_potential_k_load_25_50pct']:.1f} K at 25-50 %, "
-              f"{fig['mean_potential_k_load_above_50pct']:.1f} K above 50 %: the coil is oversized for the part load; "
-              f"(2) the true limit includes the dry regime - on {fig['share_limit_above_dew_point']:.0%} of steps the "
-              f"limit lies above the mixed air's dew point (a sensible-only coil), potential there "
-              f"{fig['mean_potential_k_limit_dry']:.1f} K against {fig['mean_potential_k_limit_wet']:.1f} K; "
-              f"(3) pulls the other way: the emulator's inlet is warmer than 7 C on average (below), which lowers "
-              f"the potential; the gap is not the inlet's doing")
-        if pot == pot else ""))
+        emulator=f"{pot:.2f}", target=f"{p_lo:g}-{p_hi:g} (paper {PAPER_MEAN_POTENTIAL_K:.2f})",
+        meets=_verdict(p_lo <= pot <= p_hi) if season else "n/a",
+        rule=f"{p_lo:g}-{p_hi:g} K (needs >= {SEASON_MIN_DAYS} days)", note=pot_note))
+    dis_med = fig["median_tank_discharge_kwh_per_day"]
+    d_lo, d_hi = DISCHARGE_KWH_TARGET
+    rows.append(dict(
+        key="median_tank_discharge_kwh_per_day", figure="tank discharge per operating day, median", unit="kWh",
+        emulator=f"{dis_med:,.0f}", target=f"{d_lo:,.0f}-{d_hi:,.0f}",
+        meets=_verdict(d_lo <= dis_med <= d_hi) if season else "n/a",
+        rule=f"{d_lo:,.0f}-{d_hi:,.0f} kWh (needs >= {SEASON_MIN_DAYS} days)",
+        note=f"min / max {fig['discharge_kwh_day_min']:,.0f} / {fig['discharge_kwh_day_max']:,.0f} kWh over "
+             f"{fig['discharge_days']} operating days (whole calendar day, optimal start included); "
+             f"tank 5 -> 17 C holds about {12 * fig['tank_capacity_kwh_per_k']:,.0f} kWh"))
+    share = fig["share_ref_coil_above_60pct"]
+    rows.append(dict(
+        key="share_ref_coil_above_60pct",
+        figure=f"fan-on steps with the reference coil above {REF_COIL_HIGH_LOAD:.0%} of its rating (true duty)",
+        unit="-", emulator=f"{share:.1%}",
+        target=f">= {REF_COIL_HIGH_LOAD_SHARE_TARGET:.0%} (above {REF_COIL_HIGH_LOAD * rated:.0f} kW)",
+        meets=_verdict(share >= REF_COIL_HIGH_LOAD_SHARE_TARGET) if season else "n/a",
+        rule=f">= {REF_COIL_HIGH_LOAD_SHARE_TARGET:.0%} of fan-on steps (needs >= {SEASON_MIN_DAYS} days)",
+        note=f"mean duty {fig['mean_ref_coil_part_load']:.0%} of the {rated:.0f} kW (clean) rating over "
+             f"{fig['fan_on_steps']} fan-on 5-min steps"
+             + (f", {fig['share_fan_on_steps_before_occupancy']:.0%} of them before occupancy (optimal start)"
+                if fig.get("share_fan_on_steps_before_occupancy", float("nan")) == fig.get(
+                    "share_fan_on_steps_before_occupancy") else "")))
     t_in = fig["mean_t_chws_fan_on_c"]
     rows.append(dict(
         key="mean_t_chws_fan_on_c", figure="mean coil water inlet while the fan runs", unit="C",
@@ -713,7 +800,10 @@ def write_report(result, out_dir, *, real="auto") -> ReportOutputs:
                   "tank_fallback": str(shown.fallback) if shown.fallback is not None else None,
                   "real_tank_day": str(real_day) if real_day is not None else None}
     files += [out / "summary.md", out / "summary.json"]
-    payload = {"run": run, "figures": {k: json_ready(v) for k, v in fig.items()},
+    rows = table.set_index("key")
+    regime = {k: {"value": json_ready(fig[k]), "target": rows.loc[k, "target"], "rule": rows.loc[k, "rule"],
+                  "meets": rows.loc[k, "meets"]} for k in REGIME_KEYS}
+    payload = {"run": run, "regime": regime, "figures": {k: json_ready(v) for k, v in fig.items()},
                "targets": table.to_dict(orient="records"), "days_shown": days_shown, "notes": notes,
                "files": [p.name for p in files]}
     (out / "summary.json").write_text(json.dumps(payload, indent=2, ensure_ascii=False) + "\n")
@@ -735,12 +825,17 @@ def _summary_md(run, fig, table, days_shown, notes, result, files) -> str:
            f"Weather `{run['weather']}`, {run['start']} to {run['end']}, seed {run['seed']}, "
            f"{run['spinup_days']} spin-up days, conventional charge setpoint {run['charge_setpoint_c']} C every night; "
            f"emulation took {run['emulation_wall_s']} s.", "",
-           "## Sizing targets (DESIGN.md §2) against the emulator", "",
-           _md_table(table), "",
-           "Rules for `meets`: " + "; ".join(f"{r.key}: {r.rule}" for r in table.itertuples() if r.rule != "no design target"),
-           "", "## Season figures (`tescharge.emulator.report.season_figures`)", "", "```",
-           format_season_figures(season_figures(result)), "```", "",
-           "## Figures", ""]
+           "## The paper's regime", "",
+           "| figure (`summary.json` key) | emulator | target | meets |", "|---|---|---|---|"]
+    rows = table.set_index("key")
+    out += [f"| {rows.loc[k, 'figure']} (`{k}`) | {rows.loc[k, 'emulator']} | {rows.loc[k, 'target']} | "
+            f"{rows.loc[k, 'meets']} |" for k in REGIME_KEYS]
+    out += ["", "## Sizing targets (DESIGN.md §2) against the emulator", "",
+            _md_table(table), "",
+            "Rules for `meets`: " + "; ".join(f"{r.key}: {r.rule}" for r in table.itertuples() if r.rule != "no design target"),
+            "", "## Season figures (`tescharge.emulator.report.season_figures`)", "", "```",
+            format_season_figures(season_figures(result)), "```", "",
+            "## Figures", ""]
     captions = {
         "room.png": f"room: reference-floor return air vs setpoint and the true room air, {', '.join(days_shown['room_ahu_window'])}",
         "ahu_coil.png": "AHU/coil: valve, coil duty vs demand (true), coil water inlet vs limit temperature, same days",
