@@ -58,9 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"tank charge setpoint every night [C], 5-13 (default {CONVENTIONAL_CHARGE_C:g}, "
                      "conventional operation), or a CSV table 'date,charge_setpoint_c' with the setpoint of "
                      "the night leading into each reported day (spin-up days take the first day's)")
-    emu.add_argument("--optimal-start", action="store_true",
-                     help="an optimal start: pre-cool before the 08:00 occupancy when the morning room air "
-                     "needs it (default: the AHUs start at 08:00 whatever the room temperature)")
+    emu.add_argument("--no-optimal-start", action="store_true",
+                     help="start the AHUs at 08:00 whatever the room temperature (default: an optimal "
+                     "start pre-cools before occupancy when the morning room air needs it)")
     emu.add_argument("--seed", type=int, default=0, help="seed of sensor noise and occupancy (default 0)")
     emu.add_argument("--spinup-days", type=int, default=7,
                      help="days simulated before --start to settle the building (default 7)")
@@ -208,8 +208,8 @@ def cmd_emulate(args) -> int:
     from .emulator.simulate import read_charge_table
 
     cfg = BuildingConfig()
-    if args.optimal_start:
-        cfg = replace(cfg, control=replace(cfg.control, optimal_start=True))
+    if args.no_optimal_start:
+        cfg = replace(cfg, control=replace(cfg.control, optimal_start=False))
     t_wall = time.perf_counter()
     try:
         charge = args.charge_setpoint

@@ -87,9 +87,9 @@ def test_run_day_refuses_a_state_off_a_day_boundary_and_a_setpoint_out_of_range(
 
 
 def test_optimal_start_pulls_the_building_down_before_a_monday(days_weather):
-    cfg_on = BuildingConfig(control=replace(BuildingConfig().control, optimal_start=True))
-    on = emulate(days_weather, 6.0, keep_trace=True, config=cfg_on)
-    off = emulate(days_weather, 6.0, keep_trace=True)
+    on = emulate(days_weather, 6.0, keep_trace=True)
+    cfg_off = BuildingConfig(control=replace(BuildingConfig().control, optimal_start=False))
+    off = emulate(days_weather, 6.0, keep_trace=True, config=cfg_off)
     names = [f.name for f in on.config.floors]
 
     def unmet(r, day):

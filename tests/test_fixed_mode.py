@@ -220,6 +220,11 @@ def test_end_limit_binding_agrees_across_methods(models, frame):
     assert r["ipopt"].t_out_end_c == pytest.approx(T_END_MAX_C, abs=1e-6)
 
 
+def models_limit_low(problem) -> float:
+    """The lowest limit the smooth coil limit gives [°C]."""
+    return float(problem.models.coil_limit.limit_range_[0])
+
+
 def test_extrapolated_coil_limit_is_flagged(problem, profiles):
     """08-18 starts with a 296 kW pull-down, beyond the smooth limit's fitted 171 kW: its T_lim there is
     an extrapolation, and the Result says so instead of passing the number off as a model value."""
@@ -228,7 +233,9 @@ def test_extrapolated_coil_limit_is_flagged(problem, profiles):
     r = solve(p, problem, method="closed-form")
     assert not r.trajectory["coil_in_envelope"].iloc[r.binding_step]
     assert "WARNING" in r.message
-
+    # the limit there is the envelope's boundary value: a shortfall of kelvins, not tens of them
+    if r.status == "infeasible":
+        assert 0 < r.shortfall_k < 5.0 - models_limit_low(problem) + 1.0
     assert profiles[DAYS[0]].coil_in_envelope.all()
     assert "WARNING" not in solve(profiles[DAYS[0]], problem).message
 

@@ -17,6 +17,7 @@ from tescharge.surrogates.base import NotFittedError
 from tescharge.surrogates.coil import (
     AIR_MASS_FLOW_KGS,
     PAPER_TABLE7,
+    SMOOTH_INPUTS,
     T_W_GRID_RANGE_C,
     HybridCoilModel,
     SmoothCoilLimit,
@@ -366,6 +367,25 @@ def test_casadi_function_matches_numpy_and_finite_differences(smooth, form):
             gp, gm = (np.array(fg(p + s * e)[0]).ravel() for s in (1.0, -1.0))
             np.testing.assert_allclose(h[:, i], (gp - gm) / (2 * e[i]), rtol=1e-5, atol=1e-8)
         np.testing.assert_allclose(h, h.T, atol=1e-12)
+
+
+@pytest.mark.parametrize("form", ["sx", "bspline"])
+def test_limit_beyond_the_envelope_is_held_at_the_envelopes_boundary_value(smooth, form):
+    """A pull-down far beyond the fitted load gives the envelope's lowest limit, not an extrapolation
+    tens of kelvin away; every value, inside or out, lies in ``limit_range_``."""
+    lo, hi = smooth.limit_range_
+    (q_lo, q_hi), (t_lo, t_hi), (rh_lo, rh_hi) = (smooth.input_bounds_[k] for k in SMOOTH_INPUTS)
+    assert lo < hi
+    q = np.array([q_hi * 1.2, q_hi * 3.0, q_hi * 10.0, 0.5 * (q_lo + q_hi), q_lo * 0.1])
+    t = np.array([t_hi + 3.0, t_hi + 8.0, t_hi + 15.0, 0.5 * (t_lo + t_hi), t_lo - 5.0])
+    rh = np.array([rh_hi, rh_hi + 10.0, rh_lo - 10.0, 0.5 * (rh_lo + rh_hi), rh_lo])
+    out = smooth.predict(q, t, rh)
+    assert (out >= lo - 1e-12).all() and (out <= hi + 1e-12).all()
+    assert out[2] == pytest.approx(lo)
+    f = smooth.casadi_function(form)
+    via_ca = np.array([float(f(a, b, c)) for a, b, c in zip(q, t, rh)])
+    assert (via_ca >= lo - 1e-9).all() and (via_ca <= hi + 1e-9).all()
+    assert via_ca[3] == pytest.approx(out[3], abs=1e-9)
 
 
 def test_sx_form_takes_sx_and_mx_symbols(smooth):

@@ -197,12 +197,10 @@ class ControlConfig:
     """Occupancy start on working days [h]: the AHUs run from here at the latest."""
     stop_hour: float = 18.0
     """AHU stop on working days [h]."""
-    optimal_start: bool = False
+    optimal_start: bool = True
     """Start the AHUs early when the morning room air needs pulling down (an optimum start,
     ASHRAE Handbook HVAC Applications, ch. "Building operations"; Seem, Armstrong & Hancock
-    1989). Off (the default, so that the calibration data and the tests pinned to them stay as they
-    were; ``tescharge emulate --optimal-start`` turns it on): the AHUs start at ``start_hour``
-    whatever the room temperature."""
+    1989). Off: the AHUs start at ``start_hour`` whatever the room temperature."""
     optimal_start_max_lead_h: float = 3.0
     """Earliest early start before ``start_hour`` [h] (05:00), inside the off-peak window."""
     optimal_start_rate_k_per_h: float = 1.5

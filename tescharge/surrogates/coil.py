@@ -977,8 +977,10 @@ class SmoothCoilLimit(Surrogate):
     coil_summary_ : dict
         ``ua_ref_kw_k`` and the regime settings of the hybrid it was fitted to.
     limit_range_ : tuple of float
-        The lowest and highest limit of the smooth hybrid on the fitting grid [°C], which
-        a planner can compare with it (a limit outside it is an extrapolation).
+        The lowest and highest limit of the smooth hybrid on the fitting grid [°C]: every value
+        the surrogate gives is clamped to it, so that inputs beyond the envelope (a Monday
+        pull-down, a heat wave) give the envelope's boundary limit, never an extrapolated one tens
+        of kelvin away.
 
     Notes
     -----
@@ -1008,7 +1010,8 @@ class SmoothCoilLimit(Surrogate):
     mattered (0 to 0.1 kJ/(kg K) gave 0.06-0.08 K). The spline is C² in
     all three inputs (simple interior knots); outside the envelope it continues
     its end polynomial pieces (the NLP may stray there between iterations; the
-    values are extrapolation, see :meth:`in_envelope`).
+    values are extrapolation, see :meth:`in_envelope`), and the value is clamped to
+    :attr:`limit_range_` (continuous; flat where the clamp acts).
     """
 
     _params: ClassVar[tuple[str, ...]] = ("intervals", "points_per_interval", "smoothing", "residual_intervals",
@@ -1176,7 +1179,7 @@ class SmoothCoilLimit(Surrogate):
         -------
         t_lim_c : ndarray
             Same values as :meth:`casadi_function` (to round-off); extrapolated outside
-            the envelope.
+            the envelope and clamped to :attr:`limit_range_`.
         """
         self._check_fitted()
         if isinstance(q_req_kw, pd.DataFrame):
@@ -1186,7 +1189,7 @@ class SmoothCoilLimit(Surrogate):
             raise ValueError("SmoothCoilLimit.predict: give q_req_kw, t_ra_c and rh_ra_pct")
         q, t, rh = np.broadcast_arrays(*(np.asarray(v, float) for v in (q_req_kw, t_ra_c, rh_ra_pct)))
         out = self._spl()(np.column_stack([q.ravel(), t.ravel(), rh.ravel()]))
-        return out.reshape(q.shape)
+        return np.clip(out, *self.limit_range_).reshape(q.shape)
 
     def in_envelope(self, q_req_kw, t_ra_c, rh_ra_pct):
         """True where the inputs lie inside :attr:`input_bounds_` (broadcast)."""
@@ -1249,6 +1252,8 @@ class SmoothCoilLimit(Surrogate):
             args = [ca.MX.sym(n) for n in SMOOTH_INPUTS]
             boxed = [ca.fmin(ca.fmax(a, float(t[0])), float(t[-1])) for a, t in zip(args, knots)]
             expr = node(ca.vertcat(*boxed))
+        lo, hi = (float(v) for v in self.limit_range_)
+        expr = ca.fmin(ca.fmax(expr, lo), hi)
         f = ca.Function("t_lim", args, [expr], list(SMOOTH_INPUTS), ["t_lim_c"])
         cache[form] = f
         return f
