@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tescharge.formulation import DayAheadProblem, Submodels, closed_form_t0, day_profiles, evaluate, problem_for
+from tescharge.formulation import DayAheadProblem, closed_form_t0, day_profiles, evaluate, problem_for
 from tescharge.formulation.problem import T_END_MAX_C
 from tescharge.planning.datasets import emulated_season
 from tescharge.solvers import Result, solve
@@ -209,7 +209,7 @@ def test_end_limit_binding_agrees_across_methods(models, frame):
     ev_end = evaluate(low, 13.0)["t_out_end_eq14_c"]            # eq. 14 (unfloored) at T0 = 13 °C
     tes.end_coef_ = tes.end_coef_.copy()
     tes.end_coef_[5] += (T_END_MAX_C - ev_end) + 1.0            # now 1 K over the limit at 13 °C
-    shifted = Submodels(models.humidity, models.zone_load, models.coil_limit, tes, models.coil_form)
+    shifted = dataclasses.replace(models, tes=tes)
     p = day_profiles(shifted, select_days(frame, "2025-09-03", "2025-09-03"))
     t0, binding, _ = closed_form_t0(p)
     assert binding == "end" and 5.0 < t0 < 13.0
@@ -242,7 +242,7 @@ def test_extrapolated_coil_limit_is_flagged(problem, profiles):
 
 def test_bspline_coil_form_gives_the_same_answers(models, frame, solved):
     """CasADi's native B-spline node (about 13x faster Ipopt solves) equals the SX form inside the envelope."""
-    fast = Submodels(models.humidity, models.zone_load, models.coil_limit, models.tes, coil_form="bspline")
+    fast = dataclasses.replace(models, coil_form="bspline")
     for d in DAYS[:3]:
         p = day_profiles(fast, select_days(frame, d, d))
         assert p.coil_in_envelope.all()

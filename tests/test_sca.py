@@ -6,17 +6,14 @@ shaping-mode Jacobian evaluation seconds long).
 """
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 
 from tescharge.formulation import Backoffs, day_profiles, problem_for
-from tescharge.formulation.profiles import Submodels
 from tescharge.planning.datasets import emulated_season
 from tescharge.solvers import solve
 from tescharge.solvers.sca import sca_model
-from tescharge.surrogates.data import bas_view, select_days, split
+from tescharge.surrogates.data import bas_view, select_days
 
 DAYS = ("2025-08-01", "2025-08-05", "2025-08-22", "2025-09-03", "2025-09-22")
 INFEASIBLE_DAY = "2025-08-18"
@@ -31,17 +28,9 @@ def frame():
 
 
 @pytest.fixture(scope="module")
-def models(frame):
-    path = os.environ.get("TESCHARGE_MODELS_DIR")
-    if path:
-        return Submodels.load(path, coil_form="bspline")
-    from tescharge.surrogates import IndoorHumidityModel, SmoothCoilLimit, TESModel, ZoneLoadModel
-    from tescharge.surrogates.coil import CoilModel
-
-    coil = CoilModel().fit(split(frame, "coil")[0])
-    return Submodels(IndoorHumidityModel().fit(split(frame, "humidity")[0]),
-                     ZoneLoadModel().fit(split(frame, "zone_load")[0]),
-                     SmoothCoilLimit().fit(coil=coil), TESModel().fit(split(frame, "tes")[0]), coil_form="bspline")
+def models(submodels):
+    """The session's calibrated submodels (B-spline coil form, the calibrated building scale)."""
+    return submodels
 
 
 @pytest.fixture(scope="module")

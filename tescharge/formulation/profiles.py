@@ -65,6 +65,10 @@ class Submodels:
     coil : HybridCoilModel or None
         The hybrid coil model the smooth limit was fitted to (the paper-style baseline inverts it per
         step); optional.
+    building_scale : float
+        The tank's discharge over the reference floor's coil duty [-]: the paper's five floors
+        (:data:`~tescharge.surrogates.zone_load.BUILDING_SCALE`) unless calibrated on the BAS tank
+        energy (:func:`tescharge.planning.calibration.fit_building_scale`).
     """
 
     humidity: object
@@ -74,6 +78,7 @@ class Submodels:
     coil_form: str = "sx"
     backoffs: object = None
     coil: object = None
+    building_scale: float = BUILDING_SCALE
 
     @classmethod
     def load(cls, directory, coil_form: str = "sx") -> Submodels:
@@ -91,9 +96,12 @@ class Submodels:
         if (d / "backoffs.json").exists():
             backoffs = Backoffs.from_dict(json.loads((d / "backoffs.json").read_text()))
         coil = HybridCoilModel.load(d / "coil.json") if (d / "coil.json").exists() else None
+        scale = BUILDING_SCALE
+        if (d / "building.json").exists():
+            scale = float(json.loads((d / "building.json").read_text())["building_scale"])
         return cls(IndoorHumidityModel.load(d / "humidity.json"), ZoneLoadModel.load(d / "zone_load.json"),
                    SmoothCoilLimit.load(d / "smooth_coil.json"), TESModel.load(d / "tes.json"), coil_form, backoffs,
-                   coil)
+                   coil, scale)
 
     @cached_property
     def coil_fn(self):
@@ -366,7 +374,7 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
         t_lim = coil_limit_c(models, q_eq, t_room, rh)
     t_lim = t_lim - limit_k
     return {"q_req_kw": q_req, "q_coil_kw": q_coil, "q_coil_eq_kw": q_eq,
-            "q_tes_kw": BUILDING_SCALE * q_coil * load_factor, "t_room_c": t_room, "rh_pct": rh,
+            "q_tes_kw": models.building_scale * q_coil * load_factor, "t_room_c": t_room, "rh_pct": rh,
             "t_lim_c": t_lim, "capacity_kj_k": models.tes.capacity_kj_per_k_ * volume / models.tes.volume_m3,
             "outlet_k": outlet_k, "t_room_fixed_c": t_fixed, "q_req_fixed_kw": q_fixed}
 

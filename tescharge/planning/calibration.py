@@ -45,7 +45,7 @@ from ..surrogates import coil as coil_mod
 from ..surrogates import humidity as hum_mod
 from ..surrogates import tes as tes_mod
 from ..surrogates import zone_load as zone_mod
-from ..surrogates.data import bas_view, operating_days, operating_mask, select_days, split
+from ..surrogates.data import SHR, bas_view, operating_days, operating_mask, select_days, split
 from .datasets import cache_dir, emulated_season, emulation_key, files_digest
 
 log = logging.getLogger("tescharge.planning")
@@ -57,7 +57,7 @@ COIL_FORMS = ("sx", "bspline")
 
 MODEL_FILES = ("humidity.json", "zone_load.json", "smooth_coil.json", "tes.json", "coil.json")
 """The fitted submodels' files in a cache folder (the names :meth:`Submodels.load` reads)."""
-CACHE_FILES = MODEL_FILES + ("backoffs.json", "meta.json")
+CACHE_FILES = MODEL_FILES + ("building.json", "backoffs.json", "meta.json")
 """Every file of a complete cache folder."""
 
 BACKOFF_SPLITS = {"load_factor": "zone_load", "limit_k": "coil", "outlet_k": "tes"}
@@ -107,6 +107,45 @@ def fit_submodels(frame: pd.DataFrame) -> tuple[dict, dict]:
 def _measured_load_kw(frame: pd.DataFrame) -> np.ndarray:
     return zone_mod.measured_sensible_load_kw(frame["t_ra_c"], frame["t_sa_c"], frame["rh_ra_pct"],
                                               frame["p_oa_pa"], frame["fan_on"])
+
+
+def fit_building_scale(models: Submodels, frame: pd.DataFrame, split_name: str = "tes") -> tuple[float, dict]:
+    """The tank's discharge over the reference floor's planned coil duty, from what the BAS records.
+
+    Over the operating steps of the training days of ``split_name``: the tank energy the BAS
+    measures (``m_tes_kgs * c_p * (t_tes_ret_c - t_tes_sup_c)`` while the tank discharges) over the
+    reference floor's coil duty the plan would use (the zone-load model's ``q_req_kw`` on the
+    measured inputs, divided by the paper's SHR). The plan's tank load is this ratio times the
+    reference coil duty; the paper takes it as the ratio of coil ratings (five floors).
+
+    Returns
+    -------
+    (float, dict)
+        The ratio [-] and its evidence: days, both energies [kWh], the daily ratios' mean and spread.
+    """
+    bas = bas_view(frame)
+    train = split(bas, split_name)[0]
+    step_h = float(models.zone_load.step_s) / 3600.0
+    cp = float(models.tes.cp_kj_kgk)
+    e_tank, e_coil, ratios = 0.0, 0.0, []
+    for d in operating_days(train):
+        day = select_days(train, str(d), str(d))
+        on = operating_mask(day)
+        m = day["m_tes_kgs"].to_numpy(float)
+        q_tank = np.where(m > 0, m * cp * (day["t_tes_ret_c"].to_numpy(float) - day["t_tes_sup_c"].to_numpy(float)),
+                          0.0)
+        q_coil = models.zone_load.predict(day)["q_req_kw"].to_numpy(float) / SHR
+        et, ec = float(q_tank[on].sum() * step_h), float(q_coil[on].sum() * step_h)
+        if ec > 0:
+            e_tank, e_coil = e_tank + et, e_coil + ec
+            ratios.append(et / ec)
+    if not ratios or e_coil <= 0:
+        raise ValueError(f"fit_building_scale: no operating day with a positive planned coil duty in the "
+                         f"{split_name} training split")
+    scale = e_tank / e_coil
+    return scale, {"building_scale": scale, "n_days": len(ratios), "tank_kwh": e_tank, "ref_coil_kwh": e_coil,
+                   "daily_ratio_mean": float(np.mean(ratios)), "daily_ratio_std": float(np.std(ratios)),
+                   "split": _split_dates(split_name)}
 
 
 def _limit_at_measured(models: Submodels, steps: pd.DataFrame, settings: Settings) -> tuple[np.ndarray, np.ndarray]:
@@ -301,7 +340,7 @@ def _load(folder: Path, coil_form: str, key: str) -> Submodels | None:
     return models
 
 
-def _write(folder: Path, fitted: dict, backoffs: Backoffs, meta: dict) -> None:
+def _write(folder: Path, fitted: dict, backoffs: Backoffs, meta: dict, building: dict) -> None:
     """Write the seven files under a temporary name, then rename the folder into place."""
     root = folder.parent
     root.mkdir(parents=True, exist_ok=True)
@@ -311,6 +350,7 @@ def _write(folder: Path, fitted: dict, backoffs: Backoffs, meta: dict) -> None:
         for name, fname in zip(("humidity", "zone_load", "smooth_coil", "tes", "coil"), MODEL_FILES):
             fitted[name].save(tmp / fname)
         (tmp / "backoffs.json").write_text(json.dumps(backoffs.as_dict(), indent=1))
+        (tmp / "building.json").write_text(json.dumps(building, indent=1))
         (tmp / "meta.json").write_text(json.dumps(meta, indent=1, default=str))
         try:
             os.rename(tmp, folder)
@@ -388,6 +428,8 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
     fitted, seconds = fit_submodels(frame)
     models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
                        coil_form=coil_form, coil=fitted["coil"])
+    models.building_scale, building = fit_building_scale(models, frame)
+    log.info("building scale (tank discharge / reference coil duty) %.3f", models.building_scale)
     t = time.perf_counter()
     models.backoffs, info = measure_backoffs(models, frame, quantile)
     seconds["backoffs"] = time.perf_counter() - t
@@ -396,10 +438,11 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
     if use_cache:
         from .. import __version__
 
-        meta = {"key": key, "inputs": inputs, "fit_s": seconds, "backoffs": info, "version": __version__,
+        meta = {"key": key, "inputs": inputs, "fit_s": seconds, "backoffs": info, "building": building,
+                "version": __version__,
                 "created": pd.Timestamp.now(tz="UTC").isoformat()}
         try:
-            _write(folder, fitted, models.backoffs, meta)
+            _write(folder, fitted, models.backoffs, meta, building)
         except OSError as exc:  # an unwritable cache costs the next call a fit, not this plan
             log.warning("could not write the cache folder %s (%s): continuing without it", folder, exc)
         _MEMO[key] = models
