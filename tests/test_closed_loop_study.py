@@ -40,7 +40,11 @@ def test_per_day_metrics_for_each_strategy(quick):
     conv = pd.read_csv(folder / "metrics_conventional.csv", index_col=0)
     assert (conv["charge_setpoint_c"] == 6.0).all()
     fixed = pd.read_csv(folder / "metrics_fixed.csv", index_col=0)
-    assert (fixed["charge_setpoint_c"] > 6.0).all()  # the planned charges reached the emulator
+    plans = pd.read_csv(folder / "plans.csv")
+    planned = plans[plans["strategy"] == "fixed"].set_index("date")["t0_c"]
+    # the planned charges reached the emulator (6 significant digits in the CSV files)
+    np.testing.assert_allclose(fixed["charge_setpoint_c"].to_numpy(), planned.loc[fixed.index].to_numpy(), rtol=1e-5)
+    assert (fixed["charge_setpoint_c"] != 6.0).all()
     assert (folder / "closed_loop.png").is_file() and (out / "summary.md").is_file()
     assert not (folder / "metrics_oracle.csv").exists()
 
@@ -114,7 +118,7 @@ def test_oracle_hook_adds_the_oracle_relative_keys(quick, tmp_path, monkeypatch)
     doc = cls.run(out, quick=True, progress=False, frontier_scales=())
     assert calls["weather"] == "seoul-tmyx" and len(calls["days"]) == 4
     assert calls["seed"] == cls.SEED and calls["tolerance_min"] == TOLERANCE_MIN
-    assert doc["saving_vs_oracle_fixed"] == pytest.approx(1.0)
+    assert doc["saving_vs_oracle_fixed"] == pytest.approx(1.0, rel=1e-4)  # the CSV keeps 6 digits
     assert doc["saving_vs_oracle_conventional"] == pytest.approx(0.0)
     assert doc["median_abs_t0_gap_to_oracle_k_fixed"] == pytest.approx(0.0, abs=1e-4)  # the CSV keeps 6 digits
     assert doc["days_above_oracle_fixed"] == 0
@@ -174,15 +178,15 @@ def test_margin_scale_reaches_the_robust_plan(submodels):
     """Scale 0 removes the back-offs (the robust plan is the fixed one), larger scales charge colder."""
     import tescharge
 
-    day = "2025-07-30"
+    day = "2025-07-17"  # the emulated season's warmest fixed plan (8.6 °C): robust stays feasible
     fixed = tescharge.plan(day, mode="fixed", models=submodels)
     t0 = {}
-    for k in (0.0, 1.0, 2.0):
+    for k in (0.0, 0.5, 1.0):
         res = tescharge.plan(day, mode="robust", overrides={"robust.margin_scale": k}, models=submodels)
         assert res.status == "optimal", res.message
         assert res.stats["plan"]["config"]["robust.margin_scale"] == k
         assert res.stats["plan"]["backoffs"]["limit_k"] == pytest.approx(k * submodels.backoffs.limit_k)
         t0[k] = res.t0_c
     assert t0[0.0] == pytest.approx(fixed.t0_c, abs=1e-4)
-    assert t0[0.0] >= t0[1.0] >= t0[2.0]
-    assert t0[0.0] > t0[2.0] + 0.1   # the calibrated margins are not all zero
+    assert t0[0.0] >= t0[0.5] >= t0[1.0]
+    assert t0[0.0] > t0[1.0] + 0.1   # the calibrated margins are not all zero

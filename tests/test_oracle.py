@@ -1,6 +1,7 @@
 """The oracle: the warmest charge the emulated building takes without a worse day than conventional."""
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -8,7 +9,7 @@ from tescharge.emulator import CONVENTIONAL_CHARGE_C, Building
 from tescharge.studies.closed_loop import TOLERANCE_MIN
 from tescharge.studies.oracle import RESOLUTION_K, acceptable, oracle_metrics, search_day
 
-DAYS = list(pd.date_range("2025-07-28", "2025-07-30").date)  # Monday to Wednesday
+DAYS = list(pd.date_range("2025-07-14", "2025-07-16").date)  # Monday to Wednesday
 
 
 def _row(unmet, exceed, end):
@@ -41,12 +42,14 @@ def test_the_oracle_charge_is_acceptable_and_the_next_warmer_one_is_not(oracle):
     assert (t0 >= CONVENTIONAL_CHARGE_C).all() and (t0 <= 13.0).all()
     assert (m["unmet_min_all_floors"] <= m["conventional_unmet_min_all_floors"] + TOLERANCE_MIN).all()
     assert (m["limit_exceed_min"] <= m["conventional_limit_exceed_min"] + TOLERANCE_MIN).all()
-    assert (m["t_tes_out_end_c"] <= 17.0 + 1e-9).all() or (t0 == CONVENTIONAL_CHARGE_C).any()
+    end_limit = np.maximum(17.0, m["conventional_t_tes_out_end_c"])
+    assert (m["t_tes_out_end_c"] <= end_limit + 1e-9).all()
     assert (m["trials"] >= 1).all() and (m["trials"] <= 10).all()
     # the warmer end of the final bracket fails: replay the first day from its own start state
     from tescharge.weather import load_weather
 
-    w = load_weather("seoul-tmyx", step_min=1, start=pd.Timestamp("2025-07-27"), end=pd.Timestamp(DAYS[-1]))
+    w = load_weather("seoul-tmyx", step_min=1, start=pd.Timestamp(DAYS[0]) - pd.Timedelta(days=1),
+                     end=pd.Timestamp(DAYS[-1]))
     b = Building(w)
     s = b.initial_state(CONVENTIONAL_CHARGE_C)
     while b.day_of(s) < DAYS[0]:

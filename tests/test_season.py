@@ -39,7 +39,7 @@ def test_outputs_and_summary(quick):
     assert all(k in summary for k in KEYS)
     assert summary["step_min"] == 15 and summary["days"] == 5
     days = pd.read_csv(out / "days.csv")
-    # 31 Jul, 1 Aug and 4 Aug operate; the weekend is listed with status "no operation"
+    # 17, 18 and 21 Jul operate; the weekend is listed with status "no operation"
     assert summary["days_operating"] == int(days["operating"].sum()) == 3
     assert (days.loc[~days["operating"], "status_fixed"] == "no operation").all()
     assert summary["mean_t0_conventional_c"] == 6.0

@@ -88,8 +88,9 @@ CASES = (
 )
 """The forecast/weather cases of the full study."""
 
-QUICK_START, QUICK_END = "2025-07-29", "2025-08-01"
-"""``--quick``: Tue 29 July - Fri 1 August 2025 (four operating days)."""
+QUICK_START, QUICK_END = "2025-07-15", "2025-07-18"
+"""``--quick``: Tue 15 - Fri 18 July 2025 (four operating days; on the emulated building the fixed plan is
+optimal on all four, the robust one on the last two)."""
 SPINUP_DAYS = 7
 QUICK_SPINUP_DAYS = 2
 SEED = 0

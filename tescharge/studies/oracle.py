@@ -170,8 +170,8 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
     DataFrame
         Index ``date``, the columns of :func:`~tescharge.studies.closed_loop.day_metrics` with
         ``charge_setpoint_c`` the oracle's charge, plus ``trials`` (emulated days tried) and
-        ``conventional_unmet_min_all_floors``, ``conventional_limit_exceed_min`` (the same day
-        charged conventionally from the same state). ``attrs``: ``wall_s``, ``days_computed``,
+        ``conventional_unmet_min_all_floors``, ``conventional_limit_exceed_min``,
+        ``conventional_t_tes_out_end_c`` (the same day charged conventionally from the same state). ``attrs``: ``wall_s``, ``days_computed``,
         ``days_reused``, ``store``.
     """
     from ..weather import load_weather
@@ -247,9 +247,11 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
         conv = rec["trials"][0]
         row.update(date=d, trials=len(rec["trials"]) - 1,
                    conventional_unmet_min_all_floors=conv["unmet_min_all_floors"],
-                   conventional_limit_exceed_min=conv["limit_exceed_min"])
+                   conventional_limit_exceed_min=conv["limit_exceed_min"],
+                   conventional_t_tes_out_end_c=conv["t_tes_out_end_c"])
         rows.append(row)
-    extra = ["trials", "conventional_unmet_min_all_floors", "conventional_limit_exceed_min"]
+    extra = ["trials", "conventional_unmet_min_all_floors", "conventional_limit_exceed_min",
+             "conventional_t_tes_out_end_c"]
     out = pd.DataFrame(rows).set_index("date")[[*DAY_COLUMNS, *extra]]
     for c in ("operating", "fallback", "end_limit_held", "collapse"):
         if c in out:

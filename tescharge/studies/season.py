@@ -81,8 +81,9 @@ PLANNING_WEATHER = {"seoul-2018": "seoul-tmyx"}
 """Weather whose emulated summer the planning models are calibrated on, where it differs (the
 2018 file is planned with the typical year's models: the building is the same)."""
 
-QUICK_START, QUICK_END = "07-31", "08-04"
-"""``--quick``: Thu 31 July - Mon 4 August (three operating days, a weekend between)."""
+QUICK_START, QUICK_END = "07-17", "07-21"
+"""``--quick``: Thu 17 July - Mon 21 July (three operating days, a weekend between; on the emulated
+building the fixed plan is optimal on the Thursday and Friday and infeasible on the Monday)."""
 QUICK_STEP_MIN = 15
 """``--quick``: the planning step [min] (``horizon.step_min=15``)."""
 

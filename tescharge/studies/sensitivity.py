@@ -69,12 +69,13 @@ log = logging.getLogger("tescharge.studies.sensitivity")
 
 WEATHER = "seoul-tmyx"
 
-DAYS = ("2025-07-04", "2025-07-09", "2025-07-15", "2025-07-22", "2025-07-31", "2025-08-08", "2025-08-13",
-        "2025-08-21")
-"""Representative operating days of July-August 2025: feasible at the defaults, spread over the window, not
-at the 13 °C upper bound (where every derivative is zero); seven bind at the coil, 2025-08-08 at the floor."""
+DAYS = ("2025-07-02", "2025-07-03", "2025-07-11", "2025-07-17", "2025-07-24", "2025-08-21", "2025-08-26",
+        "2025-08-28")
+"""Representative operating days of July-August 2025: feasible at the defaults (fixed mode), spread over the
+window, not at the 13 °C upper bound (where every derivative is zero); seven bind at the coil, 2025-07-02 at
+the floor (the season study's days.csv on the emulated building)."""
 
-QUICK_DAYS = ("2025-07-22", "2025-08-13")
+QUICK_DAYS = ("2025-07-17", "2025-08-26")
 """The quick run's days (at a 15-min step, :meth:`DayProfiles.coarsen`)."""
 
 QUICK_STEP_S = 900.0
