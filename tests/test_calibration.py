@@ -165,8 +165,9 @@ def test_second_writer_keeps_the_first_folder(cold, tmp_path):
     fitted = {"humidity": models.humidity, "zone_load": models.zone_load, "smooth_coil": models.coil_limit,
               "tes": models.tes, "coil": models.coil}
     target = tmp_path / folder.name
-    cal._write(target, fitted, models.backoffs, {"key": "x", "writer": 1})
-    cal._write(target, fitted, models.backoffs, {"key": "x", "writer": 2})  # loses the race
+    building = {"building_scale": models.building_scale}
+    cal._write(target, fitted, models.backoffs, {"key": "x", "writer": 1}, building)
+    cal._write(target, fitted, models.backoffs, {"key": "x", "writer": 2}, building)  # loses the race
     assert json.loads((target / "meta.json").read_text())["writer"] == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == [folder.name]
 
@@ -176,6 +177,11 @@ def test_forecast_frame_is_what_day_profiles_reads(cold):
     same day forecast as the BAS day, up to the outdoor sensor's noise."""
     models = cold[0]
     day = select_days(bas_view(datasets.emulated_season()), "2025-08-20", "2025-08-20")
+    # the forecast's fan_on is the occupancy schedule (an optimal start is decided on the morning
+    # itself, from the room air): the BAS day gets the same control, its occupied mode, so that
+    # only the weather differs (with the early start's fan_on the RC model pre-cools the room and
+    # the 08:00 duty differed by 41 kW)
+    day["fan_on"] = day["occupied_on"].to_numpy()
     fc = forecast_day_frame("2025-08-20")
     fc["t_ra_c"] = day["t_ra_c"].to_numpy()
     a, b = day_profiles(models, day), day_profiles(models, fc)

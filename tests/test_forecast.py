@@ -57,7 +57,10 @@ def test_equals_the_emulated_bas_frame(bas, date):
     b = select_days(bas, date, date)
     assert f.index.equals(b.index)
     for c in ("t_set_c", "fan_on", "rh_oa_pct", "p_oa_pa"):
-        np.testing.assert_allclose(f[c].to_numpy(float), b[c].to_numpy(float), rtol=0, atol=1e-9, err_msg=c)
+        # the forecast's fan_on is the occupancy schedule: the BAS records it as occupied_on (its
+        # fan_on adds the optimal start's early minutes, which no day-ahead forecast knows)
+        bc = "occupied_on" if c == "fan_on" else c
+        np.testing.assert_allclose(f[c].to_numpy(float), b[bc].to_numpy(float), rtol=0, atol=1e-9, err_msg=c)
     for c in fc.FACADE_COLUMNS:  # pvlib's solar position on a different batch of instants: round-off
         np.testing.assert_allclose(f[c].to_numpy(float), b[c].to_numpy(float), rtol=0, atol=1e-3, err_msg=c)
     # t_oa_c: BAS = trimmed mean of 5 noisy (0.1 K) samples, SD ~0.06 K

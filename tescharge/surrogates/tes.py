@@ -21,7 +21,10 @@ What the BAS gives, and how it is read
   height above it and runs warmer once the thermocline arrives);
 * the discharge ``Q_tes = m_tes c_p (t_tes_ret_c - t_tes_sup_c)`` while
   ``m_tes_kgs > 0`` (positive = discharge), else 0;
-* the operating period of a day = its ``fan_on`` steps (first to last);
+* the operating period of a day = its occupied steps (first to last;
+  :func:`~tescharge.surrogates.data.operating_mask`: ``occupied_on``, else ``fan_on``):
+  an optimal start runs the fans from as early as 05:00, while the heat pump may
+  still charge, which the BAS discharge does not see;
   ``T0`` = the layer mean of the step *before* the first operating step (the
   tank at the start of operation), ``T_end`` = the layer mean of the step
   *after* the last one (the tank at rest right after the stop, the state
@@ -132,7 +135,7 @@ import pandas as pd
 
 from ..metrics import guideline14
 from .base import Surrogate
-from .data import iso_weeks, require_columns
+from .data import iso_weeks, operating_mask, require_columns
 
 # ---------------------------------------------------------------------------------------------
 # constants
@@ -426,7 +429,8 @@ def bas_steps(frame: pd.DataFrame, cp_kj_kgk: float = CP_KJ_KGK, what: str = "TE
     -------
     DataFrame
         Same index; ``t_avg_c`` (layer mean) [C], ``t_out_c`` (``t_tes_sup_c``) [C],
-        ``q_tes_kw`` (:func:`discharge_kw`) [kW], ``operating`` (``fan_on``),
+        ``q_tes_kw`` (:func:`discharge_kw`) [kW], ``operating`` (the occupied steps,
+        :func:`~tescharge.surrogates.data.operating_mask`),
         ``outlet_valid`` (flow through the tank), ``t_top_c``/``t_bot_c`` (layers 1 and 16) [C].
     """
     require_columns(frame, FIT_COLUMNS, what)
@@ -435,7 +439,7 @@ def bas_steps(frame: pd.DataFrame, cp_kj_kgk: float = CP_KJ_KGK, what: str = "TE
     out["t_avg_c"] = layer_mean_c(frame)
     out["t_out_c"] = frame["t_tes_sup_c"].to_numpy(float)
     out["q_tes_kw"] = discharge_kw(frame["m_tes_kgs"], frame["t_tes_ret_c"], frame["t_tes_sup_c"], cp_kj_kgk)
-    out["operating"] = frame["fan_on"].to_numpy().astype(bool)
+    out["operating"] = operating_mask(frame)
     out["outlet_valid"] = frame["m_tes_kgs"].to_numpy(float) > 0.0
     out["t_top_c"] = frame["t_tes_l01_c"].to_numpy(float)
     out["t_bot_c"] = frame["t_tes_l16_c"].to_numpy(float)
