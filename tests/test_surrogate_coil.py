@@ -370,22 +370,27 @@ def test_casadi_function_matches_numpy_and_finite_differences(smooth, form):
 
 
 @pytest.mark.parametrize("form", ["sx", "bspline"])
-def test_limit_beyond_the_envelope_is_held_at_the_envelopes_boundary_value(smooth, form):
-    """A pull-down far beyond the fitted load gives the envelope's lowest limit, not an extrapolation
-    tens of kelvin away; every value, inside or out, lies in ``limit_range_``."""
+def test_limit_beyond_the_envelope_falls_with_the_load_and_stays_in_range(smooth, form):
+    """Beyond the fitted load the limit keeps falling (the tangent plane at the envelope's edge), down to
+    the fitted grid's lowest value, never turning back up as the cubic end pieces would; every value lies
+    in ``limit_range_``; numpy and CasADi agree outside the envelope too."""
     lo, hi = smooth.limit_range_
     (q_lo, q_hi), (t_lo, t_hi), (rh_lo, rh_hi) = (smooth.input_bounds_[k] for k in SMOOTH_INPUTS)
-    assert lo < hi
-    q = np.array([q_hi * 1.2, q_hi * 3.0, q_hi * 10.0, 0.5 * (q_lo + q_hi), q_lo * 0.1])
-    t = np.array([t_hi + 3.0, t_hi + 8.0, t_hi + 15.0, 0.5 * (t_lo + t_hi), t_lo - 5.0])
-    rh = np.array([rh_hi, rh_hi + 10.0, rh_lo - 10.0, 0.5 * (rh_lo + rh_hi), rh_lo])
-    out = smooth.predict(q, t, rh)
+    t_mid, rh_mid = 0.5 * (t_lo + t_hi), 0.5 * (rh_lo + rh_hi)
+    q = q_hi * np.array([0.9, 1.0, 1.2, 1.5, 2.0, 3.0, 10.0])
+    along = smooth.predict(q, t_mid, rh_mid)
+    assert (np.diff(along) <= 1e-9).all()
+    assert along[-1] == pytest.approx(lo)
+    # far outside on every axis at once
+    qx = np.array([q_hi * 1.2, q_hi * 3.0, q_lo * 0.1, 0.5 * (q_lo + q_hi)])
+    tx = np.array([t_hi + 3.0, t_lo - 5.0, t_hi + 15.0, t_mid])
+    rhx = np.array([rh_hi + 10.0, rh_lo - 10.0, rh_lo, rh_mid])
+    out = smooth.predict(qx, tx, rhx)
     assert (out >= lo - 1e-12).all() and (out <= hi + 1e-12).all()
-    assert out[2] == pytest.approx(lo)
     f = smooth.casadi_function(form)
-    via_ca = np.array([float(f(a, b, c)) for a, b, c in zip(q, t, rh)])
-    assert (via_ca >= lo - 1e-9).all() and (via_ca <= hi + 1e-9).all()
-    assert via_ca[3] == pytest.approx(out[3], abs=1e-9)
+    for a, b, c, v in zip(np.r_[q, qx], np.r_[np.full(q.size, t_mid), tx], np.r_[np.full(q.size, rh_mid), rhx],
+                          np.r_[along, out]):
+        assert float(f(a, b, c)) == pytest.approx(v, abs=1e-8)
 
 
 def test_sx_form_takes_sx_and_mx_symbols(smooth):

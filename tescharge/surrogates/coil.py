@@ -1178,8 +1178,9 @@ class SmoothCoilLimit(Surrogate):
         Returns
         -------
         t_lim_c : ndarray
-            Same values as :meth:`casadi_function` (to round-off); extrapolated outside
-            the envelope and clamped to :attr:`limit_range_`.
+            Same values as :meth:`casadi_function` (to round-off). Outside the envelope
+            the spline's tangent plane at the nearest envelope point (its cubic end pieces
+            turn back within a load range), and every value clamped to :attr:`limit_range_`.
         """
         self._check_fitted()
         if isinstance(q_req_kw, pd.DataFrame):
@@ -1188,7 +1189,14 @@ class SmoothCoilLimit(Surrogate):
         if t_ra_c is None or rh_ra_pct is None:
             raise ValueError("SmoothCoilLimit.predict: give q_req_kw, t_ra_c and rh_ra_pct")
         q, t, rh = np.broadcast_arrays(*(np.asarray(v, float) for v in (q_req_kw, t_ra_c, rh_ra_pct)))
-        out = self._spl()(np.column_stack([q.ravel(), t.ravel(), rh.ravel()]))
+        x = np.column_stack([q.ravel(), t.ravel(), rh.ravel()])
+        lo, hi = (np.array([self.input_bounds_[k][i] for k in SMOOTH_INPUTS], float) for i in (0, 1))
+        c = np.clip(x, lo, hi)
+        spl = self._spl()
+        out = spl(c)
+        for i in range(3):
+            nu = tuple(int(j == i) for j in range(3))
+            out = out + spl(c, nu=nu) * (x[:, i] - c[:, i])
         return np.clip(out, *self.limit_range_).reshape(q.shape)
 
     def in_envelope(self, q_req_kw, t_ra_c, rh_ra_pct):
@@ -1210,8 +1218,7 @@ class SmoothCoilLimit(Surrogate):
             * ``"sx"``: an SX function, the piecewise-cubic expression of the spline
               written with the Cox-de Boor recursion. It can be called with SX, MX or
               numbers, expanded and code-generated, and differentiated to any order
-              (exact derivatives, C² across knots). Outside the envelope the end
-              polynomial pieces continue. Every coefficient enters the expression, so
+              (exact derivatives, C² across knots). Every coefficient enters the expression, so
               it is the slower form when interpreted (measured about 80 µs per value
               and 180 µs per value, gradient and Hessian for the default 35 x 13 x 13
               coefficients, about 20,000 SX instructions; 4 and 16 µs when JIT-compiled
@@ -1221,9 +1228,12 @@ class SmoothCoilLimit(Surrogate):
               2 µs per value, 22 µs with gradient and Hessian), exact derivatives, but
               MX only (it has no SX evaluation). The spline is
               re-expressed exactly on knots extended by :data:`BSPLINE_MARGIN` of each
-              range beyond the envelope (same values as ``"sx"`` there, to round-off),
-              and inputs are clamped to that extended box, beyond which the native
-              node would return zero.
+              range beyond the envelope (same values as ``"sx"`` there, to round-off).
+
+            In both forms, outside the envelope the value is the spline's tangent plane at the
+            nearest envelope point (C¹ across the boundary; the cubic end pieces would turn back
+            within a load range: a pull-down beyond the fitted load would get a warm limit), and
+            every value is clamped to :attr:`limit_range_`.
 
         Returns
         -------
@@ -1243,15 +1253,25 @@ class SmoothCoilLimit(Surrogate):
         import casadi as ca
 
         if form == "sx":
-            args = [ca.SX.sym(n) for n in SMOOTH_INPUTS]
-            expr = _casadi_tensor_spline(args, self.knots_, self.coefs_)
+            sym = ca.SX.sym
+            y = ca.SX.sym("y", 3)
+            inner = _casadi_tensor_spline([y[0], y[1], y[2]], self.knots_, self.coefs_)
         else:
+            sym = ca.MX.sym
             knots, coefs = _extend_spline(self.knots_, self.coefs_, BSPLINE_MARGIN)
             node = ca.Function.bspline("t_lim_bspline", [[float(v) for v in t] for t in knots],
                                        np.asarray(coefs, float).ravel(order="F").tolist(), [_DEGREE] * 3, 1, {})
-            args = [ca.MX.sym(n) for n in SMOOTH_INPUTS]
-            boxed = [ca.fmin(ca.fmax(a, float(t[0])), float(t[-1])) for a, t in zip(args, knots)]
-            expr = node(ca.vertcat(*boxed))
+            y = ca.MX.sym("y", 3)
+            inner = node(y)
+        # inside the envelope the spline; beyond it its tangent plane at the nearest envelope point
+        # (C1 across the boundary: the cubic end pieces turn back within a load range), then the value
+        # held within the fitted grid's range
+        value_grad = ca.Function("t_lim_inner", [y], [inner, ca.gradient(inner, y)])
+        args = [sym(n) for n in SMOOTH_INPUTS]
+        bounds = [self.input_bounds_[k] for k in SMOOTH_INPUTS]
+        near = ca.vertcat(*[ca.fmin(ca.fmax(a, float(b[0])), float(b[1])) for a, b in zip(args, bounds)])
+        f_c, g_c = value_grad(near)
+        expr = f_c + ca.dot(g_c, ca.vertcat(*args) - near)
         lo, hi = (float(v) for v in self.limit_range_)
         expr = ca.fmin(ca.fmax(expr, lo), hi)
         f = ca.Function("t_lim", args, [expr], list(SMOOTH_INPUTS), ["t_lim_c"])
