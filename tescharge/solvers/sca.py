@@ -282,7 +282,7 @@ def run_sca(model: SCAModel, p, x0, opts: dict) -> dict:
                            ("accepted", bool(accepted)), ("t0", float(unscale_t(x[0]))), ("mu", mu)):
             hist[key].append(value)
 
-    for _it in range(1, int(opts["max_iter"]) + 1):
+    for it in range(1, int(opts["max_iter"]) + 1):  # noqa: B007 (read after the loop: the run's iteration count)
         d, t_el, st, dt = model.subproblem(x, g, jnz, radius, rho, prox, solver_opts)
         t_qp += dt
         if d is None:
