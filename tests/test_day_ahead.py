@@ -16,7 +16,9 @@ from tescharge.formulation import Backoffs, DayAheadProblem, Settings, closed_fo
 from tescharge.solvers import sensitivities, solve
 from tescharge.surrogates.data import select_days
 
-DAYS = ("2025-08-01", "2025-08-05", "2025-08-22", "2025-09-03", "2025-09-22")
+# the days of tests/test_fixed_mode.py (all coil-bound; fixed closed form 6.88, 5.69, 5.08, 9.68, 5.51 °C);
+# DAYS[0] = 08-22 is also feasible in the robust mode with the calibrated back-offs (5.55 °C) and with BACKOFFS
+DAYS = ("2025-08-22", "2025-08-01", "2025-08-12", "2025-09-03", "2025-09-22")
 INFEASIBLE_DAY = "2025-08-18"
 BISECTION_TOL_K = 1e-4
 IPOPT_VS_CLOSED_K = 1e-6
@@ -44,7 +46,10 @@ def test_rh_follows_the_room_at_the_forecast_moisture(profiles, models, season_b
     frame = select_days(season_bas, d, d)
     zone = models.zone_load.predict(frame)
     hum = models.humidity.forecast(frame, t_room_c=zone["t_room_c"])
-    np.testing.assert_allclose(profiles[d].rh_pct, hum["rh_ra_pct"].to_numpy(), atol=1e-9)
+    # the humidity model forecasts every fan-on step (an optimal start runs the fans before 08:00); the
+    # profiles cover the occupied period
+    np.testing.assert_allclose(profiles[d].rh_pct, hum["rh_ra_pct"].reindex(profiles[d].times).to_numpy(),
+                               atol=1e-9)
     # and a cooler room at the same moisture is more humid
     p = profiles[d]
     assert np.all(psy.relative_humidity_pct(p.t_room_c - 1.0, p.w_room, p.p_pa) > p.rh_pct)
@@ -123,8 +128,8 @@ def test_robust_closed_form_ipopt_and_bisection_agree_and_never_exceed_fixed(pro
     r = {m: solve(p, mode="robust", method=m, backoffs=BACKOFFS) for m in ("closed-form", "bisection", "ipopt")}
     cf = r["closed-form"]
     assert len({x.status for x in r.values()}) == 1, {m: x.message for m, x in r.items()}
-    if cf.status == "infeasible":  # 08-05: fixed 5.31 °C, the margins push it below 5 °C
-        assert shaped[day]["fixed"].t0_c < 5.0 + BACKOFFS.limit_k + BACKOFFS.outlet_k
+    if cf.status == "infeasible":  # e.g. 08-01: fixed 5.69 °C, the margins (load +10 %) push it to 4.62 °C
+        assert closed_form_t0(p, backoffs=BACKOFFS)[0] < 5.0 <= shaped[day]["fixed"].t0_c
         assert max(x.shortfall_k for x in r.values()) - min(x.shortfall_k for x in r.values()) < 1e-12
         return
     assert abs(r["ipopt"].t0_c - cf.t0_c) <= IPOPT_VS_CLOSED_K
@@ -213,9 +218,12 @@ def test_sensitivities_match_finite_differences(profiles, mode):
 
 # ---------------------------------------------------------------------------------------------- warm starts
 def test_warm_start_gives_the_same_answer_in_fewer_iterations(profiles):
+    """The warm start (the previous solve's primal-dual point) against a cold start at the midpoint: the
+    default start is the fixed closed form, in the fixed mode the answer itself (measured on 08-22: 5
+    iterations from it, 6 warm, 10 from the midpoint; shaping 23, 22, 42), so it is no cold start."""
     for mode in ("fixed", "shaping"):
         prev = solve(profiles[DAYS[2]], mode=mode)
-        cold = solve(profiles[DAYS[0]], mode=mode)
+        cold = solve(profiles[DAYS[0]], mode=mode, x0="midpoint")
         warm = solve(profiles[DAYS[0]], mode=mode, warm_start=prev)
         assert warm.status == cold.status == "optimal"
         assert warm.stats["warm_start"] and not cold.stats["warm_start"]

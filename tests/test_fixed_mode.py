@@ -19,11 +19,28 @@ from tescharge.planning.datasets import emulated_season
 from tescharge.solvers import Result, solve
 from tescharge.surrogates.data import bas_view, select_days
 
-# August/September operating days of the emulated season (Seoul TMYx, 6 °C charging, seed 0):
-# 08-01 coil-bound mid-load, 08-05 the high-load feasible day (3,256 kWh; the floor T0 <= T_lim binds),
-# 08-22 and 09-22 coil-bound, 09-03 low load (the 13 °C bound binds).
-DAYS = ("2025-08-01", "2025-08-05", "2025-08-22", "2025-09-03", "2025-09-22")
-INFEASIBLE_DAY = "2025-08-18"  # 4,839 kWh: no charge >= 5 °C meets the coil limit
+# August/September operating days of the emulated season (Seoul TMYx, 6 °C charging, seed 0; the building
+# in the paper's regime, with the optimal start): every operating day of the season is coil-bound at the end
+# of the day (closed form, measured on the calibrated submodels): 08-22 mid-load (6.88 °C), 08-01 (5.69 °C),
+# 08-12 the highest-load feasible day (3,133 kWh, 5.08 °C), 09-03 the lowest load (1,915 kWh, 9.68 °C),
+# 09-22 (5.51 °C). The AHUs pull the room down before 08:00, so no day of the season is bound by the floor
+# T0 <= T_lim or by the 13 °C bound any more: CASES constructs one of each from a real day.
+DAYS = ("2025-08-22", "2025-08-01", "2025-08-12", "2025-09-03", "2025-09-22")
+INFEASIBLE_DAY = "2025-08-18"  # 3,781 kWh: no charge >= 5 °C meets the coil limit (closed form 2.58 °C)
+
+
+def _pull_down(p, factor):
+    """The day with a morning pull-down: the first 30 min at ``factor`` x the day's peak sensible load."""
+    q = p.q_req_kw.copy()
+    q[:6] = factor * q.max()
+    return p.with_(q_req_kw=q)
+
+
+# constructed days: (base day, how); measured: 08-22 with a 1.3 x peak pull-down is floor-bound at step 0
+# (6.21 °C, inside the envelope); 09-03 at half its load is bound by 13 °C (unbounded closed form above it)
+CASES = {"2025-08-22 pull-down": ("2025-08-22", lambda p: _pull_down(p, 1.3)),
+         "2025-09-03 x0.5": ("2025-09-03", lambda p: p.scaled(0.5))}
+CHECKED = DAYS + tuple(CASES)
 
 IPOPT_VS_CLOSED_K = 1e-6  # Ipopt runs with tol 1e-10 on O(1)-scaled variables: far below this
 BISECTION_TOL_K = 1e-4    # the bisection's bracket width; it returns the bracket's feasible end
@@ -43,7 +60,9 @@ def models(submodels):
 
 @pytest.fixture(scope="module")
 def profiles(models, frame):
-    return {d: day_profiles(models, select_days(frame, d, d)) for d in DAYS + (INFEASIBLE_DAY,)}
+    out = {d: day_profiles(models, select_days(frame, d, d)) for d in DAYS + (INFEASIBLE_DAY,)}
+    out.update({name: how(out[base]) for name, (base, how) in CASES.items()})
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -55,19 +74,20 @@ def problem(profiles):
 @pytest.fixture(scope="module")
 def solved(problem, profiles):
     return {d: {m: solve(profiles[d], problem, method=m) for m in ("closed-form", "bisection", "ipopt")}
-            for d in DAYS}
+            for d in CHECKED}
 
 
 def test_profiles_are_the_operating_period_with_units(profiles):
     p = profiles[DAYS[0]]
     assert p.n_steps == 120 and p.step_s == 300.0
     assert p.times[0].hour == 8 and p.times[-1].hour == 17
-    # the tank sees 5 floors' total duty: q_tes = 5 q_coil (q_coil = reference floor q_req / SHR)
-    np.testing.assert_allclose(p.q_tes_kw, 5.0 * p.q_coil_kw, rtol=1e-12)
+    # the tank sees the building's total duty: q_tes = building_scale x q_coil (q_coil = reference floor
+    # q_req / SHR; the scale calibrated on the BAS tank energy, no longer the paper's 5 floors)
+    np.testing.assert_allclose(p.q_tes_kw, p.models.building_scale * p.q_coil_kw, rtol=1e-12)
     assert np.all(p.q_coil_kw > 0) and np.all((p.rh_pct > 20) & (p.rh_pct < 100))
 
 
-@pytest.mark.parametrize("day", DAYS)
+@pytest.mark.parametrize("day", CHECKED)
 def test_ipopt_equals_closed_form_and_bisection_its_tolerance(solved, day):
     r = solved[day]
     assert all(x.status == "optimal" and x.success for x in r.values()), {m: x.message for m, x in r.items()}
@@ -79,11 +99,11 @@ def test_ipopt_equals_closed_form_and_bisection_its_tolerance(solved, day):
 
 
 def test_the_days_cover_each_binding_limit(solved):
-    kinds = {solved[d]["closed-form"].binding for d in DAYS}
+    kinds = {solved[d]["closed-form"].binding for d in CHECKED}
     assert {"coil", "floor", "upper bound"} <= kinds
 
 
-@pytest.mark.parametrize("day", DAYS)
+@pytest.mark.parametrize("day", CHECKED)
 def test_trajectory_satisfies_every_constraint(solved, profiles, day):
     for method, r in solved[day].items():
         tr = r.trajectory
@@ -102,7 +122,7 @@ def test_trajectory_satisfies_every_constraint(solved, profiles, day):
         np.testing.assert_allclose(tr["t_avg_c"].to_numpy()[:-1], tr["t_avg_start_c"].to_numpy()[1:], atol=1e-12)
 
 
-@pytest.mark.parametrize("day", DAYS)
+@pytest.mark.parametrize("day", CHECKED)
 def test_binding_step_has_no_slack(solved, day):
     r = solved[day]["ipopt"]
     if r.binding in ("coil", "floor"):
@@ -113,7 +133,7 @@ def test_binding_step_has_no_slack(solved, day):
 
 
 def test_nlp_embeds_the_same_coil_limit(problem, profiles):
-    for d in DAYS:
+    for d in CHECKED:
         p = profiles[d]
         t_lim = np.asarray(problem.t_lim_fn(problem.parameters(p)), float).ravel()
         np.testing.assert_allclose(t_lim, p.t_lim_c, atol=1e-10)
@@ -201,18 +221,22 @@ def test_more_load_never_raises_t0(profiles, day, factor, extra):
 
 
 def test_end_limit_binding_agrees_across_methods(models, frame):
-    """No tested day is bound by eq. 14; shift its constant so that it binds on a low-load day."""
+    """No tested day is bound by eq. 14; shift its constant so that it binds on a low-load day.
+
+    09-03 is coil-bound at 9.68 °C (no day of the season reaches the 13 °C bound any more): eq. 14 is
+    shifted to lie 1 K over its limit at that coil-bound charge, so that it binds below it."""
     import copy
 
     tes = copy.deepcopy(models.tes)
     low = day_profiles(models, select_days(frame, "2025-09-03", "2025-09-03"))
-    ev_end = evaluate(low, 13.0)["t_out_end_eq14_c"]            # eq. 14 (unfloored) at T0 = 13 °C
+    t0_coil = min(closed_form_t0(low)[0], 13.0)
+    ev_end = evaluate(low, t0_coil)["t_out_end_eq14_c"]         # eq. 14 (unfloored) at the coil-bound T0
     tes.end_coef_ = tes.end_coef_.copy()
-    tes.end_coef_[5] += (T_END_MAX_C - ev_end) + 1.0            # now 1 K over the limit at 13 °C
+    tes.end_coef_[5] += (T_END_MAX_C - ev_end) + 1.0            # now 1 K over the limit there
     shifted = dataclasses.replace(models, tes=tes)
     p = day_profiles(shifted, select_days(frame, "2025-09-03", "2025-09-03"))
     t0, binding, _ = closed_form_t0(p)
-    assert binding == "end" and 5.0 < t0 < 13.0
+    assert binding == "end" and 5.0 < t0 < t0_coil
     r = {m: solve(p, method=m) for m in ("closed-form", "bisection", "ipopt")}
     assert all(x.status == "optimal" and x.binding == "end" for x in r.values()), {m: x.message for m, x in r.items()}
     assert abs(r["ipopt"].t0_c - t0) <= IPOPT_VS_CLOSED_K
@@ -226,9 +250,13 @@ def models_limit_low(problem) -> float:
 
 
 def test_extrapolated_coil_limit_is_flagged(problem, profiles):
-    """08-18 starts with a 296 kW pull-down, beyond the smooth limit's fitted 171 kW: its T_lim there is
-    an extrapolation, and the Result says so instead of passing the number off as a model value."""
-    p = profiles[INFEASIBLE_DAY]
+    """A day that starts with a pull-down beyond the smooth limit's fitted duty range: its T_lim there is
+    an extrapolation, and the Result says so instead of passing the number off as a model value.
+
+    With the optimal start no day of the season leaves the envelope (08-18, once 296 kW at 08:00, now
+    peaks at 124 kW): 08-22 with its first 30 min at 2.4 x its peak load (195 kW against the fitted
+    167 kW) is constructed instead; measured: floor-bound at step 0, infeasible by 11.13 K."""
+    p = _pull_down(profiles["2025-08-22"], 2.4)
     assert not p.coil_in_envelope.all()
     r = solve(p, problem, method="closed-form")
     assert not r.trajectory["coil_in_envelope"].iloc[r.binding_step]

@@ -15,7 +15,9 @@ from tescharge.solvers import solve
 from tescharge.solvers.sca import sca_model
 from tescharge.surrogates.data import bas_view, select_days
 
-DAYS = ("2025-08-01", "2025-08-05", "2025-08-22", "2025-09-03", "2025-09-22")
+# coil-bound days of the emulated season (fixed closed form 6.88, 5.69, 5.86, 9.68, 5.51 °C); 08-14 rather than
+# test_fixed_mode's 08-12, which BACKOFFS make infeasible (4.85 °C)
+DAYS = ("2025-08-22", "2025-08-01", "2025-08-14", "2025-09-03", "2025-09-22")
 INFEASIBLE_DAY = "2025-08-18"
 SCA_VS_IPOPT_K = 1e-5         # the target (measured: <= 2e-10 K in the fixed and robust modes)
 SHAPING_VS_IPOPT_K = 1e-6     # measured on 08-01: 5.3e-9 K (Ipopt's own tolerance)

@@ -49,8 +49,10 @@ SEASON_WINDOW = ("2025-07-01", "2025-08-31")
 SPEED_DAYS = ("2025-07-15", "2025-08-01", "2025-08-14", "2025-08-22", "2025-08-28")
 """Five coil-bound days of the emulated season (the fixed mode's coil check binds on each), spread over the window."""
 SPEED_DAYS_QUICK = ("2025-08-01", "2025-08-22")
-BENCH_DAYS_QUICK = ("2025-08-01", "2025-08-05", "2025-08-18", "2025-08-26")
-"""--quick problems: coil binds, floor binds, infeasible, 13 °C upper bound."""
+BENCH_DAYS_QUICK = ("2025-08-01", "2025-08-22", "2025-08-18", "2025-08-26")
+"""--quick problems: three coil-bound days (mid, mid and low load) and an infeasible one. On the building in
+the paper's regime (optimal start) no day of the season is bound by the floor or the 13 °C bound any more,
+and 08-05 (once the floor-bound day) is infeasible."""
 N_VALUES = (30, 60, 120, 240, 480, 960, 1440)
 N_VALUES_QUICK = (30, 60, 120)
 SCALING_DAY = "2025-08-01"
