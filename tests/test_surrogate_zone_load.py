@@ -196,7 +196,16 @@ def test_closed_form_equals_expm():
 @pytest.fixture(scope="module")
 def synthetic(real_split):
     train, _ = real_split
-    frame = select_days(train, "2025-07-03", "2025-07-08")  # Thu-Tue: 4 working days and a weekend
+    # The whole training split, Tue 1 - Mon 14 July: 10 working days and two weekends, with the
+    # BAS's own control (fan_on, the optimal start's runs before 08:00 included: 50-75 min most
+    # days, 3 h on the Mondays), the inputs the real calibration sees. The old window, Thu 3 -
+    # Tue 8 July, no longer determines the parameters: with the early starts its one Monday
+    # restart (3 h early) left b2 off by up to 0.42 and g_env_w by up to 33 % over noise seeds
+    # 0-2; Tue 8 - Sun 13 (no restart after the weekend) is worse (g_env_w off 100-131 %, r_or
+    # up to 111 %); the old window on the schedule's occupied hours instead (no early starts)
+    # gave 19 %, 12 %, 0.24 (the old building: 17 %, 8.5 %, 0.21), but on a control the
+    # model never gets.
+    frame = select_days(train, "2025-07-01", "2025-07-14")
     synth, _ = _synthetic_frame(_known_model(), frame)
     return synth
 
@@ -206,24 +215,24 @@ def test_recovers_known_parameters(synthetic):
     assert m.fit_info_["success"]
     # Noise-free data of the same structure: the fit drives both residual blocks to ~0 and
     # every parameter returns to within the optimiser's tolerance. Measured worst errors:
-    # 2.5e-5 relative (r_or_k_w) and 3.1e-5 absolute (b2); 1e-3 leaves margin for other
+    # 6.4e-6 relative (r_or_k_w) and 5.8e-6 absolute (c); 1e-3 leaves margin for other
     # BLAS/scipy builds and still rejects any other optimum.
     for name in PHYSICAL:
         assert m.params_[name] == pytest.approx(TRUE_PARAMS[name], rel=1e-3), name
     for name in ("a", "b1", "b2", "c"):
         assert m.r_ahu_coef_[name] == pytest.approx(TRUE_COEF[name], abs=1e-3), name
-    assert m.fit_info_["train_room_all"]["rmse"] < 1e-3          # K (measured 7e-6)
-    assert m.fit_info_["train_load_operating"]["rmse"] < 1e-2    # kW (measured 5e-5)
+    assert m.fit_info_["train_room_all"]["rmse"] < 1e-3          # K (measured 9e-7)
+    assert m.fit_info_["train_load_operating"]["rmse"] < 1e-2    # kW (measured 9e-6)
 
 
 def test_recovers_known_parameters_from_noisy_data(synthetic):
     # BAS-like sensor noise (0.1 K on return and supply air: 0.1 K on T, ~1.6 kW on Q).
-    # Six days then determine the parameters to a few per cent, except the outdoor-room
+    # The two weeks then determine the parameters to a few per cent, except the outdoor-room
     # resistance (170 W/K next to a 10,000 W/K envelope-room coupling), the least
-    # determined. Measured over seeds 0, 1, 2: r_or_k_w within 17 %, the others within
-    # 8.5 % (g_env_w), the coefficients within 0.21 (b2); this seed: 11 %, 8.5 %, 0.09.
-    # Bounds 30 %, 15 %, 0.4: above the seed spread, far below the initial guess's
-    # 1.5-3x offsets.
+    # determined. Measured over seeds 0, 1, 2: r_or_k_w within 25 % (10-25 %), the others
+    # within 11 % (g_env_w, seed 1), the coefficients within 0.22 (b2); this seed: 25 %,
+    # 3.8 % (r_oe_k_w), 0.22. Bounds 30 %, 15 %, 0.3: just above the seed spread, far below
+    # the initial guess's 1.5-3x offsets.
     rng = np.random.default_rng(0)
     noisy = synthetic.copy()
     noisy["t_ra_c"] += rng.normal(0.0, 0.1, len(noisy))
@@ -234,7 +243,7 @@ def test_recovers_known_parameters_from_noisy_data(synthetic):
         rel = 0.3 if name == "r_or_k_w" else 0.15
         assert m.params_[name] == pytest.approx(TRUE_PARAMS[name], rel=rel), name
     for name in ("a", "b1", "b2", "c"):
-        assert m.r_ahu_coef_[name] == pytest.approx(TRUE_COEF[name], abs=0.4), name
+        assert m.r_ahu_coef_[name] == pytest.approx(TRUE_COEF[name], abs=0.3), name
 
 
 # ---------------------------------------------------------------------------
