@@ -30,8 +30,6 @@ import hashlib
 import itertools
 import json
 import logging
-import os
-import tempfile
 import time
 from datetime import date, timedelta
 from pathlib import Path
@@ -40,7 +38,7 @@ import pandas as pd
 
 from ..emulator import CONVENTIONAL_CHARGE_C, Building, BuildingConfig, PlantState
 from .closed_loop import DAY_COLUMNS, TOLERANCE_MIN, day_metrics
-from .store import DayStore
+from .store import DayStore, write_atomic
 
 log = logging.getLogger("tescharge.studies.oracle")
 
@@ -63,23 +61,6 @@ def oracle_key(weather, start, end, *, seed: int, spinup_days: int, config: Buil
               "resolution_k": float(resolution_k), "src": emulation_key(weather=str(weather))[0]["src"],
               "oracle_src": hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]}
     return inputs, hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def _judge(result, charge_c: float, day: date) -> pd.Series:
@@ -232,7 +213,7 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
             rec = {"t0_oracle_c": t0, "metrics": m.to_dict(), "trials": trials,
                    "wall_s": time.perf_counter() - t_day}
             if store is not None:
-                _write_atomic(store.directory / "states" / f"{d.isoformat()}.npz", state.to_bytes())
+                write_atomic(store.directory / "states" / f"{d.isoformat()}.npz", state.to_bytes())
                 store.put(STRATEGY, d, rec)
             computed[d] = rec
             if bar is not None:
