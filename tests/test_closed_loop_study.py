@@ -20,11 +20,9 @@ ORACLE_MODULE = "tescharge.studies.oracle"
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
-    """The quick study as it runs while there is no oracle module."""
+    """The quick study without the oracle (its own tests are in test_oracle.py; a stand-in is used below)."""
     out = tmp_path_factory.mktemp("closed_loop_quick")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setitem(sys.modules, ORACLE_MODULE, None)   # import fails as for a missing module
-        doc = cls.run(out, quick=True, progress=False)
+    doc = cls.run(out, quick=True, progress=False, oracle=False)
     return out, doc
 
 
@@ -99,7 +97,7 @@ def test_quick_frontier(quick):
         cls.frontier(cls.CASES[0], out, scales=(5.0,), quick=True)
 
 
-def test_oracle_hook_adds_the_oracle_relative_keys(quick, tmp_path, monkeypatch):
+def test_the_oracle_relative_keys_follow_from_the_oracle(quick, tmp_path, monkeypatch):
     """A stand-in oracle module (the fixed strategy's own days as the oracle): the study calls it and
     the oracle-relative keys follow from it."""
     src, _ = quick

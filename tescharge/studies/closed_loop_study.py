@@ -222,17 +222,11 @@ def _emulate_all(runs: dict, weather: str, days, *, spinup: int, emu_cache: Path
     return {name: metrics[name] for name in runs}
 
 
-def _oracle(weather, days, *, spinup: int, out: Path, progress: bool) -> pd.DataFrame | None:
-    """The oracle's per-day metrics, or None while :mod:`tescharge.studies.oracle` does not exist."""
-    # ---- ORACLE HOOK: tescharge/studies/oracle.py (the lead's module) --------------------------
-    try:
-        from .oracle import oracle_metrics
-    except ModuleNotFoundError as exc:
-        if exc.name != f"{__package__}.oracle":
-            raise  # the module exists but something it imports does not: that is an error
-        log.info("closed loop: no tescharge.studies.oracle yet; the oracle and the oracle-relative keys are left out")
-        return None
-    # ---------------------------------------------------------------------------------------------
+def _oracle(weather, days, *, spinup: int, out: Path, progress: bool) -> pd.DataFrame:
+    """The oracle's per-day metrics (:func:`tescharge.studies.oracle.oracle_metrics`), its finished days kept
+    under ``out/oracle``."""
+    from .oracle import oracle_metrics
+
     return oracle_metrics(weather, days, seed=SEED, spinup_days=spinup, store_dir=out / "oracle",
                           tolerance_min=TOLERANCE_MIN, progress=progress)
 
@@ -251,10 +245,11 @@ def case_days(case: dict, *, quick: bool) -> list[date]:
 
 
 def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: bool = True,
-             emu_cache: Path | None = None, season_dir=None, frontier_scales=None) -> dict:
+             emu_cache: Path | None = None, season_dir=None, frontier_scales=None, oracle: bool = True) -> dict:
     """Plan, emulate and compare one case; write ``out/<case>/``; return its summary (unprefixed).
 
-    ``frontier_scales``: the margin scales of the case's :func:`frontier` (None: no frontier).
+    ``frontier_scales``: the margin scales of the case's :func:`frontier` (None: no frontier); ``oracle``: judge
+    the strategies against the oracle too (False: its keys are null).
     """
     weather = case["weather"]
     days = case_days(case, quick=quick)
@@ -277,7 +272,7 @@ def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: 
     timings["emulate_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    orc = _oracle(weather, days, spinup=spinup, out=out, progress=progress)
+    orc = _oracle(weather, days, spinup=spinup, out=out, progress=progress) if oracle else None
     if orc is not None:
         metrics[ORACLE] = orc
         timings["oracle_s"] = time.perf_counter() - t
@@ -511,7 +506,7 @@ KEYS = SUMMARY_KEYS + (
 
 def run(out_dir="results/closed_loop", *, quick: bool = False, workers: int | None = None,
         progress: bool = True, cases=None, season_dir="results/season", frontier_scales=None,
-        **_ignored) -> dict:
+        oracle: bool = True, **_ignored) -> dict:
     """Run the closed-loop cases and write ``summary.json``, ``summary.md`` and one folder per case.
 
     ``summary.json``: per case prefix ``p`` (``""`` for the perfect-forecast typical year, ``realistic_``,
@@ -520,7 +515,7 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, workers: int | No
     tolerance) and ``<p>days_no_worse_strict_<s>`` (counts), ``<p>collapse_days_<s>``,
     ``<p>end_limit_violations_<s>``, ``<p>hp_electricity_kwh_<s>`` [kWh], ``<p>saving_vs_oracle_<s>`` [-],
     ``<p>median_abs_t0_gap_to_oracle_k_<s>`` [K], ``<p>days_above_oracle_<s>``, and ``<p>mean_t0_oracle_c``
-    [°C] (the oracle's keys null while it does not run); the further :data:`KEYS` (``hp_saving_pct``,
+    [°C] (the oracle's keys null with ``oracle=False``); the further :data:`KEYS` (``hp_saving_pct``,
     ``target_met``, ``worse_days``, the after-break split, ...); ``<p>days_operating``; ``frontier`` (the
     frontier case's rows); ``cases`` holds each case's full summary; ``wall_s``.
 
@@ -546,7 +541,8 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, workers: int | No
         log.info("closed-loop case %s", case["name"])
         summ = run_case(case, out, quick=quick, workers=workers, progress=progress,
                         season_dir=None if quick else season_dir,
-                        frontier_scales=frontier_scales if case["name"] == FRONTIER_CASE else None)
+                        frontier_scales=frontier_scales if case["name"] == FRONTIER_CASE else None,
+                        oracle=oracle)
         doc["cases"][case["name"]] = summ
         p = case["prefix"]
         for s in SUMMARY_STRATEGIES:
