@@ -54,12 +54,14 @@ def _as_date(d) -> date:
 def oracle_key(weather, start, end, *, seed: int, spinup_days: int, config: BuildingConfig,
                tolerance_min: float, resolution_k: float) -> tuple[dict, str]:
     """The inputs that decide the oracle's days and their 16-hex-digit digest (its store folder)."""
-    from ..planning.datasets import emulation_key
+    from ..planning.datasets import emulation_key, files_digest
+    from . import closed_loop
 
     inputs = {"weather": str(weather), "start": str(start), "end": str(end), "seed": int(seed),
               "spinup_days": int(spinup_days), "config": repr(config), "tolerance_min": float(tolerance_min),
               "resolution_k": float(resolution_k), "src": emulation_key(weather=str(weather))[0]["src"],
-              "oracle_src": hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]}
+              # the search and the yardstick it judges each trial with
+              "oracle_src": files_digest([Path(__file__), Path(closed_loop.__file__)])}
     return inputs, hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -152,8 +154,8 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
         Index ``date``, the columns of :func:`~tescharge.studies.closed_loop.day_metrics` with
         ``charge_setpoint_c`` the oracle's charge, plus ``trials`` (emulated days tried) and
         ``conventional_unmet_min_all_floors``, ``conventional_limit_exceed_min``,
-        ``conventional_t_tes_out_end_c`` (the same day charged conventionally from the same state). ``attrs``: ``wall_s``, ``days_computed``,
-        ``days_reused``, ``store``.
+        ``conventional_t_tes_out_end_c`` (the same day charged conventionally from the same state).
+        ``attrs``: ``wall_s``, ``days_computed``, ``days_reused``, ``store``.
     """
     from ..weather import load_weather
 
@@ -177,27 +179,25 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
         _, digest = oracle_key(weather, days[0], days[-1], seed=seed, spinup_days=spinup_days, config=cfg,
                                tolerance_min=tolerance_min, resolution_k=resolution_k)
         store = DayStore(Path(store_dir) / digest)
-    # resume: the longest run of finished days whose end state is kept
-    state, done = None, 0
+    # resume: the longest run of finished days whose record and end state are both readable
+    state, records = None, {}
     if store is not None:
-        for i, d in enumerate(days):
+        for d in days:
             path = store.directory / "states" / f"{d.isoformat()}.npz"
-            if store.get(STRATEGY, d) is None or not path.exists():
+            rec = store.get(STRATEGY, d)
+            if rec is None or not path.exists():
                 break
             try:
                 state = PlantState.from_bytes(path.read_bytes())
             except (OSError, ValueError, KeyError) as exc:
                 log.warning("oracle: unreadable state %s (%s); the day is redone", path, exc)
                 break
-            done = i + 1
-        if done and state.step >= len(building.index):
-            state, done = None, 0
+            records[d] = rec
+    done = len(records)
     if state is None:
-        done = 0
         state = building.initial_state(CONVENTIONAL_CHARGE_C)
         while building.day_of(state) < days[0]:
             _, state = building.run_day(state, CONVENTIONAL_CHARGE_C, keep_trace=False)
-    computed: dict[date, dict] = {}
     bar = None
     if progress:
         from tqdm import tqdm
@@ -215,7 +215,7 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
             if store is not None:
                 write_atomic(store.directory / "states" / f"{d.isoformat()}.npz", state.to_bytes())
                 store.put(STRATEGY, d, rec)
-            computed[d] = rec
+            records[d] = rec
             if bar is not None:
                 bar.update(1)
     finally:
@@ -223,7 +223,7 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
             bar.close()
     rows = []
     for d in days:
-        rec = computed[d] if d in computed else store.get(STRATEGY, d)
+        rec = records[d]
         row = dict(rec["metrics"])
         conv = rec["trials"][0]
         row.update(date=d, trials=len(rec["trials"]) - 1,
