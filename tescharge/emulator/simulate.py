@@ -121,6 +121,8 @@ def read_charge_table(path) -> dict[date, float]:
         that cannot be read or is not text, no header or a header without the two columns, no
         rows, a date that does not parse, a setpoint that is not a number, a date given twice.
     """
+    import csv
+    import io
     from pathlib import Path
 
     path = Path(path)
@@ -134,22 +136,22 @@ def read_charge_table(path) -> dict[date, float]:
         raise EmulatorError(f"charge table {path}: not a text file (byte {exc.start} is not UTF-8)") from exc
     if "\x00" in text:
         raise EmulatorError(f"charge table {path}: not a text file (it holds NUL bytes)")
-    rows = [line for line in text.splitlines()]
-    if not rows or not rows[0].strip():
+    rows = list(csv.reader(io.StringIO(text)))
+    if not rows or not any(c.strip() for c in rows[0]):
         raise EmulatorError(f"charge table {path}: empty; expected a header 'date,charge_setpoint_c'")
-    header = [c.strip() for c in rows[0].split(",")]
+    header = [c.strip() for c in rows[0]]
     if "date" not in header or "charge_setpoint_c" not in header:
         raise EmulatorError(f"charge table {path}: row 1 must be the header 'date,charge_setpoint_c', "
-                            f"got {rows[0].strip()!r}")
+                            f"got {','.join(rows[0])!r}")
     i_d, i_v = header.index("date"), header.index("charge_setpoint_c")
     table: dict[date, float] = {}
-    for r, line in enumerate(rows[1:], start=2):
-        if not line.strip():
+    for r, raw_fields in enumerate(rows[1:], start=2):
+        fields = [c.strip() for c in raw_fields]
+        if not any(fields):
             continue
-        fields = [c.strip() for c in line.split(",")]
         if len(fields) != len(header):
             raise EmulatorError(f"charge table {path}: row {r} has {len(fields)} field(s), the header "
-                                f"{len(header)}: {line.strip()!r}")
+                                f"{len(header)}: {','.join(raw_fields)!r}")
         try:
             d = date.fromisoformat(fields[i_d])
         except ValueError as exc:
@@ -245,10 +247,6 @@ class PlantState:
 
     _ARRAYS = ("x_c", "w_room", "tank_c", "valve", "integ_ks")
     _SCALARS = ("step", "t_chws_c", "t_chwr_c", "hp_latched", "ahu_started")
-
-    def copy(self) -> PlantState:
-        """An independent copy (arrays and generator state copied)."""
-        return PlantState.from_bytes(self.to_bytes())
 
     def to_bytes(self) -> bytes:
         """The state as bytes (``numpy.savez`` of its arrays and a JSON header)."""
@@ -401,7 +399,6 @@ class Building:
             label = dates - (hour < hp.window_start_hour).astype("timedelta64[D]")
         self.charge_day = label
         self.boundaries = np.concatenate([[0], np.flatnonzero(label[1:] != label[:-1]) + 1, [n]])
-        self.tank_template = StratifiedTank.uniform(cfg.tank, 0.0)
 
     # -------------------------------------------------------------------------------------
     def initial_state(self, charge_setpoint_c: float) -> PlantState:
