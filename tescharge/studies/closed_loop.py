@@ -487,7 +487,9 @@ def day_metrics(result: EmulationResult, planned_charge_c=None, *, occupant_setp
         p_hp, q_hp = frame["p_hp_kw"].to_numpy(), frame["q_hp_kw"].to_numpy()
         resolution = f"{step_min:g} min (BAS)"
     idx = frame.index
-    occ = occupied_mask(idx, cfg)
+    # the occupied minutes the plant recorded (its schedule), else the schedule from the configuration
+    recorded = "occupied" if trace is not None else "occupied_on"
+    occ = frame[recorded].to_numpy().astype(bool) if recorded in frame else occupied_mask(idx, cfg)
     t_set = occupant_setpoint(occupant_setpoint_c, idx, config=cfg)
     step = pd.Timedelta(minutes=step_min)
     dt_h = step_min / 60.0
