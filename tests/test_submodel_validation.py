@@ -71,3 +71,15 @@ def test_fitted_models_are_saved_as_loadable_json(study, name, cls):
     model = cls.load(out / "models" / f"{name}.json")
     assert model.is_fitted
     assert model.input_bounds_
+
+
+def test_saved_models_plan_with_the_calibrated_building_scale(study, submodels):
+    """The models/ folder loads as Submodels with the building scale fitted on the BAS tank energy (the same
+    fit as the planning calibration's), not the paper's five floors."""
+    from tescharge.formulation import Submodels
+    from tescharge.surrogates.zone_load import BUILDING_SCALE
+
+    out, _ = study
+    loaded = Submodels.load(out / "models")
+    assert loaded.building_scale != BUILDING_SCALE
+    assert loaded.building_scale == pytest.approx(submodels.building_scale, rel=1e-9)

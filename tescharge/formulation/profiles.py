@@ -99,6 +99,12 @@ class Submodels:
         scale = BUILDING_SCALE
         if (d / "building.json").exists():
             scale = float(json.loads((d / "building.json").read_text())["building_scale"])
+        else:
+            import logging
+
+            logging.getLogger("tescharge.formulation").warning(
+                "%s has no building.json: the tank's load is taken as %g x the reference floor's (the paper's "
+                "ratio of coil ratings), not a calibrated building scale", d, BUILDING_SCALE)
         return cls(IndoorHumidityModel.load(d / "humidity.json"), ZoneLoadModel.load(d / "zone_load.json"),
                    SmoothCoilLimit.load(d / "smooth_coil.json"), TESModel.load(d / "tes.json"), coil_form, backoffs,
                    coil, scale)

@@ -19,7 +19,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..planning.calibration import fit_submodels
+from ..formulation import Submodels
+from ..planning.calibration import fit_building_scale, fit_submodels
 from ..planning.datasets import emulated_season
 from ..reporting import json_ready
 from ..surrogates import coil as coil_mod
@@ -123,6 +124,10 @@ def run(out_dir="results/submodel_validation", *, quick: bool = False) -> dict:
     figures = _figures(models, test, out / "figures", quick=quick)
     for name, m in models.items():
         m.save(out / "models" / f"{name}.json")
+    # the building scale too, so that Submodels.load of this folder plans the tank's whole load
+    _, building = fit_building_scale(Submodels(models["humidity"], models["zone_load"], models["smooth_coil"],
+                                               models["tes"]), frame)
+    (out / "models" / "building.json").write_text(json.dumps(building, indent=1))
     doc = {
         **{k: json_ready(val) for k, val in head.items()},
         "paper": PAPER,
