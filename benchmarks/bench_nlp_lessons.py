@@ -54,8 +54,7 @@ def opti_fixed(prof, models):
     callable taking the day's coil limit and discharge."""
     import casadi as ca
 
-    from tescharge.formulation.problem import T_END_MAX_C, outlet_linear_c
-    from tescharge.surrogates.tes import end_outlet_poly_c
+    from tescharge.formulation.problem import T_END_MAX_C
 
     n, tes = prof.n_steps, models.tes
     opti = ca.Opti()
@@ -66,10 +65,12 @@ def opti_fixed(prof, models):
     cap = tes.capacity_kj_per_k_
     opti.minimize(-z[0])
     opti.subject_to(z[1:] - z[:-1] - q * (prof.step_s / (cap * 5.0)) == 0)
-    g = ca.Function("g", [y := ca.SX.sym("t")], [outlet_linear_c(tes, y)]).map(n)
-    opti.subject_to(g(t[1:].T).T <= lim)
-    opti.subject_to(t[0] <= lim)
-    opti.subject_to(end_outlet_poly_c(t[n], t[n] - t[0], ca.sum1(q) / n, tes.end_coef_) <= T_END_MAX_C)
+    y0, y = ca.SX.sym("t0"), ca.SX.sym("t")
+    g = ca.Function("g", [y0, y], [tes.operating_outlet_c(y0, y)]).map(n)
+    opti.subject_to(g(ca.repmat(t[0], 1, n), t[1:].T).T <= lim)
+    if tes.start_floor:
+        opti.subject_to(t[0] <= lim)
+    opti.subject_to(tes.end_check_c(t[0], t[n], ca.sum1(q) / n) <= T_END_MAX_C)
     opti.subject_to(opti.bounded(-1.0, z[0], 0.6))
     opti.solver("ipopt", {"print_time": False}, {**problem_mod.DEFAULT_IPOPT})
 

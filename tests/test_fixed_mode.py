@@ -113,7 +113,7 @@ def test_trajectory_satisfies_every_constraint(solved, profiles, day):
         assert r.t_out_end_c <= T_END_MAX_C + CHECK_TOL_K
         assert 5.0 <= r.t0_c <= 13.0
         # the floor: outlet = max(eq. 13 at the end-of-interval state, T0)
-        np.testing.assert_allclose(tr["t_out_c"], np.maximum(tr["t_out_eq13_c"], r.t0_c), atol=0)
+        np.testing.assert_allclose(tr["t_out_c"], np.maximum(tr["t_out_model_c"], r.t0_c), atol=0)
         # energy balance of eq. 12 closes: C (T(N) - T0) = sum Q dt
         cap = profiles[day].models.tes.capacity_kj_per_k_
         rise = tr["t_avg_c"].iloc[-1] - r.t0_c

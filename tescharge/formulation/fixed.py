@@ -47,7 +47,7 @@ import numpy as np
 import pandas as pd
 
 from ..surrogates.tes import end_outlet_poly_c
-from .problem import T0_MAX_C, T0_MIN_C, T_END_MAX_C, outlet_linear_c  # noqa: F401  (re-exported)
+from .problem import T0_MAX_C, T0_MIN_C, T_END_MAX_C  # noqa: F401  (re-exported)
 from .profiles import DayProfiles, Derived, Submodels, coil_limit_c, day_profiles  # noqa: F401  (re-exported)
 from .settings import Backoffs, Settings
 
@@ -69,7 +69,7 @@ def evaluate(profiles: DayProfiles, t0_c: float, settings: Settings | None = Non
     Returns
     -------
     dict
-        ``t_avg_c`` (N+1 states), ``t_out_eq13_c`` (N, eq. 13 at the END-of-interval state),
+        ``t_avg_c`` (N+1 states), ``t_out_model_c`` (N, eq. 13 at the END-of-interval state),
         ``t_out_c`` (N, floored at ``t0_c`` when the TES model floors, plus the outlet back-off),
         ``t_lim_c`` (N, back-off included), ``t_out_end_c`` (eq. 14, floored likewise),
         ``t_out_end_eq14_c``, ``rise_k``, ``load_rate_kw``, ``violation_k`` (max over the checks
@@ -80,16 +80,16 @@ def evaluate(profiles: DayProfiles, t0_c: float, settings: Settings | None = Non
     tes = profiles.models.tes
     t0 = float(t0_c)
     t_avg = t0 + np.concatenate([[0.0], rise_k(profiles, derived=d)])
-    g = outlet_linear_c(tes, t_avg[1:])
-    floor = t0 if tes.floor_at_start else -np.inf
+    g = np.asarray(tes.operating_outlet_c(t0, t_avg[1:]), float)
+    floor = t0 if tes.start_floor else -np.inf
     t_out = np.maximum(g, floor) + d.outlet_backoff_k
     rise = float(t_avg[-1] - t0)
     lr = float(np.mean(d.q_tes_kw))
-    end = float(tes.end_outlet_c(t_avg[-1], rise, lr))
+    end = float(tes.end_check_c(t0, t_avg[-1], lr))
     end_f = max(end, floor)
     coil_slack = d.t_lim_c - t_out
     end_slack = T_END_MAX_C - end_f
-    return {"t_avg_c": t_avg, "t_out_eq13_c": g, "t_out_c": t_out, "t_lim_c": d.t_lim_c.copy(),
+    return {"t_avg_c": t_avg, "t_out_model_c": g, "t_out_c": t_out, "t_lim_c": d.t_lim_c.copy(),
             "t_out_end_c": end_f, "t_out_end_eq14_c": end, "rise_k": rise, "load_rate_kw": lr,
             "coil_slack_k": coil_slack, "end_slack_k": end_slack,
             "violation_k": float(max(-coil_slack.min(), -end_slack)), "derived": d}
@@ -101,7 +101,7 @@ def trajectory_frame(profiles: DayProfiles, ev: dict) -> pd.DataFrame:
     d = ev["derived"]
     return pd.DataFrame({
         "time": profiles.times, "q_tes_kw": d.q_tes_kw, "t_avg_start_c": ev["t_avg_c"][:-1],
-        "t_avg_c": ev["t_avg_c"][1:], "t_out_eq13_c": ev["t_out_eq13_c"], "t_out_c": ev["t_out_c"],
+        "t_avg_c": ev["t_avg_c"][1:], "t_out_model_c": ev["t_out_model_c"], "t_out_c": ev["t_out_c"],
         "t_lim_c": ev["t_lim_c"], "slack_k": ev["coil_slack_k"], "t_room_c": d.t_room_c, "t_set_c": profiles.t_set_c,
         "rh_pct": d.rh_pct, "q_req_kw": d.q_req_kw, "q_coil_kw": d.q_coil_kw, "q_coil_eq_kw": d.q_coil_eq_kw,
         "coil_in_envelope": d.coil_in_envelope})
@@ -127,14 +127,19 @@ def closed_form_t0(profiles: DayProfiles, t0_max_c: float = T0_MAX_C, settings: 
     tes = profiles.models.tes
     rise = rise_k(profiles, derived=d)
     lim = d.t_lim_c - d.outlet_backoff_k
-    coil = tes.inverse_outlet_c(lim, out_of_range="linear") - rise
+    coil = np.asarray(tes.largest_start_c(lim, rise), float)
     cands = [(float(t0_max_c), "upper bound", None), (float(coil.min()), "coil", int(np.argmin(coil)))]
-    if tes.floor_at_start:
+    if tes.start_floor:
         cands.append((float(lim.min()), "floor", int(np.argmin(lim))))
         cands.append((T_END_MAX_C, "floor", None))
-    u, binding, step = min(cands, key=lambda c: c[0])
     r_n = float(rise[-1])
     lr = float(np.mean(d.q_tes_kw))
+    if tes.outlet_form == "mixing":
+        # the end limit on the trajectory's own outlet: the same form at the last state
+        cands.append((float(tes.largest_start_c(T_END_MAX_C, r_n)), "end", None))
+        u, binding, step = min(cands, key=lambda c: c[0])
+        return u if binding != "end" or u > -20.0 + 1e-6 else -np.inf, binding, step
+    u, binding, step = min(cands, key=lambda c: c[0])
     a, b, c, dd, e, f = (float(v) for v in tes.end_coef_)
 
     def end_excess(t0):

@@ -54,7 +54,6 @@ from functools import cached_property
 
 import numpy as np
 
-from ..surrogates.tes import end_outlet_poly_c, outlet_poly_c, outlet_slope
 from .profiles import PROFILE_FIELDS, Submodels, backoff_values, profile_expressions
 from .settings import Backoffs, Settings
 
@@ -85,19 +84,6 @@ NLP_SOLVERS = ("ipopt", "sqpmethod")
 """CasADi's NLP solvers that fit this problem. fatrop does not: its structure detection needs every
 constraint of stage k to depend on stage k's variables only, and ``T0`` enters every stage's floor check
 and the end-of-day check."""
-
-
-def outlet_linear_c(tes, t_avg_c):
-    """Eq. 13 with tangent continuation outside the fitted range (numpy or CasADi)."""
-    c = tes.outlet_coef_
-    lo, hi = tes.input_bounds_["t_avg_c"]
-    if isinstance(t_avg_c, (np.ndarray, float, int, list)):
-        return np.asarray(tes.outlet_c(np.asarray(t_avg_c, float), extrapolate="linear"), float)
-    import casadi as ca
-
-    low = outlet_poly_c(lo, c) + outlet_slope(lo, c) * (t_avg_c - lo)
-    high = outlet_poly_c(hi, c) + outlet_slope(hi, c) * (t_avg_c - hi)
-    return ca.if_else(t_avg_c < lo, low, ca.if_else(t_avg_c > hi, high, outlet_poly_c(t_avg_c, c)))
 
 
 def scale_t(t_c):
@@ -180,7 +166,7 @@ class DayAheadProblem:
         x_parts = [("t0", 1)] + ([] if self.condensed else [(f"t_tank_{s}", n) for s in range(s_n)])
         if mode == "shaping":
             x_parts += [("dx", 2 * n), ("dq", n)]
-            if not feasibility:
+            if not feasibility and (tes.start_floor or tes.outlet_form == "mixing"):
                 x_parts.append(("t0_copy", n))
         if feasibility:
             x_parts.append(("slack", 1))
@@ -189,6 +175,7 @@ class DayAheadProblem:
             self.x_blocks[name] = slice(start, start + size)
             start += size
         x = ca.MX.sym("x", start)
+        blocks = []
         n_prof = len(PROFILE_FIELDS) * n
         p = ca.MX.sym("p", n_prof * s_n + len(Settings.NAMES) + 3)
         self.p_blocks = {"profiles": slice(0, n_prof * s_n),
@@ -199,9 +186,15 @@ class DayAheadProblem:
         z0 = x[0]
         t0 = T_REF_C + T_SCALE_K * z0
         slack = x[self.x_blocks["slack"]] if feasibility else 0.0
-        g_out = ca.Function("g_lin", [y := ca.SX.sym("t")], [outlet_linear_c(tes, y)]).map(n)
+        y0, y = ca.SX.sym("t0"), ca.SX.sym("t")
+        g_out = ca.Function("outlet", [y0, y], [tes.operating_outlet_c(y0, y)]).map(n)
+        # the charge each step's checks read: T0 itself, or in shaping mode a chain of copies of it (sparsity)
+        t0_k = ca.repmat(t0, 1, n)
+        if "t0_copy" in self.x_blocks:
+            z0_k = x[self.x_blocks["t0_copy"]]
+            blocks.append(("t0_copy", z0_k - ca.vertcat(z0, z0_k[:-1]), "eq"))
+            t0_k = (T_REF_C + T_SCALE_K * z0_k).T
 
-        blocks = []
         self._expr = []
         for s in range(s_n):
             prof = p[s * n_prof:(s + 1) * n_prof]
@@ -224,18 +217,12 @@ class DayAheadProblem:
                 blocks.append((f"dynamics_{s}", zt[1:] - zt[:-1] - dz, "eq"))
             t = T_REF_C + T_SCALE_K * zt
             t_lim = e["t_lim_c"]
-            blocks.append((f"coil_{s}", g_out(t[1:].T).T + e["outlet_k"] - t_lim - slack, "le"))
-            if tes.floor_at_start:
-                t0_k = t0
-                if "t0_copy" in self.x_blocks:
-                    z0_k = x[self.x_blocks["t0_copy"]]
-                    blocks.append(("t0_copy", z0_k - ca.vertcat(z0, z0_k[:-1]), "eq"))
-                    t0_k = T_REF_C + T_SCALE_K * z0_k
-                blocks.append((f"floor_{s}", t0_k + e["outlet_k"] - t_lim - slack, "le"))
-            rise_n = t[n] - t0
-            lr = rise_n * e["capacity_kj_k"] / (n * self.step_s)  # = mean discharge, by the dynamics
-            blocks.append((f"end_{s}", end_outlet_poly_c(t[n], rise_n, lr, tes.end_coef_) - T_END_MAX_C - slack,
-                           "le"))
+            blocks.append((f"coil_{s}", g_out(t0_k, t[1:].T).T + e["outlet_k"] - t_lim - slack, "le"))
+            if tes.start_floor:
+                blocks.append((f"floor_{s}", t0_k.T + e["outlet_k"] - t_lim - slack, "le"))
+            lr = (t[n] - t0) * e["capacity_kj_k"] / (n * self.step_s)  # = mean discharge, by the dynamics
+            t0_end = t0_k[n - 1] if "t0_copy" in self.x_blocks else t0
+            blocks.append((f"end_{s}", tes.end_check_c(t0_end, t[n], lr) - T_END_MAX_C - slack, "le"))
             if mode == "shaping":
                 blocks.append(("zone_dynamics", ca.reshape(dyn_zone, 2 * n, 1), "eq"))
                 lo_k, up_k = settings[4], settings[5]

@@ -22,7 +22,9 @@ How the quantities map onto the building
 ``q_req`` is the reference floor's sensible load [kW] (zone-load model);
 the coil limit takes the floor's total duty ``q_req / SHR`` at the coil's
 **equivalent duty** for a scaled UA (:func:`equivalent_duty`); the tank discharges
-the building's total duty ``5 q_req / SHR`` (:func:`~tescharge.surrogates.zone_load.building_load_kw`).
+what the tank-load model forecasts for the whole building from ``q_req``, the room and the
+outdoor air (:mod:`tescharge.surrogates.tank_load`), or, for models without one,
+``building_scale x q_req / SHR``.
 """
 from __future__ import annotations
 
@@ -34,6 +36,7 @@ import pandas as pd
 
 from .. import psychrometrics as psy
 from ..surrogates.data import SUPPLY_AIR_KGS, operating_mask
+from ..surrogates.tank_load import oa_latent_kw, tank_load_kw
 from ..surrogates.zone_load import BUILDING_SCALE
 from .settings import Backoffs, Settings
 
@@ -66,9 +69,14 @@ class Submodels:
         The hybrid coil model the smooth limit was fitted to (the paper-style baseline inverts it per
         step); optional.
     building_scale : float
-        The tank's discharge over the reference floor's coil duty [-]: the paper's five floors
-        (:data:`~tescharge.surrogates.zone_load.BUILDING_SCALE`) unless calibrated on the BAS tank
-        energy (:func:`tescharge.planning.calibration.fit_building_scale`).
+        The tank's discharge over the reference floor's coil duty [-] where there is no
+        ``tank_load``: the paper's five floors (:data:`~tescharge.surrogates.zone_load.BUILDING_SCALE`)
+        unless calibrated on the BAS tank energy (:func:`tescharge.planning.calibration.fit_building_scale`).
+    tank_load : TankLoadModel or None
+        The tank's discharge forecast (:mod:`tescharge.surrogates.tank_load`); None: ``building_scale``.
+    plate_hx : PlateHXModel or None
+        The plate exchanger's approach (:mod:`tescharge.surrogates.plate_hx`): the tank outlet is
+        checked against the coil limit less the approach; None: no exchanger (approach 0).
     """
 
     humidity: object
@@ -79,6 +87,8 @@ class Submodels:
     backoffs: object = None
     coil: object = None
     building_scale: float = BUILDING_SCALE
+    tank_load: object = None
+    plate_hx: object = None
 
     @classmethod
     def load(cls, directory, coil_form: str = "sx") -> Submodels:
@@ -90,8 +100,11 @@ class Submodels:
 
         from ..surrogates import IndoorHumidityModel, SmoothCoilLimit, TESModel, ZoneLoadModel
         from ..surrogates.coil import HybridCoilModel
+        from ..surrogates.plate_hx import PlateHXModel
+        from ..surrogates.tank_load import TankLoadModel
 
         d = Path(directory)
+        tank = TankLoadModel.load(d / "tank_load.json") if (d / "tank_load.json").exists() else None
         backoffs = None
         if (d / "backoffs.json").exists():
             backoffs = Backoffs.from_dict(json.loads((d / "backoffs.json").read_text()))
@@ -99,7 +112,7 @@ class Submodels:
         scale = BUILDING_SCALE
         if (d / "building.json").exists():
             scale = float(json.loads((d / "building.json").read_text())["building_scale"])
-        else:
+        elif tank is None:
             import logging
 
             logging.getLogger("tescharge.formulation").warning(
@@ -107,7 +120,8 @@ class Submodels:
                 "ratio of coil ratings), not a calibrated building scale", d, BUILDING_SCALE)
         return cls(IndoorHumidityModel.load(d / "humidity.json"), ZoneLoadModel.load(d / "zone_load.json"),
                    SmoothCoilLimit.load(d / "smooth_coil.json"), TESModel.load(d / "tes.json"), coil_form, backoffs,
-                   coil, scale)
+                   coil, scale, tank,
+                   PlateHXModel.load(d / "plate_hx.json") if (d / "plate_hx.json").exists() else None)
 
     @cached_property
     def coil_fn(self):
@@ -175,8 +189,9 @@ def _is_casadi(*xs) -> bool:
     return any(isinstance(x, (ca.SX, ca.MX, ca.DM)) for x in xs)
 
 
-PROFILE_FIELDS = ("q_req_kw", "dq_dbias_kw_k", "t_room_c", "dt_room_dbias", "w_room", "p_pa", "t_set_c")
-"""The per-step base profiles, in the order of the NLP's parameter block (7 N values)."""
+PROFILE_FIELDS = ("q_req_kw", "dq_dbias_kw_k", "t_room_c", "dt_room_dbias", "w_room", "p_pa", "t_set_c", "t_oa_c",
+                  "oa_latent_kw")
+"""The per-step base profiles, in the order of the NLP's parameter block (9 N values)."""
 
 
 @dataclass
@@ -203,6 +218,11 @@ class DayProfiles:
         Outdoor (= room) air pressure [Pa].
     t_set_c : ndarray (N,)
         Zone setpoint [°C].
+    t_oa_c : ndarray (N,)
+        Outdoor temperature forecast [°C].
+    oa_latent_kw : ndarray (N,)
+        The tank-load model's latent regressor (:func:`~tescharge.surrogates.tank_load.oa_latent_kw`) [kW];
+        zeros without a tank-load model.
     models : Submodels
     """
 
@@ -215,6 +235,8 @@ class DayProfiles:
     w_room: np.ndarray
     p_pa: np.ndarray
     t_set_c: np.ndarray
+    t_oa_c: np.ndarray
+    oa_latent_kw: np.ndarray
     models: Submodels = field(repr=False, compare=False)
 
     def __post_init__(self):
@@ -240,7 +262,7 @@ class DayProfiles:
         return self.times[0].date()
 
     def vector(self) -> np.ndarray:
-        """The NLP's per-day parameter block (:data:`PROFILE_FIELDS` stacked, 7 N values)."""
+        """The NLP's per-day parameter block (:data:`PROFILE_FIELDS` stacked, 9 N values)."""
         return np.concatenate([getattr(self, f) for f in PROFILE_FIELDS])
 
     def derived(self, settings: Settings | None = None, backoffs: Backoffs | None = None) -> Derived:
@@ -334,7 +356,7 @@ class Derived:
     t_room_c: np.ndarray
     rh_pct: np.ndarray
     t_lim_c: np.ndarray
-    """Coil limit, back-off included [°C]."""
+    """The limit on the tank outlet: the coil limit less the back-off and the plate exchanger's approach [°C]."""
     outlet_backoff_k: float
     capacity_kj_k: float
     """Tank heat capacity ``V rho c_p`` [kJ/K]."""
@@ -378,9 +400,16 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
     else:
         q_eq, t_room, rh = (np.asarray(a, float) for a in (q_eq, t_room, rh))
         t_lim = coil_limit_c(models, q_eq, t_room, rh)
+    if models.tank_load is not None:
+        q_tes = load_factor * tank_load_kw(models.tank_load.coef_, q_req, base["t_oa_c"] + bias, t_room,
+                                           base["oa_latent_kw"])
+    else:
+        q_tes = models.building_scale * q_coil * load_factor
     t_lim = t_lim - limit_k
+    if models.plate_hx is not None:
+        t_lim = t_lim - models.plate_hx.approach_k(q_tes)
     return {"q_req_kw": q_req, "q_coil_kw": q_coil, "q_coil_eq_kw": q_eq,
-            "q_tes_kw": models.building_scale * q_coil * load_factor, "t_room_c": t_room, "rh_pct": rh,
+            "q_tes_kw": q_tes, "t_room_c": t_room, "rh_pct": rh,
             "t_lim_c": t_lim, "capacity_kj_k": models.tes.capacity_kj_per_k_ * volume / models.tes.volume_m3,
             "outlet_k": outlet_k, "t_room_fixed_c": t_fixed, "q_req_fixed_kw": q_fixed}
 
@@ -451,8 +480,14 @@ def day_profiles(models: Submodels, day_frame: pd.DataFrame, t_room0_c: float | 
     t = zone["t_room_c"].to_numpy(float)
     p_pa = day_frame["p_oa_pa"].to_numpy(float) if "p_oa_pa" in day_frame.columns else np.full(len(day_frame),
                                                                                                   psy.P_ATM_PA)
+    t_oa = day_frame["t_oa_c"].to_numpy(float)[on]
+    latent = np.zeros(int(on.sum()))
+    if models.tank_load is not None:
+        w_oa = psy.humidity_ratio(t_oa, day_frame["rh_oa_pct"].to_numpy(float)[on], p_pa[on])
+        latent = oa_latent_kw(w_oa, models.tank_load.t_coil_c_, p_pa[on])
     return DayProfiles(day_frame.index[on], step_s, q_req_kw=q[on],
                        dq_dbias_kw_k=(zone_b["q_req_kw"].to_numpy(float) - q)[on] / OA_BIAS_PROBE_K,
                        t_room_c=t[on], dt_room_dbias=(zone_b["t_room_c"].to_numpy(float) - t)[on] / OA_BIAS_PROBE_K,
                        w_room=hum["w_room"].reindex(day_frame.index[on]).to_numpy(float), p_pa=p_pa[on],
-                       t_set_c=day_frame["t_set_c"].to_numpy(float)[on], models=models)
+                       t_set_c=day_frame["t_set_c"].to_numpy(float)[on], t_oa_c=t_oa, oa_latent_kw=latent,
+                       models=models)

@@ -43,9 +43,11 @@ from ..formulation.profiles import PROFILE_FIELDS, Submodels, day_profiles, deri
 from ..formulation.settings import Backoffs, Settings
 from ..surrogates import coil as coil_mod
 from ..surrogates import humidity as hum_mod
+from ..surrogates import tank_load as tank_mod
 from ..surrogates import tes as tes_mod
 from ..surrogates import zone_load as zone_mod
 from ..surrogates.data import SHR, bas_view, operating_days, operating_mask, select_days, split
+from ..surrogates.plate_hx import PlateHXModel
 from .datasets import cache_dir, emulated_season, emulation_key, files_digest
 
 log = logging.getLogger("tescharge.planning")
@@ -55,12 +57,13 @@ _PKG = Path(__file__).resolve().parents[1]
 COIL_FORMS = ("sx", "bspline")
 """Forms of the coil limit's CasADi function (:attr:`Submodels.coil_form`)."""
 
-MODEL_FILES = ("humidity.json", "zone_load.json", "smooth_coil.json", "tes.json", "coil.json")
+MODEL_FILES = ("humidity.json", "zone_load.json", "smooth_coil.json", "tes.json", "coil.json", "tank_load.json",
+               "plate_hx.json")
 """The fitted submodels' files in a cache folder (the names :meth:`Submodels.load` reads)."""
 CACHE_FILES = MODEL_FILES + ("building.json", "backoffs.json", "meta.json")
 """Every file of a complete cache folder."""
 
-BACKOFF_SPLITS = {"load_factor": "zone_load", "limit_k": "coil", "outlet_k": "tes"}
+BACKOFF_SPLITS = {"load_factor": "tes", "limit_k": "coil", "outlet_k": "tes"}
 """The submodel whose test split (:data:`tescharge.surrogates.data.SPLITS`) each back-off is measured on."""
 
 _MEMO: dict[str, Submodels] = {}
@@ -98,6 +101,11 @@ def fit_submodels(frame: pd.DataFrame) -> tuple[dict, dict]:
     t = time.perf_counter()
     models["smooth_coil"] = coil_mod.SmoothCoilLimit().fit(coil=models["coil"])
     seconds["smooth_coil"] = time.perf_counter() - t
+    t = time.perf_counter()
+    models["tank_load"] = tank_mod.TankLoadModel().fit(split(bas, "tes")[0], zone_load=models["zone_load"])
+    seconds["tank_load"] = time.perf_counter() - t
+    log.info("fitted tank_load in %.1f s: %s", seconds["tank_load"], models["tank_load"].fit_info_)
+    models["plate_hx"] = PlateHXModel().fit(split(bas, "tes")[0])
     return models, seconds
 
 
@@ -156,9 +164,14 @@ def _limit_at_measured(models: Submodels, steps: pd.DataFrame, settings: Setting
     p = steps["p_oa_pa"].to_numpy(float)
     t_ra = steps["t_ra_c"].to_numpy(float)
     base = dict.fromkeys(PROFILE_FIELDS, np.zeros(n))
+    t_oa = steps["t_oa_c"].to_numpy(float)
+    latent = np.zeros(n)
+    if models.tank_load is not None:
+        w_oa = psy.humidity_ratio(t_oa, steps["rh_oa_pct"].to_numpy(float), p)
+        latent = tank_mod.oa_latent_kw(w_oa, models.tank_load.t_coil_c_, p)
     base.update(q_req_kw=_measured_load_kw(steps), t_room_c=t_ra, p_pa=p,
                 w_room=psy.humidity_ratio(t_ra, steps["rh_ra_pct"].to_numpy(float), p),
-                t_set_c=steps["t_set_c"].to_numpy(float))
+                t_set_c=steps["t_set_c"].to_numpy(float), t_oa_c=t_oa, oa_latent_kw=latent)
     e = profile_expressions(models, base, settings.vector(), (1.0, 0.0, 0.0))
     return np.asarray(e["t_lim_c"], float), in_envelope(models, e["q_coil_eq_kw"], e["t_room_c"], e["rh_pct"])
 
@@ -175,11 +188,11 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
     forecast driven by the RC room temperature), with the day's weather and schedule as
     measured, i.e. a perfect weather forecast.
 
-    * ``load_factor`` [-] — zone-load test split, one value per operating day:
-      :math:`\max(1, q_\alpha(E_{meas}/E_{pred}))` with :math:`E` the day's sensible energy over
-      its operating steps, measured from the BAS
-      (:func:`~tescharge.surrogates.zone_load.measured_sensible_load_kw`) and predicted by the
-      RC model (``q_req_kw``).
+    * ``load_factor`` [-] — TES test split, one value per operating day:
+      :math:`\max(1, q_\alpha(E_{meas}/E_{pred}))` with :math:`E` the tank's energy over the day's
+      operating steps, measured from the BAS
+      (:func:`~tescharge.surrogates.tank_load.measured_tank_kw`) and planned (the day forecast's
+      ``q_tes_kw``: the tank-load model, or the building scale).
     * ``limit_k`` [K] — coil test split, one value per operating step:
       :math:`\max(0, q_\alpha(T_{lim,s}(\hat Q/SHR, \hat T_{room}, \widehat{RH}) -
       T_{lim,s}(Q_{meas}/SHR, T_{RA}, RH_{RA})))`, how much the planned limit (at the forecast
@@ -189,9 +202,9 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
       (:func:`~tescharge.formulation.profiles.profile_expressions` at default
       :class:`~tescharge.formulation.settings.Settings`, no back-offs).
     * ``outlet_k`` [K] — TES test split, one value per operating step with flow through the
-      tank: :math:`\max(0, q_\alpha(T_{out,meas} - g(T_{avg,meas})))`, the BAS outlet
-      ``t_tes_sup_c`` minus eq. 13 (tangent continuation outside its fitted range, as in the
-      NLP) at the measured layer mean, without the ``floor_at_start`` floor.
+      tank: :math:`\max(0, q_\alpha(T_{out,meas} - g(T_{0,meas}, T_{avg,meas})))`, the BAS outlet
+      ``t_tes_sup_c`` minus the problem's outlet (:meth:`TESModel.operating_outlet_c`) at the
+      day's measured start and the measured layer mean, without a start floor.
 
     Parameters
     ----------
@@ -215,20 +228,19 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
     step_h = float(models.zone_load.step_s) / 3600.0
     info = {}
 
-    # load factor: daily sensible energy, measured over predicted
+    # load factor: the tank's daily energy, measured over planned
     test = split(bas, BACKOFF_SPLITS["load_factor"])[1]
     ratios = []
     for d in operating_days(test):
         day = select_days(test, str(d), str(d))
         on = operating_mask(day)
-        pred = models.zone_load.predict(day)["q_req_kw"].to_numpy(float)
-        e_pred = float(pred[on].sum() * step_h)
-        e_meas = float(_measured_load_kw(day)[on].sum() * step_h)
+        e_pred = float(day_profiles(models, day).q_tes_kw.sum() * step_h)
+        e_meas = float(tank_mod.measured_tank_kw(day)[on].sum() * step_h)
         if e_pred > 0:
             ratios.append(e_meas / e_pred)
     if not ratios:
-        raise ValueError("measure_backoffs: no operating day with a positive predicted load in the zone-load "
-                         "test split")
+        raise ValueError("measure_backoffs: no operating day with a positive planned tank energy in the "
+                         "tank-load test split")
     q_load = float(np.quantile(ratios, quantile))
     info["load_factor"] = {"raw": q_load, "n_days": len(ratios), "mean_ratio": float(np.mean(ratios)),
                            "split": _split_dates(BACKOFF_SPLITS["load_factor"])}
@@ -259,7 +271,7 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
     tes_days = models.tes.days(test)
     for d in tes_days:
         v = d["valid"]
-        res.append(d["t_out_c"][v] - models.tes.outlet_c(d["t_avg_c"][v], extrapolate="linear"))
+        res.append(d["t_out_c"][v] - models.tes.operating_outlet_c(d["t0_c"], d["t_avg_c"][v]))
     if not res:
         raise ValueError("measure_backoffs: no usable operating day in the TES test split")
     res = np.concatenate(res)
@@ -302,7 +314,7 @@ def calibration_key(weather: str = "seoul-tmyx", *, coil_form: str = "bspline",
         and this module's sources), ``quantile``, ``coil_form``; and the 20-hex-digit key.
     """
     _check_args(coil_form, quantile)
-    emu_args, emu_key = emulation_key(weather=weather)
+    emu_args, emu_key = emulation_key(weather=weather, commissioning=True)
     inputs = {"emulation": emu_args, "emulation_key": emu_key, "sources": _sources_digest(),
               "quantile": float(quantile), "coil_form": str(coil_form)}
     return inputs, hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:20]
@@ -347,7 +359,8 @@ def _write(folder: Path, fitted: dict, backoffs: Backoffs, meta: dict, building:
     tmp = Path(tempfile.mkdtemp(prefix=f"{folder.name}.tmp-", dir=root))
     try:
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; the cache is an ordinary folder
-        for name, fname in zip(("humidity", "zone_load", "smooth_coil", "tes", "coil"), MODEL_FILES):
+        for name, fname in zip(("humidity", "zone_load", "smooth_coil", "tes", "coil", "tank_load", "plate_hx"),
+                               MODEL_FILES):
             fitted[name].save(tmp / fname)
         (tmp / "backoffs.json").write_text(json.dumps(backoffs.as_dict(), indent=1))
         (tmp / "building.json").write_text(json.dumps(building, indent=1))
@@ -424,10 +437,11 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
             return models
     log.info("calibrating the submodels on %s (%s)", weather, "cache miss" if use_cache else "cache off")
     t_all = time.perf_counter()
-    frame = emulated_season(weather=weather)
+    frame = emulated_season(weather=weather, commissioning=True)
     fitted, seconds = fit_submodels(frame)
     models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
-                       coil_form=coil_form, coil=fitted["coil"])
+                       coil_form=coil_form, coil=fitted["coil"], tank_load=fitted["tank_load"],
+                       plate_hx=fitted["plate_hx"])
     models.building_scale, building = fit_building_scale(models, frame)
     log.info("building scale (tank discharge / reference coil duty) %.3f", models.building_scale)
     t = time.perf_counter()

@@ -41,7 +41,8 @@ def _source_digest() -> str:
 
 
 def emulation_key(start: str = "2025-07-01", end: str = "2025-09-30", *, weather: str = "seoul-tmyx",
-                  charge_setpoint_c: float = 6.0, seed: int = 0, spinup_days: int = 7) -> tuple[dict, str]:
+                  charge_setpoint_c: float = 6.0, seed: int = 0, spinup_days: int = 7,
+                  commissioning: bool = False) -> tuple[dict, str]:
     """The inputs of one emulated data set and their digest (the cache key of :func:`emulated_season`).
 
     Returns
@@ -52,27 +53,47 @@ def emulation_key(start: str = "2025-07-01", end: str = "2025-09-30", *, weather
     """
     args = {"start": str(start), "end": str(end), "weather": str(weather), "charge": float(charge_setpoint_c),
             "seed": int(seed), "spinup": int(spinup_days), "src": _source_digest()}
+    if commissioning:
+        from .commissioning import COMMISSIONING
+
+        args["commissioning"] = dict(COMMISSIONING)
+        args["src"] += files_digest([_PKG / "planning" / "commissioning.py"])
     return args, hashlib.sha256(json.dumps(args, sort_keys=True).encode()).hexdigest()[:20]
 
 
 def emulated_season(start: str = "2025-07-01", end: str = "2025-09-30", *, weather: str = "seoul-tmyx",
                     charge_setpoint_c: float = 6.0, seed: int = 0, spinup_days: int = 7,
-                    use_cache: bool = True) -> pd.DataFrame:
+                    use_cache: bool = True, commissioning: bool = False) -> pd.DataFrame:
     """The emulator's 5-min frame (BAS points, weather, truths) over ``start``..``end``.
 
     Default: July-September of the Seoul typical year under conventional 6 C charging,
     the paper's summer data. Cached as Parquet under :func:`cache_dir`, keyed by
     :func:`emulation_key`.
+
+    ``commissioning=True``: the season with the commissioning test of warm charges
+    (:mod:`tescharge.planning.commissioning`, design :data:`~tescharge.planning.commissioning.COMMISSIONING`)
+    in it, the other days at ``charge_setpoint_c``: the data the plans are calibrated on.
     """
     from ..emulator import emulate_period
 
     _, key = emulation_key(start, end, weather=weather, charge_setpoint_c=charge_setpoint_c, seed=seed,
-                           spinup_days=spinup_days)
+                           spinup_days=spinup_days, commissioning=commissioning)
     path = cache_dir() / f"emulation_{key}.parquet"
     if use_cache and path.exists():
         return pd.read_parquet(path)
     log.info("emulating %s..%s on %s (cache miss)", start, end, weather)
-    frame = emulate_period(weather, start, end, charge_setpoint_c, seed=seed, spinup_days=spinup_days).bas
+    charges = charge_setpoint_c
+    if commissioning:
+        from ..emulator.schedule import working_days
+        from .commissioning import COMMISSIONING, commissioning_charges
+
+        first, last = pd.Timestamp(start).date(), pd.Timestamp(end).date()
+        spin = first - pd.Timedelta(days=int(spinup_days))
+        charges = commissioning_charges(first, last, conventional_c=charge_setpoint_c,
+                                        working_day=lambda d: bool(working_days(pd.DatetimeIndex([d]))[0]),
+                                        **COMMISSIONING)
+        charges.update({spin + pd.Timedelta(days=i): float(charge_setpoint_c) for i in range(int(spinup_days))})
+    frame = emulate_period(weather, start, end, charges, seed=seed, spinup_days=spinup_days).bas
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")

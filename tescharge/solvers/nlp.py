@@ -15,7 +15,6 @@ from ..formulation.problem import (
     T_SCALE_K,
     WARM_IPOPT,
     DayAheadProblem,
-    outlet_linear_c,
     problem_for,
     scale_t,
     unscale_t,
@@ -40,24 +39,23 @@ def shaping_trajectory(problem: DayAheadProblem, profiles, x, p, settings: Setti
     tes = problem.models.tes
     t0 = float(unscale_t(x[0]))
     t_avg = np.concatenate([[t0], unscale_t(x[problem.x_blocks["t_tank_0"]])])
-    g = outlet_linear_c(tes, t_avg[1:])
-    t_out = np.maximum(g, t0) if tes.floor_at_start else g
+    g = np.asarray(tes.operating_outlet_c(t0, t_avg[1:]), float)
+    t_out = np.maximum(g, t0) if tes.start_floor else g
     t_fixed = profiles.t_room_c + settings.oa_bias_k * profiles.dt_room_dbias
     q_fixed = settings.load_scale * (profiles.q_req_kw + settings.oa_bias_k * profiles.dq_dbias_kw_k)
     from ..formulation.profiles import in_envelope
 
     traj = pd.DataFrame({
         "time": profiles.times, "q_tes_kw": out["q_tes_kw"], "t_avg_start_c": t_avg[:-1], "t_avg_c": t_avg[1:],
-        "t_out_eq13_c": g, "t_out_c": t_out, "t_lim_c": out["t_lim_c"], "slack_k": out["t_lim_c"] - t_out,
+        "t_out_model_c": g, "t_out_c": t_out, "t_lim_c": out["t_lim_c"], "slack_k": out["t_lim_c"] - t_out,
         "t_room_c": out["t_room_c"], "t_set_c": profiles.t_set_c, "rh_pct": out["rh_pct"],
         "q_req_kw": out["q_req_kw"], "q_coil_kw": out["q_req_kw"] / settings.shr, "q_coil_eq_kw": out["q_coil_eq_kw"],
         "coil_in_envelope": in_envelope(problem.models, out["q_coil_eq_kw"], out["t_room_c"], out["rh_pct"]),
         "t_room_lo_c": np.minimum(profiles.t_set_c - settings.comfort_lower_k, t_fixed),
         "t_room_hi_c": np.maximum(profiles.t_set_c + settings.comfort_upper_k, t_fixed),
         "t_room_fixed_c": t_fixed, "q_req_fixed_kw": q_fixed})
-    rise = t_avg[-1] - t0
-    end = float(tes.end_outlet_c(t_avg[-1], rise, float(np.mean(out["q_tes_kw"]))))
-    end = max(end, t0) if tes.floor_at_start else end
+    end = float(tes.end_check_c(t0, t_avg[-1], float(np.mean(out["q_tes_kw"]))))
+    end = max(end, t0) if tes.start_floor else end
     return traj, end
 
 
@@ -202,7 +200,7 @@ def shaping_result(profiles, t0_c, x, settings, *, message, mode="shaping", meth
     if viol > FEASIBILITY_TOL_K or abs(t0 - t0_c) > 1e-9:
         return Result(np.nan, "failed", f"{message}, but the returned point violates a constraint by {viol:.3g}",
                       mode, method, trajectory=traj, t_out_end_c=t_end, **common)
-    what, step, when = binding_of(traj, T_END_MAX_C - t_end, t0, profiles.models.tes.floor_at_start)
+    what, step, when = binding_of(traj, T_END_MAX_C - t_end, t0, profiles.models.tes.start_floor)
     return Result(t0, "optimal", message + envelope_note(traj, step), mode, method, binding=what,
                   binding_step=step, binding_time=when, t_out_end_c=t_end, trajectory=traj, **common)
 

@@ -121,7 +121,7 @@ def paper_style_bisection(profiles, settings=None, *, tol: float = 1e-4, max_ite
     (t0_c, trials)
         ``t0_c`` the feasible end of the final bracket [°C] (NaN if even 5 °C fails).
     """
-    from ..formulation.problem import T_END_MAX_C, outlet_linear_c
+    from ..formulation.problem import T_END_MAX_C
 
     models = profiles.models
     if models.coil is None:
@@ -137,8 +137,8 @@ def paper_style_bisection(profiles, settings=None, *, tol: float = 1e-4, max_ite
         trials += 1
         lim = np.asarray(models.coil.limit_temperature_c(base.q_coil_eq_kw, base.t_room_c, base.rh_pct).t_lim_c)
         t_avg = t0 + rise
-        t_out = np.maximum(outlet_linear_c(tes, t_avg), t0 if tes.floor_at_start else -np.inf)
-        end = float(tes.end_outlet_c(t_avg[-1], float(rise[-1]), lr))
+        t_out = np.maximum(tes.operating_outlet_c(t0, t_avg), t0 if tes.start_floor else -np.inf)
+        end = float(tes.end_check_c(t0, t_avg[-1], lr))
         return bool(np.all(t_out <= lim)) and max(end, t0) <= T_END_MAX_C
 
     lo, hi = T0_MIN_C, T0_MAX_C

@@ -53,7 +53,7 @@ class Result:
     trajectory : DataFrame
         One row per operating step at the returned charge (at 5 °C when infeasible; empty when
         failed): ``time, q_tes_kw, t_avg_start_c, t_avg_c`` (the end-of-interval state the check
-        uses), ``t_out_eq13_c, t_out_c, t_lim_c, slack_k, t_room_c, rh_pct, q_coil_kw``.
+        uses), ``t_out_model_c, t_out_c, t_lim_c, slack_k, t_room_c, rh_pct, q_coil_kw``.
         ``t_out_c <= t_lim_c`` is exactly that step's coil check.
     solver, solver_version : str
     options : dict

@@ -55,7 +55,7 @@ def binding_of(traj: pd.DataFrame, end_slack_k: float, t0_c: float, floor: bool,
     k = int(np.argmin(slack))
     cands = [(float(slack[k]), "coil", k), (float(end_slack_k), "end", None), (t0_max_c - t0_c, "upper bound", None)]
     _, what, step = min(cands, key=lambda c: c[0])
-    if what == "coil" and floor and traj["t_out_eq13_c"].iloc[k] < t0_c:
+    if what == "coil" and floor and traj["t_out_model_c"].iloc[k] < t0_c:
         what = "floor"
     return what, step, (traj["time"].iloc[step] if step is not None else None)
 
@@ -63,7 +63,7 @@ def binding_of(traj: pd.DataFrame, end_slack_k: float, t0_c: float, floor: bool,
 def finish_numeric(profiles, t0_c, *, mode, method, settings, backoffs, t0_min_c=T0_MIN_C, t0_max_c=T0_MAX_C,
                    **kw) -> Result:
     """Verify ``t0_c`` by forward simulation of every scenario and build the Result (optimal or infeasible)."""
-    floor = scenarios_of(profiles)[0].models.tes.floor_at_start
+    floor = scenarios_of(profiles)[0].models.tes.start_floor
     if np.isfinite(t0_c) and t0_c >= t0_min_c - FEASIBILITY_TOL_K:
         t0_c = float(min(max(t0_c, t0_min_c), t0_max_c))
         evs = evaluate_all(profiles, t0_c, settings, backoffs)
@@ -87,7 +87,7 @@ def infeasible_numeric(profiles, *, mode, method, settings, backoffs, t0_min_c=T
     """The Result of a day no charge >= ``t0_min_c`` can serve, certified at ``t0_min_c``."""
     evs = evaluate_all(profiles, t0_min_c, settings, backoffs)
     traj = stacked_trajectory(profiles, evs)
-    floor = scenarios_of(profiles)[0].models.tes.floor_at_start
+    floor = scenarios_of(profiles)[0].models.tes.start_floor
     msg = kw.pop("message", "")
     viol = max(ev["violation_k"] for ev in evs)
     if viol <= FEASIBILITY_TOL_K:
@@ -98,7 +98,7 @@ def infeasible_numeric(profiles, *, mode, method, settings, backoffs, t0_min_c=T
     end_slack = min(ev["end_slack_k"] for ev in evs)
     if -slack[k] >= -end_slack:
         what, step, when = "coil", k, traj["time"].iloc[k]
-        if floor and traj["t_out_eq13_c"].iloc[k] < t0_min_c:
+        if floor and traj["t_out_model_c"].iloc[k] < t0_min_c:
             what = "floor"
     else:
         what, step, when = "end", None, None

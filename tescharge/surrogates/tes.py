@@ -152,6 +152,8 @@ LAYER_COLUMNS = tuple(f"t_tes_l{i:02d}_c" for i in range(1, 17))
 FIT_COLUMNS = LAYER_COLUMNS + ("fan_on", "m_tes_kgs", "t_tes_sup_c", "t_tes_ret_c")
 """BAS columns :meth:`TESModel.fit` reads."""
 TRUTH_COLUMNS = ("true_t_tes_out_c", "true_t_tes_avg_c")
+OUTLET_FORMS = ("mixing", "eq13")
+"""The outlet forms the day-ahead problem can use (:attr:`TESModel.outlet_form`)."""
 """Hidden truths :func:`validation_metrics` reads (judging only)."""
 
 PAPER_TABLE8 = {
@@ -298,6 +300,122 @@ def end_outlet_poly_c(t_avg_c, rise_k, load_rate_kw, coef):
     """
     a, b, c, d, e, f = (float(v) for v in coef)
     return (a * t_avg_c + b) * t_avg_c + c * rise_k + (d + e * rise_k) * load_rate_kw + f
+
+
+# ---------------------------------------------------------------------------------------------
+# the outlet as a function of the charge and the rise: the mixing (breakthrough) form
+# ---------------------------------------------------------------------------------------------
+MIXING_T0_REF_C = 6.0
+"""Reference charge of the mixing form's breakthrough shift [C] (the conventional charge)."""
+
+MIXING_BOUNDS = ((0.0, -5.0, np.log(0.05), -3.0), (40.0, 0.0, np.log(10.0), 3.0))
+"""Bounds of ``(mu0, mu1, log_w, c0)`` in the fit; ``mu1 <= 0`` makes the form increasing in ``T0``."""
+
+
+def _exp(x):
+    if isinstance(x, (np.ndarray, float, int, np.floating)):
+        return np.exp(x)
+    import casadi as ca
+
+    return ca.exp(x)
+
+
+def outlet_mixing_c(t0_c, t_avg_c, coef, t0_ref_c: float = MIXING_T0_REF_C):
+    r"""The outlet during operation from the charge and the rise: the mixing form [C] (numpy or CasADi).
+
+    .. math::
+
+        T_{out} = T_0 + c_0 + R\,\sigma\!\left(\frac{R - \mu_0 - \mu_1 (T_0 - T_{ref})}{w}\right),
+        \qquad R = T_{avg} - T_0,\quad \sigma(u) = \frac{1}{1 + e^{-u}}
+
+    A stratified tank delivers its charge (``T0``, plus a small offset ``c0``) until the
+    thermocline reaches the outlet, after ``mu`` kelvin of rise; then the outlet climbs to the
+    average (the profile has mixed: ``T_out -> T_avg``) over a width ``w``. ``sigma`` is the
+    share of the rise the outlet sees: the breakthrough curve of a displacement tank, written
+    in the average temperature the energy balance gives. A warmer charge leaves a smaller
+    difference to the return water, so its thermocline arrives after less rise
+    (``mu1 <= 0``). With ``mu1 <= 0`` and ``R >= 0`` the outlet is strictly increasing in
+    ``T0`` at fixed rise (:math:`\partial T_{out}/\partial T_0 = 1 - R\sigma'\mu_1/w \ge 1`)
+    and in the rise at fixed ``T0``, so the largest feasible charge of every step is a unique
+    root (:func:`mixing_start_c`).
+
+    Parameters
+    ----------
+    t0_c : numeric or casadi symbol
+        Average tank temperature at the start of operation (the charge) [C].
+    t_avg_c : numeric or casadi symbol
+        Average tank temperature now [C].
+    coef : sequence of 4 floats
+        ``(mu0 [K], mu1 [K/K], log_w [log K], c0 [K])`` (:func:`fit_mixing_outlet`).
+    t0_ref_c : float
+        ``T_ref`` [C].
+    """
+    mu0, mu1, log_w, c0 = (float(v) for v in coef)
+    rise = t_avg_c - t0_c
+    u = (rise - mu0 - mu1 * (t0_c - t0_ref_c)) * float(np.exp(-log_w))
+    return t0_c + c0 + rise / (1.0 + _exp(-u))
+
+
+def mixing_start_c(limit_c, rise_k, coef, t0_ref_c: float = MIXING_T0_REF_C, lo: float = -20.0,
+                   hi: float = 40.0) -> np.ndarray:
+    """The largest charge ``T0`` whose mixing-form outlet after ``rise_k`` is at most ``limit_c`` [C].
+
+    Vectorised bisection on ``[lo, hi]`` to 1e-12 K (the form is strictly increasing in ``T0``
+    at fixed rise, :func:`outlet_mixing_c`); ``lo`` where even ``lo`` is too warm, ``hi``
+    where ``hi`` still meets the limit.
+
+    Parameters
+    ----------
+    limit_c : array_like
+        Outlet limit per step [C].
+    rise_k : array_like
+        Rise of the average since the start, per step (same shape) [K].
+    """
+    y = np.asarray(limit_c, float)
+    r = np.broadcast_to(np.asarray(rise_k, float), y.shape)
+    a = np.full(y.shape, float(lo))
+    b = np.full(y.shape, float(hi))
+    for _ in range(80):
+        m = 0.5 * (a + b)
+        ok = outlet_mixing_c(m, m + r, coef, t0_ref_c) <= y
+        a = np.where(ok, m, a)
+        b = np.where(ok, b, m)
+        if np.all(b - a < 1e-12):
+            break
+    a = np.where(outlet_mixing_c(hi, hi + r, coef, t0_ref_c) <= y, hi, a)
+    return a if a.ndim else float(a)
+
+
+def fit_mixing_outlet(t0_c, t_avg_c, t_out_c, t0_ref_c: float = MIXING_T0_REF_C) -> tuple[np.ndarray, dict]:
+    """Least-squares fit of the mixing form on operating steps (``scipy.optimize.least_squares``).
+
+    Parameters
+    ----------
+    t0_c, t_avg_c, t_out_c : array_like
+        Per step: the day's start temperature, the layer mean and the measured outlet [C].
+    t0_ref_c : float
+        ``T_ref`` [C].
+
+    Returns
+    -------
+    (ndarray, dict)
+        ``(mu0, mu1, log_w, c0)`` within :data:`MIXING_BOUNDS`, and the fit's RMSE [K], number
+        of points and the range of charges seen [C].
+    """
+    from scipy.optimize import least_squares
+
+    t0, ta, y = (np.asarray(a, float).ravel() for a in (t0_c, t_avg_c, t_out_c))
+    if not (t0.size == ta.size == y.size) or t0.size < 8:
+        raise ValueError(f"fit_mixing_outlet: need at least 8 points of equal length, got "
+                         f"{t0.size}, {ta.size}, {y.size}")
+    x0 = np.array([float(np.clip(np.median(ta - t0), 1.0, 20.0)), -0.5, 0.0, 0.0])
+    lo, hi = (np.asarray(b, float) for b in MIXING_BOUNDS)
+    sol = least_squares(lambda p: outlet_mixing_c(t0, ta, p, t0_ref_c) - y, np.clip(x0, lo + 1e-9, hi - 1e-9),
+                        bounds=(lo, hi), x_scale="jac")
+    res = outlet_mixing_c(t0, ta, sol.x, t0_ref_c) - y
+    return np.asarray(sol.x, float), {"rmse_k": float(np.sqrt(np.mean(res ** 2))), "n_points": int(y.size),
+                                      "t0_range_c": (float(t0.min()), float(t0.max())),
+                                      "rise_range_k": (float((ta - t0).min()), float((ta - t0).max()))}
 
 
 def layer_mean_c(frame: pd.DataFrame, columns=LAYER_COLUMNS) -> np.ndarray:
@@ -702,6 +820,13 @@ class TESModel(Surrogate):
         :func:`peak_step` [min].
     auto_holdout_days : int, default 10
         Days held out when ``fit_points="auto"``.
+    outlet_form : {"mixing", "eq13"}, default "mixing"
+        The outlet the day-ahead problem uses (:meth:`operating_outlet_c`, :meth:`end_check_c`):
+        ``"mixing"``, the outlet from the charge and the rise (:func:`outlet_mixing_c`, fitted on
+        every operating step; it also gives the end-of-operation outlet, so the end limit is checked
+        on the outlet the trajectory itself predicts), or ``"eq13"``, the paper's eq. 13 during
+        operation (tangent continuation, floored at the charge when ``floor_at_start``) and eq. 14
+        at the end. Both are always fitted; the other serves for comparison.
 
     Attributes
     ----------
@@ -711,11 +836,15 @@ class TESModel(Surrogate):
         Ordinary least-squares cubic on the same points (for comparison only).
     end_coef_ : ndarray (6,)
         Eq. 14 ``(a, b, c, d, e, f)``.
+    mixing_coef_ : ndarray (4,)
+        The mixing form ``(mu0, mu1, log_w, c0)`` (:func:`fit_mixing_outlet`), fitted on every
+        operating step with flow of the training days.
     capacity_kj_per_k_ : float
         ``M c_p`` [kJ/K].
     input_bounds_ : dict
         ``t_avg_c`` (the range eq. 13 is fitted and monotone on), ``t_avg_end_c``,
-        ``rise_k``, ``load_rate_kw`` (eq. 14's training envelope), ``q_tes_kw``.
+        ``rise_k``, ``load_rate_kw`` (eq. 14's training envelope), ``q_tes_kw``, ``t0_c`` (the
+        charges the training days started from: the mixing form extrapolates beyond them).
     fit_points_used_ : str
     closure_ : dict
         :func:`energy_balance_closure` on the training days.
@@ -725,14 +854,16 @@ class TESModel(Surrogate):
 
     _params = ("volume_m3", "density_kg_m3", "cp_kj_kgk", "fit_points", "exclude_collapsed",
                "min_slope_k_per_k", "end_ridge", "floor_at_start", "peak_skip_min", "peak_window_min",
-               "auto_holdout_days")
-    _fitted = ("outlet_coef_", "outlet_coef_unconstrained_", "end_coef_", "capacity_kj_per_k_", "dt_s_",
+               "auto_holdout_days", "outlet_form")
+    _fitted = ("outlet_coef_", "outlet_coef_unconstrained_", "end_coef_", "mixing_coef_", "capacity_kj_per_k_",
+               "dt_s_",
                "input_bounds_", "fit_points_used_", "closure_", "fit_info_")
 
     def __init__(self, volume_m3: float = VOLUME_M3, density_kg_m3: float = DENSITY_KG_M3,
                  cp_kj_kgk: float = CP_KJ_KGK, fit_points: str = "peak", exclude_collapsed: bool = False,
                  min_slope_k_per_k: float = 1e-3, end_ridge="loo", floor_at_start: bool = True,
-                 peak_skip_min: float = 60.0, peak_window_min: float = 60.0, auto_holdout_days: int = 10):
+                 peak_skip_min: float = 60.0, peak_window_min: float = 60.0, auto_holdout_days: int = 10,
+                 outlet_form: str = "mixing"):
         self.volume_m3 = volume_m3
         self.density_kg_m3 = density_kg_m3
         self.cp_kj_kgk = cp_kj_kgk
@@ -744,6 +875,7 @@ class TESModel(Surrogate):
         self.peak_skip_min = peak_skip_min
         self.peak_window_min = peak_window_min
         self.auto_holdout_days = auto_holdout_days
+        self.outlet_form = outlet_form
 
     # --- fitting -----------------------------------------------------------------------------
     @property
@@ -778,6 +910,8 @@ class TESModel(Surrogate):
         ValueError
             Missing columns, an irregular index, fewer than 8 usable operating days.
         """
+        if self.outlet_form not in OUTLET_FORMS:
+            raise ValueError(f"TESModel: outlet_form must be one of {OUTLET_FORMS}, got {self.outlet_form!r}")
         if self.fit_points not in ("peak", "operating", "auto"):
             raise ValueError(f"TESModel: fit_points must be 'peak', 'operating' or 'auto', got {self.fit_points!r}")
         steps = bas_steps(frame, self.cp_kj_kgk, "TESModel.fit")
@@ -821,6 +955,12 @@ class TESModel(Surrogate):
         info["end_ridge"] = alpha
         info.update({f"end_{k}": v for k, v in end_info.items()})
         q_all = np.concatenate([d["q_kw"] for d in days])
+        mix_t0 = np.concatenate([np.full(int(d["valid"].sum()), d["t0_c"]) for d in days])
+        mix_avg = np.concatenate([d["t_avg_c"][d["valid"]] for d in days])
+        mix_out = np.concatenate([d["t_out_c"][d["valid"]] for d in days])
+        self.mixing_coef_, mix_info = fit_mixing_outlet(mix_t0, mix_avg, mix_out)
+        info.update({f"mixing_{k}": v for k, v in mix_info.items()})
+        t0s = np.array([d["t0_c"] for d in days])
         self.outlet_coef_ = np.asarray(coef, float)
         self.outlet_coef_unconstrained_ = np.asarray(coef_ls, float)
         self.end_coef_ = np.asarray(end_coef, float)
@@ -832,6 +972,7 @@ class TESModel(Surrogate):
             "rise_k": (float(rise.min()), float(rise.max())),
             "load_rate_kw": (float(lr.min()), float(lr.max())),
             "q_tes_kw": (float(q_all.min()), float(q_all.max())),
+            "t0_c": (float(t0s.min()), float(t0s.max())),
         }
         self.fit_points_used_ = mode
         self.closure_ = energy_balance_closure(days, cap)
@@ -951,6 +1092,60 @@ class TESModel(Surrogate):
             raise ValueError(f"inverse_outlet_c: out_of_range must be 'linear', 'clip' or 'nan', "
                              f"got {out_of_range!r}")
         return x if x.ndim else float(x)
+
+    # --- the outlet the day-ahead problem uses --------------------------------------------------
+    @property
+    def start_floor(self) -> bool:
+        """Whether the problem adds the check ``T0 <= T_lim`` (eq. 13 form with ``floor_at_start``; the
+        mixing form starts at the charge by construction)."""
+        return bool(self.floor_at_start) and self.outlet_form == "eq13"
+
+    def eq13_linear_c(self, t_avg_c):
+        """Eq. 13 with tangent continuation outside its fitted range, numpy or CasADi [C]."""
+        self._check_fitted()
+        if isinstance(t_avg_c, (np.ndarray, float, int, list, np.floating)):
+            return np.asarray(self.outlet_c(np.asarray(t_avg_c, float), extrapolate="linear"), float)
+        import casadi as ca
+
+        c = self.outlet_coef_
+        lo, hi = self.input_bounds_["t_avg_c"]
+        low = outlet_poly_c(lo, c) + outlet_slope(lo, c) * (t_avg_c - lo)
+        high = outlet_poly_c(hi, c) + outlet_slope(hi, c) * (t_avg_c - hi)
+        return ca.if_else(t_avg_c < lo, low, ca.if_else(t_avg_c > hi, high, outlet_poly_c(t_avg_c, c)))
+
+    def operating_outlet_c(self, t0_c, t_avg_c):
+        """The outlet during operation in :attr:`outlet_form`, numpy or CasADi [C] (no start floor:
+        :attr:`start_floor` says whether the problem adds one).
+
+        Parameters
+        ----------
+        t0_c : numeric or casadi symbol
+            The day's start temperature (the charge) [C].
+        t_avg_c : numeric, array or casadi symbol
+            Average tank temperature [C].
+        """
+        self._check_fitted()
+        if self.outlet_form == "mixing":
+            if isinstance(t_avg_c, (list, tuple)):
+                t_avg_c = np.asarray(t_avg_c, float)
+            return outlet_mixing_c(t0_c, t_avg_c, self.mixing_coef_)
+        return self.eq13_linear_c(t_avg_c)
+
+    def end_check_c(self, t0_c, t_avg_end_c, load_rate_kw):
+        """The outlet at the end of operation the end limit is checked on, numpy or CasADi [C]: the
+        mixing form at the last state (the trajectory's own outlet), or eq. 14."""
+        self._check_fitted()
+        if self.outlet_form == "mixing":
+            return outlet_mixing_c(t0_c, t_avg_end_c, self.mixing_coef_)
+        return end_outlet_poly_c(t_avg_end_c, t_avg_end_c - t0_c, load_rate_kw, self.end_coef_)
+
+    def largest_start_c(self, limit_c, rise_k):
+        """Per step, the largest charge whose operating outlet after ``rise_k`` meets ``limit_c`` [C]
+        (the closed form's coil term; eq. 13: ``g^-1(limit) - rise``, tangent continuation)."""
+        self._check_fitted()
+        if self.outlet_form == "mixing":
+            return mixing_start_c(limit_c, rise_k, self.mixing_coef_)
+        return self.inverse_outlet_c(limit_c, out_of_range="linear") - np.asarray(rise_k, float)
 
     def end_outlet_c(self, t_avg_end_c, rise_k, load_rate_kw):
         """Eq. 14: the outlet at the end of operation [C] (arrays broadcast)."""
