@@ -31,6 +31,13 @@ from tescharge.surrogates.coil import (
     ua_from_effectiveness_kw_k,
     validation_metrics,
 )
+from tescharge.surrogates.coil_inputs import (
+    CoilLimitInputs,
+    coil_limit_inputs,
+    fit_coil_limit,
+    fit_outdoor_air_fraction,
+    mixed_air_frame,
+)
 from tescharge.surrogates.data import bas_view, split
 
 
@@ -519,3 +526,135 @@ def test_study_interface(coil, smooth, report, coil_split, tmp_path):
     week = coil_split[1].loc["2025-08-18":"2025-08-19"]
     paths = coil_mod.validation_figures(coil, week, tmp_path, smooth=smooth)
     assert [p.name for p in paths] == ["coil_rated.png", "coil_t_lim.png"] and all(p.stat().st_size > 0 for p in paths)
+
+
+# --------------------------------------------------------------------------
+# the coil limit's inputs: mixed air and the coil's sensible duty (coil_inputs)
+# --------------------------------------------------------------------------
+def _step_arrays(n=40, seed=3):
+    rng = np.random.default_rng(seed)
+    t_room = rng.uniform(24.0, 28.0, n)
+    p = rng.uniform(99_000.0, 102_000.0, n)
+    w_room = psy.humidity_ratio(t_room, rng.uniform(45.0, 70.0, n), p)
+    t_oa = rng.uniform(20.0, 34.0, n)
+    w_oa = psy.humidity_ratio(t_oa, rng.uniform(40.0, 95.0, n), p)
+    return rng.uniform(5.0, 120.0, n), t_room, w_room, t_oa, w_oa, p
+
+
+def test_oa_fraction_fit_recovers_a_known_fraction():
+    rng = np.random.default_rng(11)
+    n, x = 3000, 0.23
+    t_ra = rng.uniform(24.0, 28.0, n)
+    t_oa = rng.uniform(15.0, 35.0, n)
+    fan = (rng.uniform(size=n) < 0.7).astype(float)
+    t_ma = np.where(fan > 0.5, x * t_oa + (1 - x) * t_ra, t_ra)
+    frame = pd.DataFrame({"fan_on": fan, "t_ma_c": t_ma + rng.normal(0, 0.1, n),
+                          "t_ra_c": t_ra + rng.normal(0, 0.1, n), "t_oa_c": t_oa})
+    fit = fit_outdoor_air_fraction(frame)
+    assert abs(fit["oa_fraction"] - x) < 0.005 and fit["stderr"] < 0.002
+    assert fit["n"] < fan.sum()  # fan-off rows and small |T_OA - T_RA| are left out
+    m = CoilLimitInputs().fit(frame)
+    assert m.oa_fraction_ == fit["oa_fraction"]
+    with pytest.raises(ValueError, match="t_ma_c"):
+        fit_outdoor_air_fraction(frame.drop(columns="t_ma_c"))
+    with pytest.raises(ValueError, match="t_ma_c"):  # a hidden truth cannot stand in for the sensor
+        CoilLimitInputs().fit(frame.rename(columns={"t_ma_c": "true_t_ma_c"}))
+
+
+def test_limit_inputs_numpy_and_casadi_agree():
+    args = _step_arrays()
+    n = args[0].size
+    for air in ("mixed", "return"):
+        ref = coil_limit_inputs(*args, oa_fraction=0.2, air=air, shr=0.8)
+        for sym in (ca.SX.sym, ca.MX.sym):
+            xs = [sym(f"a{i}", n) for i in range(6)]
+            f = ca.Function("inp", xs, list(coil_limit_inputs(*xs, oa_fraction=0.2, air=air, shr=0.8)))
+            got = f(*[ca.DM(a) for a in args])
+            for r, g in zip(ref, got):
+                np.testing.assert_allclose(np.asarray(g, float).ravel(), r, rtol=0, atol=1e-9)
+
+
+def test_limit_inputs_physics():
+    q, t_room, w_room, t_oa, w_oa, p = _step_arrays()
+    # the paper's path is eq. 5 on the return air
+    qr, tr, rhr = coil_limit_inputs(q, t_room, w_room, t_oa, w_oa, p, oa_fraction=0.2, air="return", shr=0.8)
+    np.testing.assert_allclose(qr, q / 0.8)
+    np.testing.assert_array_equal(tr, t_room)
+    np.testing.assert_allclose(rhr, psy.relative_humidity_pct(t_room, w_room, p))
+    # no outdoor air: the mixed path is the room state and the room-side load
+    q0, t0, rh0 = coil_limit_inputs(q, t_room, w_room, t_oa, w_oa, p, oa_fraction=0.0)
+    np.testing.assert_allclose(q0, q, rtol=1e-12)
+    np.testing.assert_allclose(t0, t_room)
+    np.testing.assert_allclose(rh0, rhr)
+    # with outdoor air the coil carries m c (T_MA - T_room) more, and sees the mixed humidity
+    x = 0.2
+    qm, tm, rhm = coil_limit_inputs(q, t_room, w_room, t_oa, w_oa, p, oa_fraction=x)
+    w_ma = x * w_oa + (1 - x) * w_room
+    c_ma = 1.006 + 1.86 * w_ma
+    np.testing.assert_allclose(tm, x * t_oa + (1 - x) * t_room)
+    np.testing.assert_allclose(qm - q * c_ma / (1.006 + 1.86 * w_room), AIR_MASS_FLOW_KGS * c_ma * x * (t_oa - t_room))
+    np.testing.assert_allclose(psy.humidity_ratio(tm, rhm, p), w_ma, rtol=1e-9)
+    assert np.all((qm > q) == (t_oa > t_room))
+    with pytest.raises(ValueError, match="air"):
+        coil_limit_inputs(q, t_room, w_room, t_oa, w_oa, p, oa_fraction=x, air="supply")
+
+
+@pytest.fixture(scope="module")
+def mixed_chain(coil_split):
+    return fit_coil_limit(coil_split[0])
+
+
+def test_mixed_air_chain_fits_on_bas(mixed_chain, coil_split):
+    inputs, hybrid, smooth = mixed_chain
+    assert abs(inputs.oa_fraction_ - 0.2) < 0.01  # the emulator's reference floor has 20 %
+    assert hybrid.shr == 1.0 and smooth.coil_summary_["shr"] == 1.0
+    frame = mixed_air_frame(coil_split[0], inputs.oa_fraction_)
+    np.testing.assert_array_equal(frame["t_ra_c"], coil_split[0]["t_ma_c"])
+    np.testing.assert_array_equal(frame["t_ra_return_c"], coil_split[0]["t_ra_c"])
+    assert frame["rh_ra_pct"].between(0, 100).all()
+    # mixed air is warmer and more humid than the return air on summer days
+    on = coil_split[0]["fan_on"] > 0.5
+    assert smooth.input_bounds_["t_ra_c"][1] <= float(coil_split[0].loc[on, "t_ra_c"].max()) + 5.0
+
+
+def test_mixed_air_limit_falls_with_duty_and_composes_with_casadi(mixed_chain):
+    inputs, _, smooth = mixed_chain
+    lo, hi = smooth.input_bounds_["q_req_kw"]
+    (t0, t1), (r0, r1) = smooth.input_bounds_["t_ra_c"], smooth.input_bounds_["rh_ra_pct"]
+    q = np.linspace(lo, hi * 1.3, 60)  # beyond the envelope too (tangent plane, clamped)
+    for t in np.linspace(t0, t1, 5):
+        for rh in np.linspace(r0, r1, 5):
+            lim = smooth.predict(q, t, rh)
+            assert np.all(np.diff(lim) <= 1e-9), (t, rh)
+            assert np.all(lim >= smooth.limit_range_[0]) and np.all(lim <= smooth.limit_range_[1])
+    # the planner's composition: step quantities -> inputs -> smooth limit, as one CasADi graph
+    args = _step_arrays(n=25, seed=5)
+    ref = smooth.predict(*inputs(*args))
+    for form, sym in (("sx", ca.SX.sym), ("bspline", ca.MX.sym)):
+        xs = [sym(f"a{i}", 25) for i in range(6)]
+        qs, ts, rhs = inputs(*xs)
+        out = smooth.casadi_function(form).map(25)(ca.reshape(qs, 1, 25), ca.reshape(ts, 1, 25), ca.reshape(rhs, 1, 25))
+        f = ca.Function("lim", xs, [out])
+        got = np.asarray(f(*[ca.DM(a) for a in args]), float).ravel()
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9)
+        # and it is differentiable in the decision-dependent load and room temperature
+        jac = ca.Function("j", xs, [ca.jacobian(out, xs[0]), ca.jacobian(out, xs[1])])
+        jq, jt = (np.asarray(v, float) for v in jac(*[ca.DM(a) for a in args]))
+        assert np.all(np.isfinite(jq)) and np.all(np.diag(jq) <= 1e-12) and np.all(np.isfinite(jt))
+
+
+def test_coil_limit_inputs_save_load(mixed_chain, tmp_path):
+    inputs = mixed_chain[0]
+    m2 = CoilLimitInputs.load(inputs.save(tmp_path / "coil_inputs.json"))
+    assert m2.oa_fraction_ == inputs.oa_fraction_ and m2.get_params() == inputs.get_params()
+    args = _step_arrays()
+    for a, b in zip(inputs(*args), m2(*args)):
+        np.testing.assert_array_equal(a, b)
+    fixed = CoilLimitInputs(oa_fraction=0.15).fit()
+    assert fixed.oa_fraction_ == 0.15
+    paper = CoilLimitInputs(air="return", oa_fraction=0.0).fit()
+    np.testing.assert_allclose(paper(*args, shr=0.8)[0], args[0] / 0.8)
+    with pytest.raises(NotFittedError):
+        CoilLimitInputs()(*args)
+    with pytest.raises(ValueError, match="air"):
+        CoilLimitInputs(air="supply").fit()

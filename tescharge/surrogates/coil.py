@@ -142,7 +142,13 @@ What callers pass as the load
 ``q_req_kw`` is the **total** coil duty in the model's own metric, the
 duty of eq. 5. The zone model gives the sensible load; pass
 ``Q_sens / SHR`` (:data:`SHR_DEFAULT` = 0.8), exactly as eq. 5 turns the
-sensible BAS duty into the total the model was calibrated on.
+sensible BAS duty into the total the model was calibrated on. That is the
+paper's path. The mixed-air path (:mod:`tescharge.surrogates.coil_inputs`)
+fits the same model with ``shr = 1`` on the mixed-air view of the BAS
+(``t_ra_c``/``rh_ra_pct`` holding the entering mixed air), so its load is
+the coil's sensible duty :math:`\dot m c (T_{MA} - T_{SA})` and its
+(Q, T, RH) inputs come from
+:func:`~tescharge.surrogates.coil_inputs.coil_limit_inputs`.
 
 Known limits
 ------------
@@ -152,7 +158,11 @@ about 0.5-1.0: 1 for a dry coil, near 0.57 with 7 °C water) and the return
 air standing for the air the coil sees (the mixed air, with outdoor air and
 plenum heat). The residual learns the eq. 5 duty, which it reproduces well;
 :func:`validation_metrics` also judges the capacity and the limit against
-the emulator's hidden truths.
+the emulator's hidden truths. The mixed-air path of
+:mod:`tescharge.surrogates.coil_inputs` removes both (measured on the
+emulator: planned-limit RMSE 1.53 -> 1.01 K on conventional test days, the
+exact emulator coil at the same planned inputs giving 1.02 K: what remains is
+the load and humidity forecast).
 
 References
 ----------
