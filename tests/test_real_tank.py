@@ -222,3 +222,94 @@ def test_time_going_back_and_implausible_value(tmp_path):
 
     with pytest.raises(ValueError, match=r"line 51 \(data row 49\), column 18 \(t_return_c\): 99"):
         rt.read_real_tank(_damaged_copy(tmp_path, hot))
+
+
+# ---------------------------------------------------------------------------
+# the TES outlet forms on the real tank, leave one day out
+# ---------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def outlet_scores(tank):
+    return rt.mixing_outlet_metrics(tank)
+
+
+def test_bottom_baseline_form_is_the_mixing_form_for_a_fully_charged_tank():
+    # With the bottom layer equal to the layer mean (a fully charged tank) the variant is the
+    # mixing form of tes.py, to round-off; with a colder bottom it starts colder.
+    from tescharge.surrogates.tes import outlet_mixing_c
+
+    coef = (2.5, -0.8, -0.5, 0.3)
+    t_avg = np.linspace(6.0, 14.0, 17)
+    for t0 in (5.0, 6.0, 8.5):
+        np.testing.assert_allclose(rt.outlet_bottom_baseline_c(t0, t0, t_avg, coef), outlet_mixing_c(t0, t_avg, coef),
+                                   rtol=0, atol=1e-12)
+    assert rt.outlet_bottom_baseline_c(8.0, 4.3, 8.0, coef) < outlet_mixing_c(8.0, 8.0, coef) - 3.0
+
+
+@needs_data
+def test_outlet_scores_are_finite_for_every_form(outlet_scores):
+    r = outlet_scores
+    assert set(r["forms"]) == set(rt.MIXING_FORMS)
+    n_steps = {b["all_steps"]["n"] for b in r["forms"].values()}
+    assert len(n_steps) == 1 and n_steps.pop() > 10 * r["n_days"]  # every form scored on the same steps
+    for form, blocks in r["forms"].items():
+        assert blocks["peak"]["n"] == r["n_days"] >= 8, form
+        for part in ("peak", "all_steps", "peak_static", "all_steps_static"):
+            for key in ("cvrmse_pct", "nmbe_pct", "rmse_c"):
+                assert np.isfinite(blocks[part][key]), (form, part, key)
+
+
+@needs_data
+def test_leave_one_day_out_never_trains_on_the_held_out_day(outlet_scores):
+    r = outlet_scores
+    dates = set(r["dates"])
+    assert len(r["folds"]) == r["n_days"] == len(dates)
+    assert not dates & set(r["excluded_dates"])
+    for fold in r["folds"]:
+        train = set(fold["train_dates"])
+        assert fold["held_out"] not in train
+        assert train | {fold["held_out"]} == dates  # every other day, and only those
+
+
+@needs_data
+def test_garbling_the_held_out_day_leaves_its_fold_fit_unchanged(tank, outlet_scores):
+    # By construction: spoil the held-out day's outlet and return pipes by +5 K; the fold's
+    # coefficients (all forms) and volume must not move, while its score must.
+    day = outlet_scores["dates"][0]
+    spoilt = tank.copy()
+    on_day = spoilt.index.date == pd.Timestamp(day).date()
+    spoilt.loc[on_day, ["t_supply_c", "t_return_c"]] += 5.0
+    r = rt.mixing_outlet_metrics(spoilt, held_out=[day])
+    clean = next(f for f in outlet_scores["folds"] if f["held_out"] == day)
+    fold = r["folds"][0]
+    assert fold["held_out"] == day and fold["train_dates"] == clean["train_dates"]
+    assert fold["volume_m3"] == pytest.approx(clean["volume_m3"], rel=1e-12)
+    for form in rt.MIXING_FORMS:
+        # deterministic fits on identical data; 1e-6 allows the solvers' last digits
+        np.testing.assert_allclose(fold["coef"][form], clean["coef"][form], rtol=1e-6, atol=1e-9)
+    assert r["forms"]["eq13"]["all_steps"]["mbe_c"] > 3.0  # the held-out outlet did change (+5 K)
+
+
+@needs_data
+def test_eq13_figures_are_those_of_real_tank_metrics(tank, outlet_scores):
+    # Same days, peak steps, flush steps and folds: the eq. 13 peak block is real_tank_metrics'.
+    from tescharge.surrogates.tes import real_tank_metrics
+
+    ref = real_tank_metrics(tank)
+    assert ref["dates"] == outlet_scores["dates"]
+    ours = outlet_scores["forms"]["eq13"]["peak"]
+    for key in ("cvrmse_pct", "nmbe_pct", "rmse_c"):
+        assert ours[key] == pytest.approx(ref["cv"]["peak"][key], rel=1e-9, abs=1e-12)
+
+
+@needs_data
+def test_the_bottom_charge_forms_beat_eq13_where_the_layer_mean_form_does_not(outlet_scores):
+    # Measured (leave one day out, eq. 12 forecast): peak CV(RMSE) eq. 13 7.75 %, mixing with
+    # T0 = layer mean 32.7 %, with the bottom layer as the charge 3.60 %, bottom baseline 3.75 %.
+    # The 6 % bound is the target of the work, not a measured figure (2.2 points of margin).
+    f = outlet_scores["forms"]
+    eq13 = f["eq13"]["peak"]["cvrmse_pct"]
+    assert f["mixing"]["peak"]["cvrmse_pct"] > eq13  # the real tank starts partly charged
+    for form in ("mixing_t0_bottom", "mixing_bottom_baseline"):
+        assert f[form]["peak"]["cvrmse_pct"] < min(eq13, 6.0), form
+        # on the measured layer mean, every step: 0.48 and 0.74 K against eq. 13's 1.03 K
+        assert f[form]["all_steps_static"]["rmse_c"] < f["eq13"]["all_steps_static"]["rmse_c"], form
