@@ -230,7 +230,7 @@ def test_end_limit_binding_agrees_across_methods(models, frame):
     tes = copy.deepcopy(models.tes)
     low = day_profiles(models, select_days(frame, "2025-09-03", "2025-09-03"))
     t0_coil = min(closed_form_t0(low)[0], 13.0)
-    ev_end = evaluate(low, t0_coil)["t_out_end_eq14_c"]         # eq. 14 (unfloored) at the coil-bound T0
+    ev_end = evaluate(low, t0_coil)["t_out_end_model_c"]         # eq. 14 (unfloored) at the coil-bound T0
     tes.end_coef_ = tes.end_coef_.copy()
     tes.end_coef_[5] += (T_END_MAX_C - ev_end) + 1.0            # now 1 K over the limit there
     shifted = dataclasses.replace(models, tes=tes)

@@ -9,8 +9,13 @@ is free:
 
     \max_{T_0}\; T_0 \quad\text{s.t.}\quad
     T_{avg}(k+1) = T_{avg}(k) + Q_{tes}(k)\,\Delta t/(M c_p),\; T_{avg}(0) = T_0,\\
-    \max\{g(T_{avg}(k+1)),\,T_0\} \le T_{lim,s}(Q_{coil}(k), T_{room}(k), RH(k)),\; k = 0..N-1,\\
-    \max\{g_{end}(T_{avg}(N), T_{avg}(N) - T_0, LR),\,T_0\} \le 17,\qquad 5 \le T_0 \le 13.
+    g(T_0, T_{avg}(k+1)) + b_{out} \le T_{lim,s}(\cdot) - b_{lim} - \Delta T_{app}(Q_{tes}(k)),\; k = 0..N-1,\\
+    g(T_0, T_{avg}(N)) + b_{out} \le 17,\qquad 5 \le T_0 \le 13,
+
+with ``g`` the TES model's operating outlet (:meth:`TESModel.operating_outlet_c`): the mixing form
+``g(T0, T_avg)`` by default, whose value at the last state is also the end-of-day outlet (one end
+limit, on the outlet the trajectory predicts); with ``outlet_form="eq13"`` the paper's
+``max{g(T_avg), T0}`` during operation and eq. 14 at the end.
 
 Conventions (read before comparing with other code)
 ---------------------------------------------------
@@ -20,7 +25,7 @@ Conventions (read before comparing with other code)
   :meth:`TESModel.simulate_day`, pairs step ``k`` with ``T_avg(k)``; the two
   differ by one step's rise, about 0.02-0.06 K on the emulated season). Then
   ``rise_k = sum_{j<=k} Q_tes(j) Δt / (M c_p)``.
-* **Floor at the start** (:attr:`TESModel.floor_at_start`): a fully charged tank
+* **Floor at the start** (eq. 13 form only, :attr:`TESModel.start_floor`): a fully charged tank
   holds no water colder than its charge, so the outlet is ``max(g(T_avg), T0)``;
   in the NLP that is the separate linear constraint ``T0 <= T_lim(k)`` (and
   ``T0 <= 17``, implied by the bound ``T0 <= 13`` and therefore not written).
@@ -29,12 +34,14 @@ Conventions (read before comparing with other code)
   everywhere and makes :meth:`TESModel.inverse_outlet_c` (``"linear"``) its exact
   inverse; the NLP uses the same C¹ function, so NLP, bisection and closed form
   solve the same problem.
+* **The mixing form** is strictly increasing in ``T0`` at fixed rise, so the closed form's coil
+  term is a root per step (:meth:`TESModel.largest_start_c`, bisection to 1e-12 K).
 * **Eq. 14** uses ``LR = sum_k Q_tes(k) Δt / (N Δt)`` = the mean discharge [kW]
   (``TESModel.simulate_day``) and ``ΔT = T_avg(N) - T0``.
 * **Loads** (:mod:`tescharge.formulation.profiles`): ``q_tes_kw`` (the tank's
-  discharge) is the building coil load = reference-floor sensible load / SHR × 5
-  floors; the coil limit takes the reference floor's total duty ``q_req / SHR`` at
-  the equivalent duty of the fitted UA.
+  discharge) is the tank-load model's forecast for the whole building; the coil limit
+  is evaluated at the mixed air and the coil's duty (:mod:`tescharge.surrogates.coil_inputs`),
+  less the plate exchanger's approach.
 * **Robust mode, one forecast**: the same functions with the back-offs
   (:class:`~tescharge.formulation.settings.Backoffs`): discharge × ``load_factor``,
   ``T_lim - limit_k``, outlet ``+ outlet_k``.
@@ -72,7 +79,7 @@ def evaluate(profiles: DayProfiles, t0_c: float, settings: Settings | None = Non
         ``t_avg_c`` (N+1 states), ``t_out_model_c`` (N, eq. 13 at the END-of-interval state),
         ``t_out_c`` (N, floored at ``t0_c`` when the TES model floors, plus the outlet back-off),
         ``t_lim_c`` (N, back-off included), ``t_out_end_c`` (eq. 14, floored likewise),
-        ``t_out_end_eq14_c``, ``rise_k``, ``load_rate_kw``, ``violation_k`` (max over the checks
+        ``t_out_end_model_c``, ``rise_k``, ``load_rate_kw``, ``violation_k`` (max over the checks
         of lhs - rhs; <= 0 feasible), ``coil_slack_k`` (N, ``t_lim - t_out``), ``end_slack_k``,
         ``derived`` (the :class:`Derived` inputs).
     """
@@ -86,11 +93,11 @@ def evaluate(profiles: DayProfiles, t0_c: float, settings: Settings | None = Non
     rise = float(t_avg[-1] - t0)
     lr = float(np.mean(d.q_tes_kw))
     end = float(tes.end_check_c(t0, t_avg[-1], lr))
-    end_f = max(end, floor)
+    end_f = max(end, floor) + d.outlet_backoff_k
     coil_slack = d.t_lim_c - t_out
     end_slack = T_END_MAX_C - end_f
     return {"t_avg_c": t_avg, "t_out_model_c": g, "t_out_c": t_out, "t_lim_c": d.t_lim_c.copy(),
-            "t_out_end_c": end_f, "t_out_end_eq14_c": end, "rise_k": rise, "load_rate_kw": lr,
+            "t_out_end_c": end_f, "t_out_end_model_c": end, "rise_k": rise, "load_rate_kw": lr,
             "coil_slack_k": coil_slack, "end_slack_k": end_slack,
             "violation_k": float(max(-coil_slack.min(), -end_slack)), "derived": d}
 
@@ -111,10 +118,12 @@ def closed_form_t0(profiles: DayProfiles, t0_max_c: float = T0_MAX_C, settings: 
                    backoffs: Backoffs | None = None, derived: Derived | None = None) -> tuple[float, str, int | None]:
     """The fixed (and robust, one forecast) mode's closed form, without the lower bound.
 
-    ``T0* = min(13, min_k[g^-1(T_lim,k - b_out) - rise_k], min_k T_lim,k - b_out, end-limit solution)``
-    (the ``min_k T_lim,k`` term only when the TES model floors at the start). The end
-    limit eq. 14 ``<= 17`` is quadratic in ``T0`` at fixed rise and load rate: the
-    answer is the largest ``T0`` below the other limits where it holds (roots of the
+    ``T0* = min(13, min_k T0_k(T_lim,k - b_out, rise_k), end-limit solution)``, ``T0_k`` the largest
+    charge whose outlet after ``rise_k`` meets the limit (:meth:`TESModel.largest_start_c`). Mixing
+    form: the end limit is the same root at the last state and ``17 - b_out``. Eq. 13 form:
+    ``T0_k = g^-1(·) - rise_k``, plus ``min_k T_lim,k - b_out`` when the model floors at the start,
+    and the end limit eq. 14 ``<= 17 - b_out`` is quadratic in ``T0`` at fixed rise and load rate:
+    the answer is the largest ``T0`` below the other limits where it holds (roots of the
     quadratic), ``-inf`` if none.
 
     Returns
@@ -136,19 +145,21 @@ def closed_form_t0(profiles: DayProfiles, t0_max_c: float = T0_MAX_C, settings: 
     lr = float(np.mean(d.q_tes_kw))
     if tes.outlet_form == "mixing":
         # the end limit on the trajectory's own outlet: the same form at the last state
-        cands.append((float(tes.largest_start_c(T_END_MAX_C, r_n)), "end", None))
+        cands.append((float(tes.largest_start_c(T_END_MAX_C - d.outlet_backoff_k, r_n)), "end", None))
         u, binding, step = min(cands, key=lambda c: c[0])
         return u if binding != "end" or u > -20.0 + 1e-6 else -np.inf, binding, step
     u, binding, step = min(cands, key=lambda c: c[0])
     a, b, c, dd, e, f = (float(v) for v in tes.end_coef_)
 
+    t_end_max = T_END_MAX_C - d.outlet_backoff_k
+
     def end_excess(t0):
-        return end_outlet_poly_c(t0 + r_n, r_n, lr, tes.end_coef_) - T_END_MAX_C
+        return end_outlet_poly_c(t0 + r_n, r_n, lr, tes.end_coef_) - t_end_max
 
     if end_excess(u) <= 0.0:
         return u, binding, step
     # a (T0 + R)^2 + b (T0 + R) + const - 17 = 0, in T0
-    const = c * r_n + (dd + e * r_n) * lr + f - T_END_MAX_C
+    const = c * r_n + (dd + e * r_n) * lr + f - t_end_max
     coeffs = [a, 2 * a * r_n + b, a * r_n ** 2 + b * r_n + const]
     roots = np.roots(coeffs) if abs(a) > 0 else np.roots(coeffs[1:])
     best = -np.inf

@@ -10,9 +10,15 @@ so a season or a sweep re-solves without rebuilding.
 
     \max\; T_0 \quad\text{s.t.}\quad
     T(k+1) = T(k) + Q_{tes}(k)\,\Delta t / C,\quad T(0) = T_0,\\
-    g(T(k+1)) + b_{out} \le T_{lim,s}(\tilde Q(k), T_{room}(k), RH(k)) - b_{lim},\quad
-    T_0 + b_{out} \le T_{lim,s}(\cdot)\ \text{(floor)},\quad k = 0..N-1,\\
-    g_{end}(T(N), T(N) - T_0, LR) \le 17,\qquad 5 \le T_0 \le 13.
+    g(T_0, T(k+1)) + b_{out} \le T_{lim,s}(\tilde Q(k), T_{in}(k), RH_{in}(k)) - b_{lim} - \Delta T_{app}(k),
+    \quad k = 0..N-1,\\
+    g(T_0, T(N)) + b_{out} \le 17,\qquad 5 \le T_0 \le 13,
+
+with ``g`` the TES model's operating outlet (:meth:`~tescharge.surrogates.tes.TESModel.operating_outlet_c`,
+the mixing form by default; the paper's eq. 13 adds the floor check ``T_0 + b_out <= T_lim`` and checks
+the end on eq. 14), the coil limit at the coil's entering air and duty
+(:mod:`tescharge.surrogates.coil_inputs`) and the plate exchanger's approach
+(:mod:`tescharge.surrogates.plate_hx`).
 
 Modes
 -----
@@ -43,7 +49,8 @@ Scaling: temperatures ``z = (T - 10 °C) / 5 K``, duties in 100 kW, residuals in
 
 Sparsity: the end-of-day load rate is written as ``(T(N) - T0) C / (N Δt)`` (equal to the mean discharge
 through the dynamics) instead of a sum over every step's duty, and in shaping mode the floor checks read a
-chain of copies of ``T0`` (``c(0) = T0, c(k) = c(k-1)``) instead of ``T0`` itself: without a dense row or
+chain of copies of ``T0`` (``c(0) = T0, c(k) = c(k-1)``) instead of ``T0`` itself (the floor checks of the
+eq. 13 form, and the coil and end checks of the mixing form, which reads ``T0`` at every step): without a dense row or
 column the constraint Jacobian compresses to a few colours (CasADi's colouring of a dense row or column
 costs about one direction per step).
 """
@@ -222,7 +229,8 @@ class DayAheadProblem:
                 blocks.append((f"floor_{s}", t0_k.T + e["outlet_k"] - t_lim - slack, "le"))
             lr = (t[n] - t0) * e["capacity_kj_k"] / (n * self.step_s)  # = mean discharge, by the dynamics
             t0_end = t0_k[n - 1] if "t0_copy" in self.x_blocks else t0
-            blocks.append((f"end_{s}", tes.end_check_c(t0_end, t[n], lr) - T_END_MAX_C - slack, "le"))
+            blocks.append((f"end_{s}", tes.end_check_c(t0_end, t[n], lr) + e["outlet_k"] - T_END_MAX_C - slack,
+                           "le"))
             if mode == "shaping":
                 blocks.append(("zone_dynamics", ca.reshape(dyn_zone, 2 * n, 1), "eq"))
                 lo_k, up_k = settings[4], settings[5]
@@ -253,7 +261,8 @@ class DayAheadProblem:
         self.nlp = {"x": x, "p": p, "f": f, "g": g}
         self.g_fn = ca.Function("g", [x, p], [g])
         outs = {k: ca.vertcat(*[ex[k] for ex in self._expr]) for k in ("t_lim_c", "t_room_c", "q_req_kw",
-                                                                          "q_tes_kw", "rh_pct", "q_coil_eq_kw")}
+                                                                          "q_tes_kw", "rh_pct", "q_coil_eq_kw",
+                                                                          "t_coil_in_c", "rh_coil_in_pct")}
         self.outputs_fn = ca.Function("outputs", [x, p], list(outs.values()), ["x", "p"], list(outs))
         # Fixed and robust modes: the coil limit depends on the parameters only, so the solver's NLP takes it
         # as extra parameters computed once per solve (solver_parameters) instead of evaluating the spline in
@@ -366,8 +375,8 @@ class DayAheadProblem:
         return self._jac_g_p
 
     def outputs(self, x, p) -> dict:
-        """Numeric ``t_lim_c, t_room_c, q_req_kw, q_tes_kw, rh_pct, q_coil_eq_kw`` at a point (all scenarios
-        stacked)."""
+        """Numeric ``t_lim_c, t_room_c, q_req_kw, q_tes_kw, rh_pct, q_coil_eq_kw, t_coil_in_c, rh_coil_in_pct`` at
+        a point (all scenarios stacked)."""
         out = self.outputs_fn(x=x, p=p)
         return {k: np.asarray(v, float).ravel() for k, v in out.items()}
 

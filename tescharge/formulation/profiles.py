@@ -74,6 +74,10 @@ class Submodels:
         unless calibrated on the BAS tank energy (:func:`tescharge.planning.calibration.fit_building_scale`).
     tank_load : TankLoadModel or None
         The tank's discharge forecast (:mod:`tescharge.surrogates.tank_load`); None: ``building_scale``.
+    coil_inputs : CoilLimitInputs or None
+        What the coil limit is fed (:mod:`tescharge.surrogates.coil_inputs`): the mixed-air
+        entering state and the coil's sensible duty from the plan's room and outdoor air; None:
+        the paper's eq. 5 (``q_req / SHR`` at the return air).
     plate_hx : PlateHXModel or None
         The plate exchanger's approach (:mod:`tescharge.surrogates.plate_hx`): the tank outlet is
         checked against the coil limit less the approach; None: no exchanger (approach 0).
@@ -89,6 +93,7 @@ class Submodels:
     building_scale: float = BUILDING_SCALE
     tank_load: object = None
     plate_hx: object = None
+    coil_inputs: object = None
 
     @classmethod
     def load(cls, directory, coil_form: str = "sx") -> Submodels:
@@ -100,6 +105,7 @@ class Submodels:
 
         from ..surrogates import IndoorHumidityModel, SmoothCoilLimit, TESModel, ZoneLoadModel
         from ..surrogates.coil import HybridCoilModel
+        from ..surrogates.coil_inputs import CoilLimitInputs
         from ..surrogates.plate_hx import PlateHXModel
         from ..surrogates.tank_load import TankLoadModel
 
@@ -121,7 +127,8 @@ class Submodels:
         return cls(IndoorHumidityModel.load(d / "humidity.json"), ZoneLoadModel.load(d / "zone_load.json"),
                    SmoothCoilLimit.load(d / "smooth_coil.json"), TESModel.load(d / "tes.json"), coil_form, backoffs,
                    coil, scale, tank,
-                   PlateHXModel.load(d / "plate_hx.json") if (d / "plate_hx.json").exists() else None)
+                   PlateHXModel.load(d / "plate_hx.json") if (d / "plate_hx.json").exists() else None,
+                   CoilLimitInputs.load(d / "coil_inputs.json") if (d / "coil_inputs.json").exists() else None)
 
     @cached_property
     def coil_fn(self):
@@ -190,8 +197,8 @@ def _is_casadi(*xs) -> bool:
 
 
 PROFILE_FIELDS = ("q_req_kw", "dq_dbias_kw_k", "t_room_c", "dt_room_dbias", "w_room", "p_pa", "t_set_c", "t_oa_c",
-                  "oa_latent_kw")
-"""The per-step base profiles, in the order of the NLP's parameter block (9 N values)."""
+                  "w_oa", "oa_latent_kw")
+"""The per-step base profiles, in the order of the NLP's parameter block (10 N values)."""
 
 
 @dataclass
@@ -220,6 +227,8 @@ class DayProfiles:
         Zone setpoint [°C].
     t_oa_c : ndarray (N,)
         Outdoor temperature forecast [°C].
+    w_oa : ndarray (N,)
+        Outdoor humidity ratio forecast [kg/kg].
     oa_latent_kw : ndarray (N,)
         The tank-load model's latent regressor (:func:`~tescharge.surrogates.tank_load.oa_latent_kw`) [kW];
         zeros without a tank-load model.
@@ -236,6 +245,7 @@ class DayProfiles:
     p_pa: np.ndarray
     t_set_c: np.ndarray
     t_oa_c: np.ndarray
+    w_oa: np.ndarray
     oa_latent_kw: np.ndarray
     models: Submodels = field(repr=False, compare=False)
 
@@ -262,7 +272,7 @@ class DayProfiles:
         return self.times[0].date()
 
     def vector(self) -> np.ndarray:
-        """The NLP's per-day parameter block (:data:`PROFILE_FIELDS` stacked, 9 N values)."""
+        """The NLP's per-day parameter block (:data:`PROFILE_FIELDS` stacked, 10 N values)."""
         return np.concatenate([getattr(self, f) for f in PROFILE_FIELDS])
 
     def derived(self, settings: Settings | None = None, backoffs: Backoffs | None = None) -> Derived:
@@ -382,7 +392,8 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
     -------
     dict
         ``q_req_kw, q_coil_kw, q_coil_eq_kw, q_tes_kw, t_room_c, rh_pct, t_lim_c, capacity_kj_k,
-        outlet_k`` (plus ``t_room_fixed_c`` and ``q_req_fixed_kw``, the values without deviations).
+        outlet_k`` (plus ``t_room_fixed_c`` and ``q_req_fixed_kw``, the values without deviations, and
+        ``t_coil_in_c``, ``rh_coil_in_pct``, the air state the coil limit is evaluated at).
     """
     load_scale, volume, ua_scale, shr, _lo, _up, bias = settings
     load_factor, limit_k, outlet_k = backoffs
@@ -392,17 +403,22 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
     t_room = t_fixed + dt_room
     rh = psy.relative_humidity_pct(t_room, base["w_room"], base["p_pa"])
     q_coil = q_req / shr
-    q_eq = equivalent_duty(q_coil, ua_scale, models.reference_ntu)
-    if _is_casadi(q_eq, t_room, rh):
+    t_oa = base["t_oa_c"] + bias
+    if models.coil_inputs is not None:
+        q_in, t_in, rh_in = models.coil_inputs(q_req, t_room, base["w_room"], t_oa, base["w_oa"], base["p_pa"],
+                                               shr=shr)
+    else:
+        q_in, t_in, rh_in = q_coil, t_room, rh
+    q_eq = equivalent_duty(q_in, ua_scale, models.reference_ntu)
+    if _is_casadi(q_eq, t_in, rh_in):
         ca = _ca()
         n = q_eq.numel() if hasattr(q_eq, "numel") else len(q_eq)
-        t_lim = models.coil_fn.map(n)(ca.reshape(q_eq, 1, n), ca.reshape(t_room, 1, n), ca.reshape(rh, 1, n)).T
+        t_lim = models.coil_fn.map(n)(ca.reshape(q_eq, 1, n), ca.reshape(t_in, 1, n), ca.reshape(rh_in, 1, n)).T
     else:
-        q_eq, t_room, rh = (np.asarray(a, float) for a in (q_eq, t_room, rh))
-        t_lim = coil_limit_c(models, q_eq, t_room, rh)
+        q_eq, t_in, rh_in, t_room = (np.asarray(a, float) for a in (q_eq, t_in, rh_in, t_room))
+        t_lim = coil_limit_c(models, q_eq, t_in, rh_in)
     if models.tank_load is not None:
-        q_tes = load_factor * tank_load_kw(models.tank_load.coef_, q_req, base["t_oa_c"] + bias, t_room,
-                                           base["oa_latent_kw"])
+        q_tes = load_factor * tank_load_kw(models.tank_load.coef_, q_req, t_oa, t_room, base["oa_latent_kw"])
     else:
         q_tes = models.building_scale * q_coil * load_factor
     t_lim = t_lim - limit_k
@@ -411,7 +427,8 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
     return {"q_req_kw": q_req, "q_coil_kw": q_coil, "q_coil_eq_kw": q_eq,
             "q_tes_kw": q_tes, "t_room_c": t_room, "rh_pct": rh,
             "t_lim_c": t_lim, "capacity_kj_k": models.tes.capacity_kj_per_k_ * volume / models.tes.volume_m3,
-            "outlet_k": outlet_k, "t_room_fixed_c": t_fixed, "q_req_fixed_kw": q_fixed}
+            "outlet_k": outlet_k, "t_room_fixed_c": t_fixed, "q_req_fixed_kw": q_fixed, "t_coil_in_c": t_in,
+            "rh_coil_in_pct": rh_in}
 
 
 def backoff_values(backoffs: Backoffs | None) -> tuple[float, float, float]:
@@ -438,7 +455,7 @@ def derive(profiles: DayProfiles, settings: Settings, backoffs: Backoffs | None 
     e = profile_expressions(profiles.models, base, settings.vector(), backoff_values(backoffs))
     return Derived(e["q_req_kw"], e["q_coil_kw"], e["q_coil_eq_kw"], e["q_tes_kw"], e["t_room_c"], e["rh_pct"],
                    e["t_lim_c"], float(e["outlet_k"]), float(e["capacity_kj_k"]),
-                   in_envelope(profiles.models, e["q_coil_eq_kw"], e["t_room_c"], e["rh_pct"]))
+                   in_envelope(profiles.models, e["q_coil_eq_kw"], e["t_coil_in_c"], e["rh_coil_in_pct"]))
 
 
 def day_profiles(models: Submodels, day_frame: pd.DataFrame, t_room0_c: float | None = None) -> DayProfiles:
@@ -481,13 +498,13 @@ def day_profiles(models: Submodels, day_frame: pd.DataFrame, t_room0_c: float | 
     p_pa = day_frame["p_oa_pa"].to_numpy(float) if "p_oa_pa" in day_frame.columns else np.full(len(day_frame),
                                                                                                   psy.P_ATM_PA)
     t_oa = day_frame["t_oa_c"].to_numpy(float)[on]
+    w_oa = psy.humidity_ratio(t_oa, day_frame["rh_oa_pct"].to_numpy(float)[on], p_pa[on])
     latent = np.zeros(int(on.sum()))
     if models.tank_load is not None:
-        w_oa = psy.humidity_ratio(t_oa, day_frame["rh_oa_pct"].to_numpy(float)[on], p_pa[on])
         latent = oa_latent_kw(w_oa, models.tank_load.t_coil_c_, p_pa[on])
     return DayProfiles(day_frame.index[on], step_s, q_req_kw=q[on],
                        dq_dbias_kw_k=(zone_b["q_req_kw"].to_numpy(float) - q)[on] / OA_BIAS_PROBE_K,
                        t_room_c=t[on], dt_room_dbias=(zone_b["t_room_c"].to_numpy(float) - t)[on] / OA_BIAS_PROBE_K,
                        w_room=hum["w_room"].reindex(day_frame.index[on]).to_numpy(float), p_pa=p_pa[on],
-                       t_set_c=day_frame["t_set_c"].to_numpy(float)[on], t_oa_c=t_oa, oa_latent_kw=latent,
+                       t_set_c=day_frame["t_set_c"].to_numpy(float)[on], t_oa_c=t_oa, w_oa=w_oa, oa_latent_kw=latent,
                        models=models)

@@ -41,11 +41,11 @@ import pandas as pd
 from .. import psychrometrics as psy
 from ..formulation.profiles import PROFILE_FIELDS, Submodels, day_profiles, derive, in_envelope, profile_expressions
 from ..formulation.settings import Backoffs, Settings
-from ..surrogates import coil as coil_mod
 from ..surrogates import humidity as hum_mod
 from ..surrogates import tank_load as tank_mod
 from ..surrogates import tes as tes_mod
 from ..surrogates import zone_load as zone_mod
+from ..surrogates.coil_inputs import fit_coil_limit
 from ..surrogates.data import SHR, bas_view, operating_days, operating_mask, select_days, split
 from ..surrogates.plate_hx import PlateHXModel
 from .datasets import cache_dir, emulated_season, emulation_key, files_digest
@@ -58,7 +58,7 @@ COIL_FORMS = ("sx", "bspline")
 """Forms of the coil limit's CasADi function (:attr:`Submodels.coil_form`)."""
 
 MODEL_FILES = ("humidity.json", "zone_load.json", "smooth_coil.json", "tes.json", "coil.json", "tank_load.json",
-               "plate_hx.json")
+               "plate_hx.json", "coil_inputs.json")
 """The fitted submodels' files in a cache folder (the names :meth:`Submodels.load` reads)."""
 CACHE_FILES = MODEL_FILES + ("building.json", "backoffs.json", "meta.json")
 """Every file of a complete cache folder."""
@@ -85,22 +85,24 @@ def fit_submodels(frame: pd.DataFrame) -> tuple[dict, dict]:
     -------
     (dict, dict)
         ``models``: ``humidity`` (:class:`IndoorHumidityModel`), ``zone_load``
-        (:class:`ZoneLoadModel`), ``coil`` (:class:`HybridCoilModel`), ``tes``
-        (:class:`TESModel`), each fitted on ``split(bas, name)[0]``, and ``smooth_coil``
-        (:class:`SmoothCoilLimit` fitted to the hybrid coil); ``seconds``: the fit time of
-        each [s].
+        (:class:`ZoneLoadModel`), ``tes`` (:class:`TESModel`), each fitted on
+        ``split(bas, name)[0]``; ``coil_inputs``, ``coil`` and ``smooth_coil`` (the coil limit's
+        chain on the mixed air, :func:`~tescharge.surrogates.coil_inputs.fit_coil_limit`, on the
+        coil split); ``tank_load`` (:class:`~tescharge.surrogates.tank_load.TankLoadModel`, on the
+        TES split, with the zone-load model's forecasts) and ``plate_hx``
+        (:class:`~tescharge.surrogates.plate_hx.PlateHXModel`); ``seconds``: the fit time of each [s].
     """
     bas = bas_view(frame)
     models, seconds = {}, {}
     for name, make in (("humidity", hum_mod.IndoorHumidityModel), ("zone_load", zone_mod.ZoneLoadModel),
-                       ("coil", coil_mod.CoilModel), ("tes", tes_mod.TESModel)):
+                       ("tes", tes_mod.TESModel)):
         t = time.perf_counter()
         models[name] = make().fit(split(bas, name)[0])
         seconds[name] = time.perf_counter() - t
         log.info("fitted %s in %.1f s", name, seconds[name])
     t = time.perf_counter()
-    models["smooth_coil"] = coil_mod.SmoothCoilLimit().fit(coil=models["coil"])
-    seconds["smooth_coil"] = time.perf_counter() - t
+    models["coil_inputs"], models["coil"], models["smooth_coil"] = fit_coil_limit(split(bas, "coil")[0])
+    seconds["coil"] = time.perf_counter() - t
     t = time.perf_counter()
     models["tank_load"] = tank_mod.TankLoadModel().fit(split(bas, "tes")[0], zone_load=models["zone_load"])
     seconds["tank_load"] = time.perf_counter() - t
@@ -165,15 +167,16 @@ def _limit_at_measured(models: Submodels, steps: pd.DataFrame, settings: Setting
     t_ra = steps["t_ra_c"].to_numpy(float)
     base = dict.fromkeys(PROFILE_FIELDS, np.zeros(n))
     t_oa = steps["t_oa_c"].to_numpy(float)
+    w_oa = psy.humidity_ratio(t_oa, steps["rh_oa_pct"].to_numpy(float), p)
     latent = np.zeros(n)
     if models.tank_load is not None:
-        w_oa = psy.humidity_ratio(t_oa, steps["rh_oa_pct"].to_numpy(float), p)
         latent = tank_mod.oa_latent_kw(w_oa, models.tank_load.t_coil_c_, p)
     base.update(q_req_kw=_measured_load_kw(steps), t_room_c=t_ra, p_pa=p,
                 w_room=psy.humidity_ratio(t_ra, steps["rh_ra_pct"].to_numpy(float), p),
-                t_set_c=steps["t_set_c"].to_numpy(float), t_oa_c=t_oa, oa_latent_kw=latent)
+                t_set_c=steps["t_set_c"].to_numpy(float), t_oa_c=t_oa, w_oa=w_oa, oa_latent_kw=latent)
     e = profile_expressions(models, base, settings.vector(), (1.0, 0.0, 0.0))
-    return np.asarray(e["t_lim_c"], float), in_envelope(models, e["q_coil_eq_kw"], e["t_room_c"], e["rh_pct"])
+    return np.asarray(e["t_lim_c"], float), in_envelope(models, e["q_coil_eq_kw"], e["t_coil_in_c"],
+                                                        e["rh_coil_in_pct"])
 
 
 def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0.9) -> tuple[Backoffs, dict]:
@@ -359,8 +362,8 @@ def _write(folder: Path, fitted: dict, backoffs: Backoffs, meta: dict, building:
     tmp = Path(tempfile.mkdtemp(prefix=f"{folder.name}.tmp-", dir=root))
     try:
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; the cache is an ordinary folder
-        for name, fname in zip(("humidity", "zone_load", "smooth_coil", "tes", "coil", "tank_load", "plate_hx"),
-                               MODEL_FILES):
+        for name, fname in zip(("humidity", "zone_load", "smooth_coil", "tes", "coil", "tank_load", "plate_hx",
+                                "coil_inputs"), MODEL_FILES):
             fitted[name].save(tmp / fname)
         (tmp / "backoffs.json").write_text(json.dumps(backoffs.as_dict(), indent=1))
         (tmp / "building.json").write_text(json.dumps(building, indent=1))
@@ -441,7 +444,7 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
     fitted, seconds = fit_submodels(frame)
     models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
                        coil_form=coil_form, coil=fitted["coil"], tank_load=fitted["tank_load"],
-                       plate_hx=fitted["plate_hx"])
+                       plate_hx=fitted["plate_hx"], coil_inputs=fitted["coil_inputs"])
     models.building_scale, building = fit_building_scale(models, frame)
     log.info("building scale (tank discharge / reference coil duty) %.3f", models.building_scale)
     t = time.perf_counter()

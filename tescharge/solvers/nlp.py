@@ -50,7 +50,7 @@ def shaping_trajectory(problem: DayAheadProblem, profiles, x, p, settings: Setti
         "t_out_model_c": g, "t_out_c": t_out, "t_lim_c": out["t_lim_c"], "slack_k": out["t_lim_c"] - t_out,
         "t_room_c": out["t_room_c"], "t_set_c": profiles.t_set_c, "rh_pct": out["rh_pct"],
         "q_req_kw": out["q_req_kw"], "q_coil_kw": out["q_req_kw"] / settings.shr, "q_coil_eq_kw": out["q_coil_eq_kw"],
-        "coil_in_envelope": in_envelope(problem.models, out["q_coil_eq_kw"], out["t_room_c"], out["rh_pct"]),
+        "coil_in_envelope": in_envelope(problem.models, out["q_coil_eq_kw"], out["t_coil_in_c"], out["rh_coil_in_pct"]),
         "t_room_lo_c": np.minimum(profiles.t_set_c - settings.comfort_lower_k, t_fixed),
         "t_room_hi_c": np.maximum(profiles.t_set_c + settings.comfort_upper_k, t_fixed),
         "t_room_fixed_c": t_fixed, "q_req_fixed_kw": q_fixed})
