@@ -1,27 +1,30 @@
-"""The four submodels calibrated on the emulated summer, with their robust back-offs, cached.
+"""The submodels calibrated on the emulated summer, with their robust back-offs, cached.
 
 :func:`calibrated_submodels` is what a plan needs before it can solve a day: the
 day-ahead problem's :class:`~tescharge.formulation.profiles.Submodels` fitted on the BAS view
-of the emulated July-September (:func:`~tescharge.planning.datasets.emulated_season`),
-each on its calibration split (:data:`tescharge.surrogates.data.SPLITS`), and the
-robust mode's :class:`~tescharge.formulation.settings.Backoffs` measured on the
-test splits. One calibration takes 15-20 s (fits about 13 s, back-offs about 4 s);
-the result is written to the cache folder (:func:`~tescharge.planning.datasets.cache_dir`)
-and kept in memory, so later calls load it from disk in about 0.3 s, or return the same
-object in the same process (and with it any CasADi problem already built for it).
+of the emulated July-September with its commissioning test of warm charges
+(:func:`~tescharge.planning.datasets.emulated_season` with ``commissioning=True``,
+:mod:`tescharge.planning.commissioning`), each on its calibration split
+(:data:`tescharge.surrogates.data.SPLITS`): indoor humidity, zone load, the coil limit's
+chain (:func:`~tescharge.surrogates.coil_inputs.fit_coil_limit`), the TES outlet, the tank's
+load and the plate exchanger. The robust mode's :class:`~tescharge.formulation.settings.Backoffs`
+are the conformal margin of a closed-loop run of the season's last weeks
+(:func:`~tescharge.planning.margins.conformal_backoffs`); the submodel-by-submodel quantiles of
+:func:`measure_backoffs` are kept in ``meta.json`` for comparison. One calibration takes about
+30-50 s (the season's emulation, when not cached, about 40 s more); the result is written to the
+cache folder (:func:`~tescharge.planning.datasets.cache_dir`) and kept in memory, so later calls
+load it from disk in about 0.3 s, or return the same object in the same process (and with it any
+CasADi problem already built for it).
 
-Cache layout: ``<cache_dir>/surrogates_<key>/`` with ``humidity.json``,
-``zone_load.json``, ``smooth_coil.json``, ``tes.json`` (:meth:`Surrogate.save`),
-``backoffs.json`` (:meth:`Backoffs.as_dict`) and ``meta.json`` (fit times, the key's
-inputs, the package version, the back-offs' sample sizes). ``key`` digests the
-emulated data set's inputs (:func:`~tescharge.planning.datasets.emulation_key`,
-which covers the emulator's and the weather reader's sources), the sources of
-``tescharge/surrogates/*.py``, ``tescharge/formulation/settings.py``,
-``tescharge/formulation/profiles.py`` (the day forecast and the coil-limit expressions
-the back-offs go through) and this module, the quantile and the coil form. A folder
-is written under a temporary name and renamed into place, so two processes racing
-never leave a half-written folder under the final name; a folder that is incomplete
-or unreadable anyway (e.g. a file deleted by hand) is rebuilt.
+Cache layout: ``<cache_dir>/surrogates_<key>/`` with the model files of :data:`MODEL_FILES`
+(:meth:`Surrogate.save`), ``building.json``, ``backoffs.json`` (:meth:`Backoffs.as_dict`) and
+``meta.json`` (fit times, the key's inputs, the package version, the back-offs' evidence). ``key``
+digests the emulated data set's inputs (:func:`~tescharge.planning.datasets.emulation_key`,
+which covers the emulator's and the weather reader's sources), the sources of the surrogates,
+the formulation, the planning modules the margins go through and this module, the plan defaults,
+the quantile and the coil form. A folder is written under a temporary name and renamed into
+place, so two processes racing never leave a half-written folder under the final name; a folder
+that is incomplete or unreadable anyway (e.g. a file deleted by hand) is rebuilt.
 """
 from __future__ import annotations
 
@@ -49,6 +52,7 @@ from ..surrogates.coil_inputs import fit_coil_limit
 from ..surrogates.data import SHR, bas_view, operating_days, operating_mask, select_days, split
 from ..surrogates.plate_hx import PlateHXModel
 from .datasets import cache_dir, emulated_season, emulation_key, files_digest
+from .margins import conformal_backoffs
 
 log = logging.getLogger("tescharge.planning")
 
@@ -300,9 +304,9 @@ def _split_dates(model: str) -> list[str]:
 # the cache
 # ---------------------------------------------------------------------------------------------
 def _sources_digest() -> str:
-    files = sorted((_PKG / "surrogates").glob("*.py"))
-    return files_digest(files + [_PKG / "formulation" / "settings.py", _PKG / "formulation" / "profiles.py",
-                                 Path(__file__)])
+    files = sorted((_PKG / "surrogates").glob("*.py")) + sorted((_PKG / "formulation").glob("*.py"))
+    files += [_PKG / "planning" / n for n in ("margins.py", "plan.py", "forecast.py", "config.py", "commissioning.py")]
+    return files_digest(files + [_PKG / "data" / "plan_defaults.toml", Path(__file__)])
 
 
 def calibration_key(weather: str = "seoul-tmyx", *, coil_form: str = "bspline",
@@ -448,7 +452,9 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
     models.building_scale, building = fit_building_scale(models, frame)
     log.info("building scale (tank discharge / reference coil duty) %.3f", models.building_scale)
     t = time.perf_counter()
-    models.backoffs, info = measure_backoffs(models, frame, quantile)
+    submodel_backoffs, info = measure_backoffs(models, frame, quantile)
+    info = {"submodel_backoffs": submodel_backoffs.as_dict(), **info}
+    models.backoffs, info["conformal"] = conformal_backoffs(models, weather, coverage=quantile)
     seconds["backoffs"] = time.perf_counter() - t
     seconds["total"] = time.perf_counter() - t_all
     log.info("calibrated in %.1f s; back-offs %s", seconds["total"], models.backoffs)

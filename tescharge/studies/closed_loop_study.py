@@ -24,9 +24,14 @@ What is applied
 * ``fixed``, ``robust``: the planned T0 of each operating day; ``shaping`` the planned T0 and its
   planned room trajectory as the zone setpoint schedule during operating hours
   (:func:`~tescharge.studies.closed_loop.zone_setpoint_schedule`).
-* A day planned *infeasible* (even 5 °C misses the limit) is charged to the tank's coldest
-  setpoint, :attr:`TankConfig.min_charge_c` (5 °C): the plan's own advice. A *failed* plan falls
-  back to the conventional 6 °C (``fallback``). Days without operation keep the conventional 6 °C.
+* A day planned *infeasible* (even 5 °C misses the limit somewhere) is charged as conventional
+  operation charges it (:data:`INFEASIBLE_CHARGE` ``"conventional"``): no charge makes that day
+  stable, and the yardstick is conventional operation, so a colder charge would only buy comfort
+  with energy the comparison does not ask for (on the typical year's perfect-forecast fixed plans,
+  charging those 20 days at 5 °C instead cost 4 % more heat-pump electricity on them).
+  ``"coldest"`` charges them at :attr:`TankConfig.min_charge_c` (5 °C), the least shortfall the
+  tank can give. A *failed* plan falls back to the conventional 6 °C (``fallback``). Days without
+  operation keep the conventional 6 °C.
 * ``oracle`` (when present): the warmest charge found on the emulator itself whose day is no worse
   than conventional (:func:`tescharge.studies.oracle.oracle_metrics`).
 
@@ -112,9 +117,18 @@ and the oracle (``margin_scale`` and the margins empty)."""
 # ---------------------------------------------------------------------------------------------
 # plans -> what the emulator is given
 # ---------------------------------------------------------------------------------------------
-def applied_charges(long: pd.DataFrame, strategy: str, days, *, config: BuildingConfig | None = None) -> dict:
+INFEASIBLE_CHARGES = ("conventional", "coldest")
+INFEASIBLE_CHARGE = "conventional"
+"""What a day planned infeasible is charged to (module docstring, "What is applied")."""
+
+
+def applied_charges(long: pd.DataFrame, strategy: str, days, *, config: BuildingConfig | None = None,
+                    infeasible: str = INFEASIBLE_CHARGE) -> dict:
     """The charge [°C] to apply per day for one strategy (see the module docstring): optimal -> T0,
-    infeasible -> the tank's coldest setpoint, failed -> NaN (conventional fallback), no operation -> 6 °C."""
+    infeasible -> conventional 6 °C (``infeasible="coldest"``: the tank's coldest setpoint), failed -> NaN
+    (conventional fallback), no operation -> 6 °C."""
+    if infeasible not in INFEASIBLE_CHARGES:
+        raise ValueError(f"applied_charges: infeasible must be one of {INFEASIBLE_CHARGES}, got {infeasible!r}")
     cfg = config or BuildingConfig()
     g = long[long["strategy"] == strategy].set_index("date")
     out = {}
@@ -126,7 +140,7 @@ def applied_charges(long: pd.DataFrame, strategy: str, days, *, config: Building
         if st == "optimal":
             out[d] = float(np.clip(g.at[d, "t0_c"], cfg.tank.min_charge_c, cfg.tank.max_charge_c))
         elif st == "infeasible":
-            out[d] = float(cfg.tank.min_charge_c)
+            out[d] = float(cfg.tank.min_charge_c) if infeasible == "coldest" else CONVENTIONAL_CHARGE_C
         else:
             out[d] = float("nan")
     return out

@@ -320,12 +320,12 @@ def _exp(x):
     return ca.exp(x)
 
 
-def outlet_mixing_c(t0_c, t_avg_c, coef, t0_ref_c: float = MIXING_T0_REF_C):
+def outlet_mixing_c(t0_c, t_avg_c, coef, t0_ref_c: float = MIXING_T0_REF_C, t_cold_c=None):
     r"""The outlet during operation from the charge and the rise: the mixing form [C] (numpy or CasADi).
 
     .. math::
 
-        T_{out} = T_0 + c_0 + R\,\sigma\!\left(\frac{R - \mu_0 - \mu_1 (T_0 - T_{ref})}{w}\right),
+        T_{out} = T_{cold} + c_0 + R\,\sigma\!\left(\frac{R - \mu_0 - \mu_1 (T_0 - T_{ref})}{w}\right),
         \qquad R = T_{avg} - T_0,\quad \sigma(u) = \frac{1}{1 + e^{-u}}
 
     A stratified tank delivers its charge (``T0``, plus a small offset ``c0``) until the
@@ -337,7 +337,10 @@ def outlet_mixing_c(t0_c, t_avg_c, coef, t0_ref_c: float = MIXING_T0_REF_C):
     (``mu1 <= 0``). With ``mu1 <= 0`` and ``R >= 0`` the outlet is strictly increasing in
     ``T0`` at fixed rise (:math:`\partial T_{out}/\partial T_0 = 1 - R\sigma'\mu_1/w \ge 1`)
     and in the rise at fixed ``T0``, so the largest feasible charge of every step is a unique
-    root (:func:`mixing_start_c`).
+    root (:func:`mixing_start_c`). ``T_cold`` is the water at the bottom when operation starts:
+    the charge itself (``T_cold = T0``) for the fully charged tank the plan assumes; the bottom
+    layer for a tank that starts partly charged (after a night too short for the heat pump, or
+    the real tank of ``data/tes_plant``), which the fit reads from the BAS.
 
     Parameters
     ----------
@@ -349,11 +352,13 @@ def outlet_mixing_c(t0_c, t_avg_c, coef, t0_ref_c: float = MIXING_T0_REF_C):
         ``(mu0 [K], mu1 [K/K], log_w [log K], c0 [K])`` (:func:`fit_mixing_outlet`).
     t0_ref_c : float
         ``T_ref`` [C].
+    t_cold_c : numeric or casadi symbol, optional
+        ``T_cold`` [C]; default ``t0_c``.
     """
     mu0, mu1, log_w, c0 = (float(v) for v in coef)
     rise = t_avg_c - t0_c
     u = (rise - mu0 - mu1 * (t0_c - t0_ref_c)) * float(np.exp(-log_w))
-    return t0_c + c0 + rise / (1.0 + _exp(-u))
+    return (t0_c if t_cold_c is None else t_cold_c) + c0 + rise / (1.0 + _exp(-u))
 
 
 def mixing_start_c(limit_c, rise_k, coef, t0_ref_c: float = MIXING_T0_REF_C, lo: float = -20.0,
@@ -386,7 +391,8 @@ def mixing_start_c(limit_c, rise_k, coef, t0_ref_c: float = MIXING_T0_REF_C, lo:
     return a if a.ndim else float(a)
 
 
-def fit_mixing_outlet(t0_c, t_avg_c, t_out_c, t0_ref_c: float = MIXING_T0_REF_C) -> tuple[np.ndarray, dict]:
+def fit_mixing_outlet(t0_c, t_avg_c, t_out_c, t0_ref_c: float = MIXING_T0_REF_C,
+                      t_cold_c=None) -> tuple[np.ndarray, dict]:
     """Least-squares fit of the mixing form on operating steps (``scipy.optimize.least_squares``).
 
     Parameters
@@ -395,6 +401,8 @@ def fit_mixing_outlet(t0_c, t_avg_c, t_out_c, t0_ref_c: float = MIXING_T0_REF_C)
         Per step: the day's start temperature, the layer mean and the measured outlet [C].
     t0_ref_c : float
         ``T_ref`` [C].
+    t_cold_c : array_like, optional
+        Per step: the day's bottom water at the start [C]; default ``t0_c``.
 
     Returns
     -------
@@ -405,14 +413,21 @@ def fit_mixing_outlet(t0_c, t_avg_c, t_out_c, t0_ref_c: float = MIXING_T0_REF_C)
     from scipy.optimize import least_squares
 
     t0, ta, y = (np.asarray(a, float).ravel() for a in (t0_c, t_avg_c, t_out_c))
-    if not (t0.size == ta.size == y.size) or t0.size < 8:
+    tc = t0 if t_cold_c is None else np.asarray(t_cold_c, float).ravel()
+    if not (t0.size == ta.size == y.size == tc.size) or t0.size < 8:
         raise ValueError(f"fit_mixing_outlet: need at least 8 points of equal length, got "
-                         f"{t0.size}, {ta.size}, {y.size}")
+                         f"{t0.size}, {ta.size}, {y.size}, {tc.size}")
     x0 = np.array([float(np.clip(np.median(ta - t0), 1.0, 20.0)), -0.5, 0.0, 0.0])
     lo, hi = (np.asarray(b, float) for b in MIXING_BOUNDS)
-    sol = least_squares(lambda p: outlet_mixing_c(t0, ta, p, t0_ref_c) - y, np.clip(x0, lo + 1e-9, hi - 1e-9),
-                        bounds=(lo, hi), x_scale="jac")
-    res = outlet_mixing_c(t0, ta, sol.x, t0_ref_c) - y
+    best = None
+    for mu1 in (-0.5, -0.1, -1.5):  # a few starts: the width and the shift trade off on flat data
+        x0[1] = mu1
+        sol = least_squares(lambda p: outlet_mixing_c(t0, ta, p, t0_ref_c, tc) - y, np.clip(x0, lo + 1e-9, hi - 1e-9),
+                            bounds=(lo, hi), x_scale="jac")
+        if best is None or sol.cost < best.cost:
+            best = sol
+    sol = best
+    res = outlet_mixing_c(t0, ta, sol.x, t0_ref_c, tc) - y
     return np.asarray(sol.x, float), {"rmse_k": float(np.sqrt(np.mean(res ** 2))), "n_points": int(y.size),
                                       "t0_range_c": (float(t0.min()), float(t0.max())),
                                       "rise_range_k": (float((ta - t0).min()), float((ta - t0).max()))}
@@ -630,7 +645,8 @@ def tes_days(steps: pd.DataFrame, capacity_kj_per_k: float, *, peak_skip_min: fl
         One per calendar day with operating steps and finite data; keys ``date``,
         ``index`` (timestamps of the operating steps), ``q_kw``, ``t_avg_c``,
         ``t_out_c``, ``valid`` (arrays over the operating steps), ``t0_c``,
-        ``t_end_c`` (layer means before / after), ``energy_kj``, ``load_rate_kw``,
+        ``t_end_c`` (layer means before / after), ``t_bottom0_c`` (the bottom layer before),
+        ``energy_kj``, ``load_rate_kw``,
         ``rise_k`` (measured), ``rise_eq12_k``, ``peak`` (index into the arrays),
         ``t_out_end_c``, ``collapsed``; with ``truths``: ``true_t_out_c``,
         ``true_t_avg_c`` over the operating steps. Days with NaN are left out; their
@@ -663,7 +679,8 @@ def tes_days(steps: pd.DataFrame, capacity_kj_per_k: float, *, peak_skip_min: fl
         top, bot = float(arr["t_top_c"][i1]), float(arr["t_bot_c"][i1])
         day = {
             "date": d, "index": steps.index[sl], "q_kw": q, "t_avg_c": t_avg, "t_out_c": t_out, "valid": valid,
-            "t0_c": t0, "t_end_c": t_end, "energy_kj": energy, "load_rate_kw": energy / (n * dt_s),
+            "t0_c": t0, "t_end_c": t_end, "t_bottom0_c": float(arr["t_bot_c"][j0]), "energy_kj": energy,
+            "load_rate_kw": energy / (n * dt_s),
             "rise_k": t_end - t0, "rise_eq12_k": energy / capacity_kj_per_k,
             "peak": peak_step(q, dt_s, peak_skip_min, peak_window_min),
             "t_out_end_c": float(t_out[-1]), "collapsed": bool((top - bot) < collapse_gap_k and top > collapse_top_c),
@@ -838,7 +855,8 @@ class TESModel(Surrogate):
         Eq. 14 ``(a, b, c, d, e, f)``.
     mixing_coef_ : ndarray (4,)
         The mixing form ``(mu0, mu1, log_w, c0)`` (:func:`fit_mixing_outlet`), fitted on every
-        operating step with flow of the training days.
+        operating step with flow of the training days, with ``T_cold = T0`` (on the emulated season the
+        bottom layer before operation as ``T_cold`` fits worse: 0.92 against 0.66 K RMSE).
     capacity_kj_per_k_ : float
         ``M c_p`` [kJ/K].
     input_bounds_ : dict
