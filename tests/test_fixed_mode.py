@@ -19,14 +19,14 @@ from tescharge.planning.datasets import emulated_season
 from tescharge.solvers import Result, solve
 from tescharge.surrogates.data import bas_view, select_days
 
-# August/September operating days of the emulated season (Seoul TMYx, 6 °C charging, seed 0; the building
-# in the paper's regime, with the optimal start): every operating day of the season is coil-bound at the end
-# of the day (closed form, measured on the calibrated submodels): 08-22 mid-load (6.88 °C), 08-01 (5.69 °C),
-# 08-12 the highest-load feasible day (3,133 kWh, 5.08 °C), 09-03 the lowest load (1,915 kWh, 9.68 °C),
-# 09-22 (5.51 °C). The AHUs pull the room down before 08:00, so no day of the season is bound by the floor
-# T0 <= T_lim or by the 13 °C bound any more: CASES constructs one of each from a real day.
-DAYS = ("2025-08-22", "2025-08-01", "2025-08-12", "2025-09-03", "2025-09-22")
-INFEASIBLE_DAY = "2025-08-18"  # 3,781 kWh: no charge >= 5 °C meets the coil limit (closed form 2.58 °C)
+# August/September operating days of the emulated season (Seoul TMYx, 6 °C charging, seed 0), as the calibrated
+# submodels (mixing outlet form, tank-load model, mixed-air coil limit) plan them (closed form, measured):
+# 08-22 mid-load (8.42 °C, coil-bound at 16:25), 08-13 (5.99 °C), 08-19 the highest-load feasible day
+# (2,859 kWh, 6.58 °C), 09-03 the lowest load (1,127 kWh; bound by 13 °C), 08-26 bound by the end-of-day
+# outlet (12.13 °C). With the mixing form there is no floor check (T0 <= T_lim): the eq. 13 form's floor is
+# tested on its own (test_eq13_form_keeps_its_floor).
+DAYS = ("2025-08-22", "2025-08-13", "2025-08-19", "2025-09-03", "2025-08-26")
+INFEASIBLE_DAY = "2025-08-18"  # 3,854 kWh: no charge >= 5 °C meets the coil limit (closed form 1.61 °C)
 
 
 def _pull_down(p, factor):
@@ -36,8 +36,8 @@ def _pull_down(p, factor):
     return p.with_(q_req_kw=q)
 
 
-# constructed days: (base day, how); measured: 08-22 with a 1.3 x peak pull-down is floor-bound at step 0
-# (6.21 °C, inside the envelope); 09-03 at half its load is bound by 13 °C (unbounded closed form above it)
+# constructed days: (base day, how); 08-22 with a 1.3 x peak pull-down (its first 30 min), 09-03 at half its
+# load (bound by 13 °C)
 CASES = {"2025-08-22 pull-down": ("2025-08-22", lambda p: _pull_down(p, 1.3)),
          "2025-09-03 x0.5": ("2025-09-03", lambda p: p.scaled(0.5))}
 CHECKED = DAYS + tuple(CASES)
@@ -81,9 +81,12 @@ def test_profiles_are_the_operating_period_with_units(profiles):
     p = profiles[DAYS[0]]
     assert p.n_steps == 120 and p.step_s == 300.0
     assert p.times[0].hour == 8 and p.times[-1].hour == 17
-    # the tank sees the building's total duty: q_tes = building_scale x q_coil (q_coil = reference floor
-    # q_req / SHR; the scale calibrated on the BAS tank energy, no longer the paper's 5 floors)
-    np.testing.assert_allclose(p.q_tes_kw, p.models.building_scale * p.q_coil_kw, rtol=1e-12)
+    # the tank sees what the tank-load model forecasts for the whole building (room load, outdoor air)
+    from tescharge.surrogates.tank_load import tank_load_kw
+
+    tl = p.models.tank_load
+    np.testing.assert_allclose(p.q_tes_kw, tank_load_kw(tl.coef_, p.q_req_kw, p.t_oa_c, p.t_room_c, p.oa_latent_kw),
+                               rtol=1e-12)
     assert np.all(p.q_coil_kw > 0) and np.all((p.rh_pct > 20) & (p.rh_pct < 100))
 
 
@@ -100,7 +103,7 @@ def test_ipopt_equals_closed_form_and_bisection_its_tolerance(solved, day):
 
 def test_the_days_cover_each_binding_limit(solved):
     kinds = {solved[d]["closed-form"].binding for d in CHECKED}
-    assert {"coil", "floor", "upper bound"} <= kinds
+    assert {"coil", "end", "upper bound"} <= kinds
 
 
 @pytest.mark.parametrize("day", CHECKED)
@@ -112,8 +115,9 @@ def test_trajectory_satisfies_every_constraint(solved, profiles, day):
         assert np.all(tr["t_out_c"] <= tr["t_lim_c"] + CHECK_TOL_K), method
         assert r.t_out_end_c <= T_END_MAX_C + CHECK_TOL_K
         assert 5.0 <= r.t0_c <= 13.0
-        # the floor: outlet = max(eq. 13 at the end-of-interval state, T0)
-        np.testing.assert_allclose(tr["t_out_c"], np.maximum(tr["t_out_model_c"], r.t0_c), atol=0)
+        # the outlet the check uses: the model at the end-of-interval state (eq. 13 form: floored at T0)
+        floor = r.t0_c if profiles[day].models.tes.start_floor else -np.inf
+        np.testing.assert_allclose(tr["t_out_c"], np.maximum(tr["t_out_model_c"], floor), atol=0)
         # energy balance of eq. 12 closes: C (T(N) - T0) = sum Q dt
         cap = profiles[day].models.tes.capacity_kj_per_k_
         rise = tr["t_avg_c"].iloc[-1] - r.t0_c
@@ -220,20 +224,43 @@ def test_more_load_never_raises_t0(profiles, day, factor, extra):
     assert _t0_star(more) <= _t0_star(base) + 1e-9
 
 
-def test_end_limit_binding_agrees_across_methods(models, frame):
-    """No tested day is bound by eq. 14; shift its constant so that it binds on a low-load day.
+def test_end_limit_binding_agrees_across_methods(solved):
+    """08-26 is bound by the end-of-day outlet (the mixing form at the last state): every method agrees and
+    the outlet there sits on the 17 °C limit."""
+    r = solved["2025-08-26"]
+    assert all(x.status == "optimal" and x.binding == "end" for x in r.values()), {m: x.binding for m, x in r.items()}
+    assert r["ipopt"].t_out_end_c == pytest.approx(T_END_MAX_C, abs=1e-6)
+    assert r["closed-form"].t_out_end_c == pytest.approx(T_END_MAX_C, abs=1e-6)
+    # one end limit: the trajectory's own outlet at its last state is the end-of-day outlet
+    tr = r["ipopt"].trajectory
+    assert tr["t_out_c"].iloc[-1] == pytest.approx(r["ipopt"].t_out_end_c, abs=1e-9)
 
-    09-03 is coil-bound at 9.68 °C (no day of the season reaches the 13 °C bound any more): eq. 14 is
-    shifted to lie 1 K over its limit at that coil-bound charge, so that it binds below it."""
+
+def _eq13_models(models):
     import copy
 
     tes = copy.deepcopy(models.tes)
-    low = day_profiles(models, select_days(frame, "2025-09-03", "2025-09-03"))
+    tes.outlet_form = "eq13"
+    return dataclasses.replace(models, tes=tes)
+
+
+def test_eq13_form_keeps_its_floor_and_eq14(models, frame):
+    """The paper's forms stay available: with ``outlet_form="eq13"`` the 1.3 x pull-down day is bound by the floor
+    T0 <= T_lim in its pull-down, and eq. 14, shifted 1 K over its limit at 09-03's coil-bound charge, binds the
+    end - in every method."""
+    eq13 = _eq13_models(models)
+    assert eq13.tes.start_floor
+    p = _pull_down(day_profiles(eq13, select_days(frame, "2025-08-22", "2025-08-22")), 1.3)
+    r = {m: solve(p, method=m) for m in ("closed-form", "bisection", "ipopt")}
+    assert r["closed-form"].binding == "floor" and r["closed-form"].binding_step < 6  # inside the pull-down
+    assert abs(r["ipopt"].t0_c - r["closed-form"].t0_c) <= IPOPT_VS_CLOSED_K
+
+    low = day_profiles(eq13, select_days(frame, "2025-09-03", "2025-09-03"))
     t0_coil = min(closed_form_t0(low)[0], 13.0)
     ev_end = evaluate(low, t0_coil)["t_out_end_model_c"]         # eq. 14 (unfloored) at the coil-bound T0
-    tes.end_coef_ = tes.end_coef_.copy()
-    tes.end_coef_[5] += (T_END_MAX_C - ev_end) + 1.0            # now 1 K over the limit there
-    shifted = dataclasses.replace(models, tes=tes)
+    shifted = _eq13_models(models)  # a fresh copy: the problems built for ``eq13`` embed its coefficients
+    shifted.tes.end_coef_ = shifted.tes.end_coef_.copy()
+    shifted.tes.end_coef_[5] += (T_END_MAX_C - ev_end) + 1.0    # now 1 K over the limit there
     p = day_profiles(shifted, select_days(frame, "2025-09-03", "2025-09-03"))
     t0, binding, _ = closed_form_t0(p)
     assert binding == "end" and 5.0 < t0 < t0_coil

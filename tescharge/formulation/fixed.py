@@ -170,3 +170,28 @@ def closed_form_t0(profiles: DayProfiles, t0_max_c: float = T0_MAX_C, settings: 
         if end_excess(r - 1e-6) <= 0.0:
             best = max(best, r)
     return best, "end", None
+
+
+def end_limit_t0(profiles: DayProfiles, settings: Settings | None = None, backoffs: Backoffs | None = None,
+                 derived: Derived | None = None) -> float:
+    """The largest charge whose end-of-day check holds, the coil checks left aside [°C]; ``-inf`` if none.
+
+    What a day no charge can serve all day may still be given: the warmest charge that keeps the
+    tank's end-of-operation outlet at the discharge limit (mixing form: the root at the last state;
+    eq. 13 form: eq. 14's quadratic, as in :func:`closed_form_t0`).
+    """
+    d = derived or profiles.derived(settings, backoffs)
+    tes = profiles.models.tes
+    r_n = float(rise_k(profiles, derived=d)[-1])
+    if tes.outlet_form == "mixing":
+        t0 = float(tes.largest_start_c(T_END_MAX_C - d.outlet_backoff_k, r_n))
+        return t0 if t0 > -20.0 + 1e-6 else -np.inf
+    lr = float(np.mean(d.q_tes_kw))
+    a, b, c, dd, e, f = (float(v) for v in tes.end_coef_)
+    const = c * r_n + (dd + e * r_n) * lr + f - (T_END_MAX_C - d.outlet_backoff_k)
+    coeffs = [a, 2 * a * r_n + b, a * r_n ** 2 + b * r_n + const]
+    roots = np.roots(coeffs) if abs(a) > 0 else np.roots(coeffs[1:])
+    real = [float(r.real) for r in roots if abs(r.imag) <= 1e-12]
+    ok = [r for r in real if end_outlet_poly_c(r - 1e-6 + r_n, r_n, lr, tes.end_coef_) <= T_END_MAX_C
+          - d.outlet_backoff_k]
+    return max(ok) if ok else -np.inf

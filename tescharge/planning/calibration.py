@@ -454,7 +454,7 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
     t = time.perf_counter()
     submodel_backoffs, info = measure_backoffs(models, frame, quantile)
     info = {"submodel_backoffs": submodel_backoffs.as_dict(), **info}
-    models.backoffs, info["conformal"] = conformal_backoffs(models, weather, coverage=quantile)
+    models.backoffs, info["conformal"] = conformal_backoffs(models, weather)
     seconds["backoffs"] = time.perf_counter() - t
     seconds["total"] = time.perf_counter() - t_all
     log.info("calibrated in %.1f s; back-offs %s", seconds["total"], models.backoffs)

@@ -69,8 +69,17 @@ def commissioning_charges(first: date, last: date, *, conventional_c: float = 6.
                          f"last day {last}")
     days = [first + timedelta(days=i) for i in range((last - first).days + 1)]
     test = [d for d in days if start <= d <= end and works(d)]
-    grid = np.linspace(low_c, high_c, len(test)) if len(test) > 1 else np.array([0.5 * (low_c + high_c)])
-    order = np.random.default_rng(seed).permutation(len(test))
     charges = {d: float(conventional_c) for d in days}
-    charges.update({d: float(np.round(grid[i], 2)) for d, i in zip(test, order)})
+    charges.update(stratified_charges(test, low_c, high_c, seed))
     return charges
+
+
+def stratified_charges(days, low_c: float, high_c: float, seed: int) -> dict[date, float]:
+    """One setpoint per day from an evenly spaced grid over ``low_c .. high_c`` in a seeded random order [°C]
+    (every part of the range once; rounded to 0.01 K)."""
+    days = list(days)
+    if not days:
+        return {}
+    grid = np.linspace(low_c, high_c, len(days)) if len(days) > 1 else np.array([0.5 * (low_c + high_c)])
+    order = np.random.default_rng(seed).permutation(len(days))
+    return {d: float(np.round(grid[i], 2)) for d, i in zip(days, order)}

@@ -16,10 +16,14 @@ exchanger's. So the margin is calibrated where all of them act together, in the 
    over the planned one (planned tank outlet plus the planned exchanger approach) over the steps
    whose planned slack is within ``near_k`` of the day's smallest (the binding region: an error
    elsewhere cannot make the day fail);
-3. the outlet back-off is the split-conformal quantile of the scores
-   (:func:`conformal_quantile`): for a new day exchangeable with the calibration days, the
-   measured water stays within the margin of the plan over its binding region with probability
-   at least ``coverage`` (finite-sample guarantee, Vovk et al. 2005; Angelopoulos & Bates 2023).
+3. the back-off is the split-conformal quantile of the scores (:func:`conformal_quantile`): for a
+   new day exchangeable with the calibration days, the measured water stays within the margin of
+   the plan over its binding region with probability at least ``coverage`` (finite-sample
+   guarantee, Vovk et al. 2005; Angelopoulos & Bates 2023). Two shapes are scored: a constant
+   outlet margin [K], and a factor on the planned discharge (the second score: the least factor
+   whose planned water covers the measured one; a forecast's load error accumulates over the day,
+   so its outlet error grows towards the evening); both have the same coverage, and the one that
+   costs the calibration days' plans less charge temperature is kept.
 
 The guarantee is marginal over days and holds for the plans the scores were measured on (the
 fixed mode's): a backed-off plan is colder and sees a flatter part of the outlet curve, where the
@@ -43,8 +47,9 @@ from ..surrogates.data import SPLITS, bas_view, operating_mask, select_days
 
 log = logging.getLogger("tescharge.planning.margins")
 
-COVERAGE = 0.9
-"""Default per-day coverage of the conformal margin [-]."""
+COVERAGE = 0.95
+"""Default per-day coverage of the conformal margin [-]: the share of days the closed loop asks to be no worse
+than conventional (with 19 or more calibration days it is reachable; with 22 it takes the largest score)."""
 NEAR_BINDING_K = 1.0
 """Steps whose planned slack is within this of the day's smallest form the binding region [K]."""
 CONVENTIONAL_C = 6.0
@@ -116,8 +121,10 @@ def day_scores(models: Submodels, profiles: dict, charges: dict, plant: pd.DataF
     Returns
     -------
     DataFrame
-        Index ``date``; ``charge_c``, ``score_k`` (the day's score), ``all_steps_max_k`` (the largest
-        excess over every step), ``t0_measured_c`` (layer mean before operation), ``n_near``.
+        Index ``date``; ``charge_c``, ``score_k`` (the day's score [K]), ``load_factor_score`` (the least
+        factor on the planned discharge that covers the measured water over the binding region [-]),
+        ``all_steps_max_k`` (the largest excess over every step), ``t0_measured_c`` (layer mean before
+        operation), ``n_near``.
     """
     bas = bas_view(plant)
     layers = [f"t_tes_l{i:02d}_c" for i in range(1, 17)]
@@ -130,18 +137,45 @@ def day_scores(models: Submodels, profiles: dict, charges: dict, plant: pd.DataF
             log.warning("%s: the plant ran %d operating steps, the plan %d; day left out", d, on.sum(), pr.n_steps)
             continue
         ev = evaluate(pr, charges[d])
-        approach = 0.0 if models.plate_hx is None else np.asarray(models.plate_hx.approach_k(ev["derived"].q_tes_kw))
-        planned_inlet = ev["t_out_c"] + approach
-        excess = day["t_chws_c"].to_numpy(float)[on].reshape(-1, k).max(axis=1) - planned_inlet
+        q = np.asarray(ev["derived"].q_tes_kw, float)
+        rise = np.asarray(ev["t_avg_c"][1:], float) - charges[d]
+        measured = day["t_chws_c"].to_numpy(float)[on].reshape(-1, k).max(axis=1)
+        excess = measured - _planned_inlet(models, charges[d], rise, q, 1.0)
         slack = ev["coil_slack_k"]
         near = slack <= slack.min() + near_k
         i0 = int(np.flatnonzero(on)[0])
         rows.append({"date": d, "charge_c": charges[d], "score_k": float(excess[near].max()),
+                     "load_factor_score": _factor_score(models, charges[d], rise[near], q[near],
+                                                        measured[near]),
                      "all_steps_max_k": float(excess.max()),
                      "t0_measured_c": float(day[layers].iloc[max(i0 - 1, 0)].mean()), "n_near": int(near.sum())})
     if not rows:
         raise ValueError("day_scores: no day the plant and the plans agree on")
     return pd.DataFrame(rows).set_index("date")
+
+
+def _planned_inlet(models: Submodels, t0_c: float, rise_k, q_kw, factor):
+    """The coil-inlet water the plan predicts with the discharge scaled by ``factor`` [°C]."""
+    rise_k, q_kw = np.asarray(rise_k, float), np.asarray(q_kw, float)
+    out = np.asarray(models.tes.operating_outlet_c(t0_c, t0_c + factor * rise_k), float)
+    return out + (0.0 if models.plate_hx is None else np.asarray(models.plate_hx.approach_k(factor * q_kw), float))
+
+
+def _factor_score(models: Submodels, t0_c: float, rise_k, q_kw, measured_c, hi: float = 5.0) -> float:
+    """The least discharge factor ``f`` at which the planned inlet covers the measured one at every given step
+    (bisection on ``[0, hi]``; the planned inlet is increasing in ``f``)."""
+    lo_f, hi_f = 0.0, hi
+    if np.all(_planned_inlet(models, t0_c, rise_k, q_kw, lo_f) >= measured_c):
+        return 0.0
+    if not np.all(_planned_inlet(models, t0_c, rise_k, q_kw, hi_f) >= measured_c):
+        return hi
+    for _ in range(50):
+        mid = 0.5 * (lo_f + hi_f)
+        if np.all(_planned_inlet(models, t0_c, rise_k, q_kw, mid) >= measured_c):
+            hi_f = mid
+        else:
+            lo_f = mid
+    return hi_f
 
 
 def conformal_backoffs(models: Submodels, weather: str, *, coverage: float = COVERAGE, period=None,
@@ -189,14 +223,29 @@ def conformal_backoffs(models: Submodels, weather: str, *, coverage: float = COV
     plant = emulate_period(weather, first, last, table, spinup_days=spinup_days, seed=seed).bas
     scores = day_scores(models, profiles, charges, plant, near_k)
     q = max(0.0, conformal_quantile(scores["score_k"], coverage))
+    f = max(1.0, conformal_quantile(scores["load_factor_score"], coverage))
+    # Two shapes of the same coverage: a constant outlet margin, or a factor on the discharge (its error grows
+    # with the day's energy). The one that costs the calibration days less charge temperature is kept.
+    shapes = {"outlet": Backoffs(outlet_k=q, quantile=float(coverage)),
+              "load": Backoffs(load_factor=f, quantile=float(coverage))}
+    cost = {}
+    for name, b in shapes.items():
+        t0 = [closed_form_t0(pr, backoffs=b)[0] for pr in profiles.values()]
+        cost[name] = float(np.mean([min(max(t, T0_MIN_C), T0_MAX_C) if np.isfinite(t) else T0_MIN_C for t in t0]))
+    shape = max(cost, key=cost.get)
     info = {"period": [str(first), str(last)], "n_days": int(len(scores)), "coverage": float(coverage),
             "forecast": forecast, "forecast_seed": int(forecast_seed),
-            "near_binding_k": float(near_k), "outlet_k": q,
+            "near_binding_k": float(near_k), "outlet_k": q, "load_factor": f, "shape": shape,
+            "mean_robust_t0_c": cost,
             "score_quantiles_k": {p: float(np.quantile(scores["score_k"], p)) for p in (0.5, 0.75, 0.9)},
             "share_within": float((scores["score_k"] <= q).mean()),
             "mean_charge_c": float(scores["charge_c"].mean()),
-            "days": {str(d): {"charge_c": r.charge_c, "score_k": r.score_k} for d, r in scores.iterrows()}}
+            "days": {str(d): {"charge_c": r.charge_c, "score_k": r.score_k, "load_factor_score": r.load_factor_score}
+                     for d, r in scores.iterrows()}}
+    what = ("coil-inlet excess over the binding region" if shape == "outlet"
+            else "discharge factor that covers the measured coil-inlet water over the binding region")
     src = (f"closed loop {first}..{last} ({len(scores)} days, fixed-mode plans on a {forecast} forecast applied on "
-           f"{weather}): "
-           f"conformal {coverage:.0%} quantile of the coil-inlet excess over the binding region")
-    return Backoffs(load_factor=1.0, limit_k=0.0, outlet_k=q, quantile=float(coverage), source=src), info
+           f"{weather}): conformal {coverage:.0%} quantile of the {what}")
+    b = shapes[shape]
+    return Backoffs(load_factor=b.load_factor, limit_k=0.0, outlet_k=b.outlet_k, quantile=float(coverage),
+                    source=src), info

@@ -24,14 +24,17 @@ What is applied
 * ``fixed``, ``robust``: the planned T0 of each operating day; ``shaping`` the planned T0 and its
   planned room trajectory as the zone setpoint schedule during operating hours
   (:func:`~tescharge.studies.closed_loop.zone_setpoint_schedule`).
-* A day planned *infeasible* (even 5 °C misses the limit somewhere) is charged as conventional
-  operation charges it (:data:`INFEASIBLE_CHARGE` ``"conventional"``): no charge makes that day
-  stable, and the yardstick is conventional operation, so a colder charge would only buy comfort
-  with energy the comparison does not ask for (on the typical year's perfect-forecast fixed plans,
-  charging those 20 days at 5 °C instead cost 4 % more heat-pump electricity on them).
-  ``"coldest"`` charges them at :attr:`TankConfig.min_charge_c` (5 °C), the least shortfall the
-  tank can give. A *failed* plan falls back to the conventional 6 °C (``fallback``). Days without
-  operation keep the conventional 6 °C.
+* A day planned *infeasible* (even 5 °C misses the coil limit somewhere) has no stable charge.
+  :data:`INFEASIBLE_CHARGE` ``"end_limit"`` (the default) charges it at the warmest charge that
+  still holds the end-of-day limit in the plan's view (the record's ``t0_end_limit_c``,
+  :func:`~tescharge.formulation.fixed.end_limit_t0`), but never warmer than conventional 6 °C and
+  never colder than 5 °C: the yardstick is conventional operation, so a colder charge would buy
+  comfort with energy the comparison does not ask for, except where the tank would otherwise run
+  out before the end of the day. ``"conventional"`` charges those days at 6 °C,
+  ``"coldest"`` at :attr:`TankConfig.min_charge_c` (5 °C, the least shortfall the tank can give;
+  on the typical year's perfect-forecast fixed plans that cost 4 % more heat-pump electricity on
+  those 20 days than 6 °C). A *failed* plan falls back to the conventional 6 °C (``fallback``).
+  Days without operation keep the conventional 6 °C.
 * ``oracle`` (when present): the warmest charge found on the emulator itself whose day is no worse
   than conventional (:func:`tescharge.studies.oracle.oracle_metrics`).
 
@@ -117,16 +120,16 @@ and the oracle (``margin_scale`` and the margins empty)."""
 # ---------------------------------------------------------------------------------------------
 # plans -> what the emulator is given
 # ---------------------------------------------------------------------------------------------
-INFEASIBLE_CHARGES = ("conventional", "coldest")
-INFEASIBLE_CHARGE = "conventional"
+INFEASIBLE_CHARGES = ("end_limit", "conventional", "coldest")
+INFEASIBLE_CHARGE = "end_limit"
 """What a day planned infeasible is charged to (module docstring, "What is applied")."""
 
 
 def applied_charges(long: pd.DataFrame, strategy: str, days, *, config: BuildingConfig | None = None,
                     infeasible: str = INFEASIBLE_CHARGE) -> dict:
     """The charge [°C] to apply per day for one strategy (see the module docstring): optimal -> T0,
-    infeasible -> conventional 6 °C (``infeasible="coldest"``: the tank's coldest setpoint), failed -> NaN
-    (conventional fallback), no operation -> 6 °C."""
+    infeasible -> by ``infeasible`` (:data:`INFEASIBLE_CHARGES`), failed -> NaN (conventional fallback), no
+    operation -> 6 °C."""
     if infeasible not in INFEASIBLE_CHARGES:
         raise ValueError(f"applied_charges: infeasible must be one of {INFEASIBLE_CHARGES}, got {infeasible!r}")
     cfg = config or BuildingConfig()
@@ -140,10 +143,22 @@ def applied_charges(long: pd.DataFrame, strategy: str, days, *, config: Building
         if st == "optimal":
             out[d] = float(np.clip(g.at[d, "t0_c"], cfg.tank.min_charge_c, cfg.tank.max_charge_c))
         elif st == "infeasible":
-            out[d] = float(cfg.tank.min_charge_c) if infeasible == "coldest" else CONVENTIONAL_CHARGE_C
+            out[d] = _infeasible_charge(g.loc[d], infeasible, cfg)
         else:
             out[d] = float("nan")
     return out
+
+
+def _infeasible_charge(rec, policy: str, cfg) -> float:
+    lo = float(cfg.tank.min_charge_c)
+    if policy == "coldest":
+        return lo
+    if policy == "conventional":
+        return CONVENTIONAL_CHARGE_C
+    t_end = rec.get("t0_end_limit_c") if hasattr(rec, "get") else None
+    if t_end is None or not np.isfinite(float(t_end)):
+        return lo
+    return float(min(max(float(t_end), lo), CONVENTIONAL_CHARGE_C))
 
 
 def room_schedule(store: DayStore, days, strategy: str = "shaping") -> pd.Series | None:

@@ -89,7 +89,7 @@ QUICK_STEP_MIN = 15
 
 RECORD_FIELDS = ("operating", "t0_c", "status", "binding", "binding_time", "shortfall_k", "iterations",
                  "solve_s", "build_s", "t_tank_end_c", "t_out_end_c", "load_kwh", "solver", "message",
-                 "envelope_outside_steps", "binding_outside_envelope")
+                 "envelope_outside_steps", "binding_outside_envelope", "t0_end_limit_c")
 """Fields of every operating day's record, in the order of the per-day table."""
 
 _PKG = Path(__file__).resolve().parents[1]
@@ -285,6 +285,7 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
         ``computed``, ``skipped``, ``failed`` (numbers of (strategy, day) records) and ``profile_s``,
         ``solve_s`` (wall times [s]).
     """
+    from ..formulation.fixed import end_limit_t0
     from ..planning.calibration import calibrated_submodels
     from ..planning.plan import plan_profiles
     from ..solvers import solve
@@ -333,7 +334,11 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
                                         fallback=fallback, backoffs=backoffs if s == "robust" else None)
                             if res.status == "optimal" and res.method == "ipopt":
                                 last[s] = res
-                            return solved_record(res, prof)
+                            rec = solved_record(res, prof)
+                            if res.status == "infeasible":
+                                rec["t0_end_limit_c"] = _float(end_limit_t0(
+                                    prof, settings, backoffs if s == "robust" else None))
+                            return rec
                         t = time.perf_counter()
                         out = run_days(store, s, [d], fn)
                         counts["solve_s"] += time.perf_counter() - t
@@ -360,7 +365,7 @@ def records_table(store: DayStore, days, strategies=STRATEGIES) -> pd.DataFrame:
     recs = recs.assign(_o=recs["strategy"].map(order)).sort_values(["date", "_o"]).drop(columns="_o")
     recs["operating"] = recs["operating"].fillna(False).astype(bool)
     for c in ("t0_c", "shortfall_k", "solve_s", "build_s", "t_tank_end_c", "t_out_end_c", "load_kwh",
-              "potential_planned_k", "violation_k"):
+              "potential_planned_k", "violation_k", "t0_end_limit_c"):
         recs[c] = pd.to_numeric(recs[c], errors="coerce")
     return recs[cols].reset_index(drop=True)
 

@@ -12,14 +12,17 @@ the fitted models as JSON.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from ..formulation import Submodels
+from ..formulation.profiles import day_profiles
 from ..planning.calibration import fit_building_scale, fit_submodels
 from ..planning.datasets import emulated_season
 from ..reporting import json_ready
@@ -27,7 +30,7 @@ from ..surrogates import coil as coil_mod
 from ..surrogates import humidity as hum_mod
 from ..surrogates import tes as tes_mod
 from ..surrogates import zone_load as zone_mod
-from ..surrogates.data import bas_view, split
+from ..surrogates.data import SPLITS, bas_view, operating_days, operating_mask, select_days, split
 from .plots import comparison_figure
 
 log = logging.getLogger("tescharge.studies.submodel_validation")
@@ -44,6 +47,8 @@ TARGETS = {
     "rh_cvrmse_pct": 7.2, "room_t_cvrmse_pct": 2.4, "load_cum_cvrmse_pct": 17.0,
     "coil_sa_t_cvrmse_pct": 2.8, "coil_q_cvrmse_pct": 10.0, "tes_peak_cvrmse_pct": 2.8,
     "t_lim_rmse_vs_truth_k": 0.5, "smooth_t_lim_max_err_k": 0.1,
+    "tank_energy_daily_cvrmse_pct": 8.0, "tank_energy_daily_abs_nmbe_pct": 3.0, "t_lim_rmse_vs_truth_warm_k": 0.5,
+    "outlet_rmse_closed_loop_k": 1.0, "real_tank_mixing_peak_cvrmse_pct": 6.0,
 }
 """Upper bounds the issue sets on the emulator's test weeks."""
 
@@ -58,7 +63,14 @@ LABELS = {
     "coil_q_cvrmse_pct": "coil capacity, CV(RMSE) [%] (Table 7)",
     "tes_peak_cvrmse_pct": "TES outlet at peak, CV(RMSE) [%] (Table 8)",
     "tes_end_cvrmse_pct": "TES outlet at end, CV(RMSE) [%] (Table 8)",
-    "t_lim_rmse_vs_truth_k": "T_lim against the emulator's truth, RMSE [K]",
+    "t_lim_rmse_vs_truth_k": "planned T_lim against the emulator's truth, conventional days, RMSE [K]",
+    "t_lim_rmse_vs_truth_warm_k": "planned T_lim against the truth, warm-water check days, RMSE [K]",
+    "coil_t_lim_rmse_vs_truth_measured_k": "hybrid coil's T_lim at measured inputs against the truth, RMSE [K]",
+    "tank_energy_daily_cvrmse_pct": "planned tank energy, daily CV(RMSE) [%]",
+    "tank_energy_daily_abs_nmbe_pct": "planned tank energy, daily |NMBE| [%]",
+    "tank_energy_step_cvrmse_pct": "planned tank discharge per step, CV(RMSE) [%]",
+    "outlet_rmse_closed_loop_k": "TES outlet (mixing form) over all operating steps, charges 5-13 °C, RMSE [K]",
+    "real_tank_mixing_peak_cvrmse_pct": "real tank outlet at peak, mixing form (bottom baseline), CV(RMSE) [%]",
     "smooth_t_lim_max_err_k": "smooth T_lim surrogate against the hybrid, max |error| [K]",
     "real_tank_peak_cvrmse_pct": "real tank outlet at peak, CV(RMSE) [%]",
 }
@@ -71,8 +83,10 @@ def fit_all(frame: pd.DataFrame) -> tuple[dict, dict]:
     Returns ``(models, fit_seconds)``.
     """
     models, seconds = fit_submodels(frame)
-    # The wet-only variant shows what modelling the dry regime is worth.
-    models["coil_wet_only"] = coil_mod.HybridCoilModel(regimes="wet").fit(split(bas_view(frame), "coil")[0])
+    # The wet-only variant shows what modelling the dry regime is worth (same mixed-air view, same metric).
+    coil_train = models["coil_inputs"].training_frame(split(bas_view(frame), "coil")[0])
+    models["coil_wet_only"] = coil_mod.HybridCoilModel(regimes="wet", shr=models["coil_inputs"].hybrid_shr).fit(
+        coil_train)
     return models, seconds
 
 
@@ -93,7 +107,7 @@ def headline(v: dict) -> dict:
         "coil_q_cvrmse_pct": coil["headline"]["coil_q_cvrmse_pct"],
         "tes_peak_cvrmse_pct": tes["average"]["peak"]["cvrmse_pct"],
         "tes_end_cvrmse_pct": tes["average"]["end"]["cvrmse_pct"],
-        "t_lim_rmse_vs_truth_k": coil["headline"]["t_lim_rmse_vs_truth_k"],
+        "coil_t_lim_rmse_vs_truth_measured_k": coil["headline"]["t_lim_rmse_vs_truth_k"],
         "smooth_t_lim_max_err_k": v["smooth_coil"]["max_abs_err_k"],
         "real_tank_peak_cvrmse_pct": real_peak,
         "building_load_daily_nmbe_vs_truth_pct": zone["truth"]["daily_building_total_vs_true_building"]["nmbe_pct"],
@@ -109,9 +123,10 @@ def run(out_dir="results/submodel_validation", *, quick: bool = False) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_wall = time.perf_counter()
-    frame = emulated_season()
+    frame = emulated_season(commissioning=True)
     models, fit_s = fit_all(frame)
     test = {name: split(frame, name)[1] for name in ("humidity", "zone_load", "coil", "tes")}
+    test["coil"] = models["coil_inputs"].training_frame(test["coil"])  # the coil in its own (mixed-air) terms
     v = {
         "humidity": hum_mod.validation_metrics(models["humidity"], test["humidity"]),
         "zone_load": zone_mod.validation_metrics(models["zone_load"], test["zone_load"]),
@@ -121,12 +136,15 @@ def run(out_dir="results/submodel_validation", *, quick: bool = False) -> dict:
         "tes": tes_mod.validation_metrics(models["tes"], test["tes"]),
     }
     head = headline(v)
+    checks = plan_checks(models, frame)
+    head.update({k: val for k, val in checks.items() if k != "warm_check"})
+    head["tank_energy_daily_abs_nmbe_pct"] = abs(head["tank_energy_daily_nmbe_pct"])
+    head["real_tank_mixing_peak_cvrmse_pct"] = _real_tank_mixing()
     figures = _figures(models, test, out / "figures", quick=quick)
     for name, m in models.items():
         m.save(out / "models" / f"{name}.json")
-    # the building scale too, so that Submodels.load of this folder plans the tank's whole load
-    _, building = fit_building_scale(Submodels(models["humidity"], models["zone_load"], models["smooth_coil"],
-                                               models["tes"]), frame)
+    # the building scale too (the tank's load for a folder read without tank_load.json)
+    _, building = fit_building_scale(_models(models), frame)
     (out / "models" / "building.json").write_text(json.dumps(building, indent=1))
     doc = {
         **{k: json_ready(val) for k, val in head.items()},
@@ -137,6 +155,7 @@ def run(out_dir="results/submodel_validation", *, quick: bool = False) -> dict:
         "wall_s": time.perf_counter() - t_wall,
         "figures": [str(p.relative_to(out)) for p in figures],
         "tables": json_ready(v),
+        "warm_check": json_ready(checks["warm_check"]),
     }
     (out / "metrics.json").write_text(json.dumps(doc, indent=1, allow_nan=False))
     (out / "metrics.md").write_text(_markdown(head, v, fit_s))
@@ -233,3 +252,129 @@ def _figures(models: dict, test: dict, folder: Path, *, quick: bool) -> list[Pat
                                        title=f"TES outlet at {kind} load, one point per test day",
                                        quantity="outlet temperature", unit="C", path=folder / f"tes_{kind}.png"))
     return paths
+
+
+# ---------------------------------------------------------------------------------------------
+# what the plan sees: the tank's energy, the coil limit and the outlet against the truths
+# ---------------------------------------------------------------------------------------------
+WARM_CHECK = {"low_c": 5.0, "high_c": 13.0, "seed": 11}
+"""The warm-water check run (:func:`plan_checks`): the TES test split's working days charged at setpoints spread
+over 5-13 °C (:func:`~tescharge.planning.commissioning.stratified_charges`), conventional otherwise."""
+WARM_DAY_C = 7.0
+"""A day of the check run counts as warm-water when its charge is at least this [°C]."""
+
+
+def _models(models: dict) -> Submodels:
+    return Submodels(models["humidity"], models["zone_load"], models["smooth_coil"], models["tes"],
+                     coil=models["coil"], tank_load=models.get("tank_load"), plate_hx=models.get("plate_hx"),
+                     coil_inputs=models.get("coil_inputs"))
+
+
+def _rmse(a) -> float:
+    a = np.asarray(a, float)
+    return float(np.sqrt(np.mean(a ** 2))) if a.size else float("nan")
+
+
+def _limit_errors(sub: Submodels, frame: pd.DataFrame, days) -> tuple[np.ndarray, list]:
+    """Per occupied step of ``days``: the planned coil limit (no back-off, no exchanger) minus ``true_t_lim_c``."""
+    bare = dataclasses.replace(sub, plate_hx=None)
+    errs, per_day = [], []
+    for d in days:
+        day = select_days(frame, str(d), str(d))
+        on = operating_mask(day)
+        if not on.any():
+            continue
+        pr = day_profiles(bare, bas_view(day))
+        e = pr.derived().t_lim_c - day["true_t_lim_c"].to_numpy(float)[on]
+        e = e[np.isfinite(e)]
+        errs.append(e)
+        per_day.append(d)
+    return (np.concatenate(errs) if errs else np.array([])), per_day
+
+
+def plan_checks(models: dict, frame: pd.DataFrame, weather: str = "seoul-tmyx") -> dict:
+    """The figures of what the day-ahead problem is fed, against what the plant did.
+
+    * ``tank_energy_*``: the planned tank discharge (day forecast, perfect weather) against the BAS tank
+      energy (flow x c_p x (return - supply)) on the TES test split's operating steps: daily CV(RMSE) and
+      NMBE [%], per-step CV(RMSE) [%];
+    * ``t_lim_rmse_vs_truth_k`` / ``t_lim_bias_vs_truth_k``: the planned coil limit against ``true_t_lim_c``
+      over the coil test split's occupied steps (conventional charging) [K];
+    * a warm-water check run: the TES test split emulated again with charges spread over 5-13 °C
+      (:data:`WARM_CHECK`); ``t_lim_rmse_vs_truth_warm_k`` over its days charged at :data:`WARM_DAY_C` or
+      warmer, ``..._warm_late_k`` after 14:00; ``outlet_rmse_closed_loop_k``: the TES model's outlet at the
+      measured start and layer mean against the BAS outlet over every operating step with flow, all charges;
+      ``outlet_chain_rmse_closed_loop_k``: the same with the layer mean the plan forecasts (planned discharge).
+    """
+    from ..emulator import emulate_period
+    from ..planning.commissioning import stratified_charges
+    from ..surrogates.tank_load import measured_tank_kw
+
+    sub = _models(models)
+    out = {}
+    test = split(frame, "tes")[1]
+    bas = bas_view(test)
+    e_plan, e_meas, s_plan, s_meas = [], [], [], []
+    for d in operating_days(bas):
+        day = select_days(bas, str(d), str(d))
+        on = operating_mask(day)
+        q_plan = day_profiles(sub, day).q_tes_kw
+        q_meas = measured_tank_kw(day)[on]
+        e_plan.append(q_plan.sum() / 12.0)
+        e_meas.append(q_meas.sum() / 12.0)
+        s_plan.append(q_plan)
+        s_meas.append(q_meas)
+    e_plan, e_meas = np.array(e_plan), np.array(e_meas)
+    s_err = np.concatenate(s_plan) - np.concatenate(s_meas)
+    out["tank_energy_daily_cvrmse_pct"] = 100.0 * _rmse(e_plan - e_meas) / float(e_meas.mean())
+    out["tank_energy_daily_nmbe_pct"] = 100.0 * float((e_plan - e_meas).sum()) / float(e_meas.sum())
+    out["tank_energy_step_cvrmse_pct"] = 100.0 * _rmse(s_err) / float(np.concatenate(s_meas).mean())
+    out["tank_energy_days"] = int(e_plan.size)
+
+    coil_test = split(frame, "coil")[1]
+    err, _ = _limit_errors(sub, coil_test, operating_days(coil_test))
+    out["t_lim_rmse_vs_truth_k"], out["t_lim_bias_vs_truth_k"] = _rmse(err), float(err.mean())
+
+    first, last = SPLITS["tes"]["test"]
+    days = [d.date() for d in pd.date_range(first, last)]
+    working = [d for d in days if d in set(operating_days(bas))]
+    charges = {d: 6.0 for d in pd.date_range(pd.Timestamp(first) - pd.Timedelta(days=7), last).date}
+    charges.update(stratified_charges(working, **{k: WARM_CHECK[k] for k in ("low_c", "high_c")},
+                                      seed=WARM_CHECK["seed"]))
+    run = emulate_period(weather, first, last, charges, spinup_days=7).bas
+    warm = [d for d in working if charges[d] >= WARM_DAY_C]
+    err, _ = _limit_errors(sub, run, warm)
+    out["t_lim_rmse_vs_truth_warm_k"], out["t_lim_bias_vs_truth_warm_k"] = _rmse(err), float(err.mean())
+    late = []
+    for d in warm:
+        day = select_days(run, str(d), str(d))
+        on = operating_mask(day)
+        late.append(day.index[on].hour >= 14)
+    err_all, _ = _limit_errors(sub, run, warm)
+    late = np.concatenate(late) if late else np.array([], bool)
+    out["t_lim_rmse_vs_truth_warm_late_k"] = _rmse(err_all[late]) if late.size == err_all.size else float("nan")
+    tes = sub.tes
+    res, chain = [], []
+    run_bas = bas_view(run)
+    for td in tes.days(run_bas):
+        v = td["valid"]
+        res.append(td["t_out_c"][v] - tes.operating_outlet_c(td["t0_c"], td["t_avg_c"][v]))
+        pr = day_profiles(sub, select_days(run_bas, str(td["date"]), str(td["date"])))
+        if pr.n_steps == v.size:
+            t_plan = td["t0_c"] + np.cumsum(pr.q_tes_kw) * pr.step_s / tes.capacity_kj_per_k_
+            chain.append(td["t_out_c"][v] - tes.operating_outlet_c(td["t0_c"], t_plan[v]))
+    out["outlet_rmse_closed_loop_k"] = _rmse(np.concatenate(res))
+    out["outlet_chain_rmse_closed_loop_k"] = _rmse(np.concatenate(chain)) if chain else float("nan")
+    out["warm_check"] = {"period": [first, last], "n_days": len(working), "n_warm_days": len(warm),
+                         "charges_c": {str(d): charges[d] for d in working}}
+    return out
+
+
+def _real_tank_mixing():
+    """The mixing form's peak CV(RMSE) on the real tank, leave one day out (None without the data)."""
+    from .. import real_tank
+
+    if not real_tank.available():
+        return None
+    forms = real_tank.mixing_outlet_metrics()["forms"]
+    return float(forms["mixing_bottom_baseline"]["peak"]["cvrmse_pct"])
