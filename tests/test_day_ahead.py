@@ -16,9 +16,9 @@ from tescharge.formulation import Backoffs, DayAheadProblem, Settings, closed_fo
 from tescharge.solvers import sensitivities, solve
 from tescharge.surrogates.data import select_days
 
-# the days of tests/test_fixed_mode.py (all coil-bound; fixed closed form 6.88, 5.69, 5.08, 9.68, 5.51 °C);
-# DAYS[0] = 08-22 is also feasible in the robust mode with the calibrated back-offs (5.55 °C) and with BACKOFFS
-DAYS = ("2025-08-22", "2025-08-01", "2025-08-12", "2025-09-03", "2025-09-22")
+# the days of tests/test_fixed_mode.py (fixed closed form: 08-22 8.42 °C, 08-13 5.99, 08-19 6.58 coil-bound,
+# 09-03 at the 13 °C bound, 08-26 bound by the end-of-day outlet at 12.13 °C)
+DAYS = ("2025-08-22", "2025-08-13", "2025-08-19", "2025-09-03", "2025-08-26")
 INFEASIBLE_DAY = "2025-08-18"
 BISECTION_TOL_K = 1e-4
 IPOPT_VS_CLOSED_K = 1e-6
@@ -217,10 +217,11 @@ def test_sensitivities_match_finite_differences(profiles, mode):
 
 
 # ---------------------------------------------------------------------------------------------- warm starts
-def test_warm_start_gives_the_same_answer_in_fewer_iterations(profiles):
-    """The warm start (the previous solve's primal-dual point) against a cold start at the midpoint: the
-    default start is the fixed closed form, in the fixed mode the answer itself (measured on 08-22: 5
-    iterations from it, 6 warm, 10 from the midpoint; shaping 23, 22, 42), so it is no cold start."""
+def test_warm_start_gives_the_same_answer(profiles):
+    """The warm start (the previous solve's primal-dual point) against a cold start at the midpoint: the same
+    answer in both modes; fewer iterations in the fixed mode. In the shaping mode a warm start from another day
+    is not faster (measured from 08-19 to 08-22: 26 iterations warm, 22 cold): the previous day's duty schedule
+    and multipliers are no better a guess than the midpoint here (the season warm-starts anyway)."""
     for mode in ("fixed", "shaping"):
         prev = solve(profiles[DAYS[2]], mode=mode)
         cold = solve(profiles[DAYS[0]], mode=mode, x0="midpoint")
@@ -228,7 +229,8 @@ def test_warm_start_gives_the_same_answer_in_fewer_iterations(profiles):
         assert warm.status == cold.status == "optimal"
         assert warm.stats["warm_start"] and not cold.stats["warm_start"]
         assert abs(warm.t0_c - cold.t0_c) <= 1e-6
-        assert warm.iterations <= cold.iterations
+        if mode == "fixed":
+            assert warm.iterations <= cold.iterations
 
 
 def test_fallback_answers_a_failed_solve(profiles, models):

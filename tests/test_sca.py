@@ -15,9 +15,9 @@ from tescharge.solvers import solve
 from tescharge.solvers.sca import sca_model
 from tescharge.surrogates.data import bas_view, select_days
 
-# coil-bound days of the emulated season (fixed closed form 6.88, 5.69, 5.86, 9.68, 5.51 °C); 08-14 rather than
-# test_fixed_mode's 08-12, which BACKOFFS make infeasible (4.85 °C)
-DAYS = ("2025-08-22", "2025-08-01", "2025-08-14", "2025-09-03", "2025-09-22")
+# the days of tests/test_fixed_mode.py (fixed closed form: 08-22 8.42 °C, 08-13 5.99, 08-19 6.58 coil-bound,
+# 09-03 at the 13 °C bound, 08-26 bound by the end-of-day outlet at 12.13 °C)
+DAYS = ("2025-08-22", "2025-08-13", "2025-08-19", "2025-09-03", "2025-08-26")
 INFEASIBLE_DAY = "2025-08-18"
 SCA_VS_IPOPT_K = 1e-5         # the target (measured: <= 2e-10 K in the fixed and robust modes)
 SHAPING_VS_IPOPT_K = 1e-6     # measured on 08-01: 5.3e-9 K (Ipopt's own tolerance)
@@ -55,7 +55,7 @@ def robust(profiles):
     the NLP's start and from 8 °C (the NLP's start is the closed form, often already optimal)."""
     out = {}
     for d in DAYS + (INFEASIBLE_DAY,):
-        scen = [profiles[d], profiles["2025-09-03" if d != "2025-09-03" else "2025-09-22"]]
+        scen = [profiles[d], profiles["2025-09-03" if d != "2025-09-03" else "2025-08-26"]]
         ip, sca = _pair(scen, "robust", backoffs=BACKOFFS)
         out[d] = (ip, sca, solve(scen, mode="robust", method="sca", backoffs=BACKOFFS, x0=8.0))
     return out
