@@ -18,9 +18,9 @@ import pytest
 from tescharge.formulation.profiles import day_profiles
 from tescharge.formulation.settings import Backoffs
 from tescharge.planning import calibration as cal
-from tescharge.planning import datasets
+from tescharge.planning import datasets, margins
 from tescharge.planning.forecast import forecast_day_frame
-from tescharge.surrogates.data import bas_view, select_days
+from tescharge.surrogates.data import MARGIN_PERIOD, bas_view, select_days
 
 LOGGER = "tescharge.planning"
 
@@ -75,7 +75,9 @@ def test_miss_writes_the_cache_files(cold):
     meta = json.loads((folder / "meta.json").read_text())
     assert meta["key"] == folder.name.removeprefix("surrogates_")
     assert meta["inputs"]["quantile"] == 0.9 and meta["inputs"]["coil_form"] == "bspline"
-    assert {"humidity", "zone_load", "coil", "tes", "smooth_coil", "backoffs", "total"} <= set(meta["fit_s"])
+    assert {"humidity", "zone_load", "coil", "tes", "tank_load", "backoffs", "total"} <= set(meta["fit_s"])
+    # the robust margins' evidence: the closed-loop conformal run and the submodel quantiles beside it
+    assert meta["backoffs"]["conformal"]["n_days"] >= 19 and "submodel_backoffs" in meta["backoffs"]
     assert meta["version"]
     # nothing half-written is left next to it
     assert not [p for p in folder.parent.iterdir() if ".tmp-" in p.name or ".broken-" in p.name]
@@ -95,6 +97,10 @@ def test_hit_loads_equal_models_from_disk(cold, caplog):
     np.testing.assert_array_equal(loaded.tes.outlet_coef_, fitted.tes.outlet_coef_)
     np.testing.assert_array_equal(loaded.tes.end_coef_, fitted.tes.end_coef_)
     np.testing.assert_array_equal(loaded.coil_limit.coefs_, fitted.coil_limit.coefs_)
+    np.testing.assert_array_equal(loaded.tes.mixing_coef_, fitted.tes.mixing_coef_)
+    np.testing.assert_array_equal(loaded.tank_load.coef_, fitted.tank_load.coef_)
+    np.testing.assert_array_equal(loaded.plate_hx.coef_, fitted.plate_hx.coef_)
+    assert loaded.coil_inputs.oa_fraction_ == fitted.coil_inputs.oa_fraction_
     assert loaded.humidity.weight_ == fitted.humidity.weight_
     assert loaded.backoffs == fitted.backoffs
     assert loaded.coil_form == fitted.coil_form == "bspline"
@@ -117,20 +123,20 @@ def test_backoffs_finite_and_signed(cold):
     for name in ("load_factor", "limit_k", "outlet_k", "quantile"):
         assert math.isfinite(getattr(b, name))
     assert b.load_factor >= 1.0 and b.limit_k >= 0.0 and b.outlet_k >= 0.0
-    assert b.quantile == 0.9
-    # plausible sizes on the emulated summer (measured: 1.06, 1.47 K, 1.16 K)
-    assert b.load_factor < 1.5 and b.limit_k < 5.0 and b.outlet_k < 5.0
-    assert "zone_load" in b.source and "2025-08-12" in b.source
+    assert b.quantile == margins.COVERAGE
+    # plausible sizes (measured: an outlet margin of 2.80 K, the largest of 22 closed-loop scores)
+    assert b.load_factor < 2.0 and b.limit_k < 5.0 and b.outlet_k < 5.0
+    assert "closed loop" in b.source and MARGIN_PERIOD[0] in b.source
 
 
 def test_backoffs_grow_with_the_quantile(cold):
     models = cold[0]
     frame = datasets.emulated_season()
     hi, info = cal.measure_backoffs(models, frame, 0.95)
-    lo = models.backoffs
+    lo, _ = cal.measure_backoffs(models, frame, 0.9)
     assert hi.load_factor >= lo.load_factor and hi.limit_k >= lo.limit_k and hi.outlet_k >= lo.outlet_k
     assert info["limit_k"]["n_steps"] > 1000 and info["load_factor"]["n_days"] >= 15
-    # the median error of the day's load is small: the RC model is unbiased on its test days
+    # the tank-load forecast is nearly unbiased on its test days (daily energy ratio)
     assert abs(info["load_factor"]["mean_ratio"] - 1.0) < 0.1
 
 
@@ -163,7 +169,8 @@ def test_unreadable_folder_is_refused(cold, tmp_path):
 def test_second_writer_keeps_the_first_folder(cold, tmp_path):
     models, folder, _ = cold
     fitted = {"humidity": models.humidity, "zone_load": models.zone_load, "smooth_coil": models.coil_limit,
-              "tes": models.tes, "coil": models.coil}
+              "tes": models.tes, "coil": models.coil, "tank_load": models.tank_load, "plate_hx": models.plate_hx,
+              "coil_inputs": models.coil_inputs}
     target = tmp_path / folder.name
     building = {"building_scale": models.building_scale}
     cal._write(target, fitted, models.backoffs, {"key": "x", "writer": 1}, building)
@@ -197,10 +204,12 @@ def test_missing_file_is_rebuilt(cold, caplog, monkeypatch):
     the fit, which the miss above already ran)."""
     first, folder, _ = cold
     fitted = {"humidity": first.humidity, "zone_load": first.zone_load, "smooth_coil": first.coil_limit,
-              "tes": first.tes, "coil": first.coil}
+              "tes": first.tes, "coil": first.coil, "tank_load": first.tank_load, "plate_hx": first.plate_hx,
+              "coil_inputs": first.coil_inputs}
     calls = []
     monkeypatch.setattr(cal, "fit_submodels", lambda frame: calls.append(len(frame)) or (fitted, {"stub": 0.0}))
     monkeypatch.setattr(cal, "measure_backoffs", lambda models, frame, q: (first.backoffs, {"stub": True}))
+    monkeypatch.setattr(cal, "conformal_backoffs", lambda models, weather: (first.backoffs, {"stub": "conformal"}))
     (folder / "tes.json").unlink()
     cal.clear_memo()
     with caplog.at_level(logging.INFO, logger=LOGGER):
@@ -210,7 +219,7 @@ def test_missing_file_is_rebuilt(cold, caplog, monkeypatch):
     assert any("cache miss" in m for m in messages)
     assert len(calls) == 1
     assert sorted(p.name for p in folder.iterdir()) == sorted(cal.CACHE_FILES)
-    assert json.loads((folder / "meta.json").read_text())["backoffs"] == {"stub": True}  # the new folder
+    assert json.loads((folder / "meta.json").read_text())["backoffs"]["conformal"] == {"stub": "conformal"}  # new
     assert models.backoffs == first.backoffs
     assert not [p for p in folder.parent.iterdir() if ".tmp-" in p.name or ".broken-" in p.name]
     # and it loads again

@@ -87,7 +87,8 @@ def test_quick_frontier(quick):
     # scale 1 is the robust strategy itself; scale 0 drops the margins: a warmer charge, less electricity
     assert rob.at[1.0, "hp_electricity_kwh"] == pytest.approx(doc["hp_electricity_kwh_robust"], rel=1e-5)  # %.6g
     assert rob.at[1.0, "exceed_min"] == pytest.approx(doc["exceed_minutes_robust"], rel=1e-5)
-    assert rob.at[0.0, "limit_k"] == 0.0 and rob.at[0.0, "load_factor"] == 1.0 and rob.at[1.0, "limit_k"] > 0
+    assert rob.at[0.0, "limit_k"] == 0.0 and rob.at[0.0, "load_factor"] == 1.0 and rob.at[0.0, "outlet_k"] == 0.0
+    assert rob.at[1.0, "outlet_k"] > 0  # the conformal margin is on the outlet
     assert rob.at[0.0, "mean_t0_applied_c"] > rob.at[1.0, "mean_t0_applied_c"]
     assert rob.at[0.0, "hp_saving_pct"] > rob.at[1.0, "hp_saving_pct"]
     text = cls.table_text(doc)

@@ -143,7 +143,7 @@ def test_a_method_that_raises_is_recorded_not_fatal():
     from tescharge.surrogates.data import bas_view, select_days
 
     models, _ = load_models()
-    prof = day_profiles(models, select_days(bas_view(emulated_season()), "2025-08-01", "2025-08-01"))
+    prof = day_profiles(models, select_days(bas_view(emulated_season()), "2025-08-13", "2025-08-13"))
     rec = timed_solve(prof, mode="shaping", method="closed-form", repeats=2)  # no closed form in shaping mode
     assert rec["status"] == "error" and rec["message"].startswith("ValueError") and rec["result"] is None
     rec = timed_solve(prof, mode="fixed", method="closed-form", repeats=2)
@@ -151,5 +151,5 @@ def test_a_method_that_raises_is_recorded_not_fatal():
 
 
 def test_capped_solve_stops_at_its_cap():
-    rec = capped_solve("2025-08-01", mode="shaping", method="sqpmethod", cap_s=1.0)
+    rec = capped_solve("2025-08-13", mode="shaping", method="sqpmethod", cap_s=1.0)
     assert rec["status"] == "timeout" and rec["wall_s"] == 1.0 and "cap" in rec["message"]

@@ -7,7 +7,8 @@ that bind, and that error is the sum of the tank-load forecast's (through the st
 outlet curve), the outlet model's, the charge the heat pump really reached and the plate
 exchanger's. So the margin is calibrated where all of them act together, in the closed loop:
 
-1. the calibration period's last weeks (``SPLITS["margins"]``, days no submodel was fitted on)
+1. the calibration period's last weeks (:data:`~tescharge.surrogates.data.MARGIN_PERIOD`, days no submodel
+   was fitted on)
    are planned as the plan plans them (fixed mode, :func:`~tescharge.planning.plan.plan_profiles`
    with the forecast the robust plans will have: the realistic day-ahead error model by default)
    and the plans are applied to the plant — on the emulator here; on a real building these are
@@ -43,7 +44,7 @@ from ..formulation.fixed import closed_form_t0, evaluate
 from ..formulation.problem import T0_MAX_C, T0_MIN_C
 from ..formulation.profiles import Submodels
 from ..formulation.settings import Backoffs
-from ..surrogates.data import SPLITS, bas_view, operating_mask, select_days
+from ..surrogates.data import MARGIN_PERIOD, bas_view, operating_mask, select_days
 
 log = logging.getLogger("tescharge.planning.margins")
 
@@ -193,7 +194,7 @@ def conformal_backoffs(models: Submodels, weather: str, *, coverage: float = COV
     coverage : float
         Per-day coverage [-].
     period : (str, str), optional
-        First and last day; default ``SPLITS["margins"]``.
+        First and last day; default ``MARGIN_PERIOD``.
     forecast : {"realistic", "perfect"}
         The plans' forecast (:mod:`tescharge.planning.forecast`), with ``forecast_seed``.
     spinup_days, seed : int
@@ -208,7 +209,7 @@ def conformal_backoffs(models: Submodels, weather: str, *, coverage: float = COV
     from ..emulator import emulate_period
     from .config import load_config
 
-    first, last = period or SPLITS["margins"]
+    first, last = period or MARGIN_PERIOD
     cfg = load_config(overrides={"forecast.error": forecast, "forecast.seed": int(forecast_seed)})
     from .forecast import forecast_day_frame
 

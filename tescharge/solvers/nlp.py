@@ -193,6 +193,9 @@ def shaping_result(profiles, t0_c, x, settings, *, message, mode="shaping", meth
         problem = problem_for("shaping", profiles.n_steps, profiles.step_s, profiles.models, feasibility=True)
     if problem.feasibility:
         x[problem.x_blocks["slack"]] = 0.0
+    # Ipopt may end up to its bound relaxation (1e-8 relative) beyond a bound: the answer is the bound
+    x[0] = float(np.clip(x[0], scale_t(T0_MIN_C), scale_t(T0_MAX_C)))
+    t0_c = float(min(max(t0_c, T0_MIN_C), T0_MAX_C))
     p = problem.parameters(profiles, settings)
     viol = problem.violation(x, p)
     traj, t_end = shaping_trajectory(problem, profiles, x, p, settings)

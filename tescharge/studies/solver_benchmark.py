@@ -46,16 +46,15 @@ log = logging.getLogger("tescharge.studies.solver_benchmark")
 
 SEASON_WINDOW = ("2025-07-01", "2025-08-31")
 """The paper's 62-day window (July-August 2025 of the emulated season); its operating days are the problems."""
-SPEED_DAYS = ("2025-07-15", "2025-08-01", "2025-08-14", "2025-08-22", "2025-08-28")
+SPEED_DAYS = ("2025-07-15", "2025-08-13", "2025-08-14", "2025-08-22", "2025-08-28")
 """Five coil-bound days of the emulated season (the fixed mode's coil check binds on each), spread over the window."""
-SPEED_DAYS_QUICK = ("2025-08-01", "2025-08-22")
-BENCH_DAYS_QUICK = ("2025-08-01", "2025-08-22", "2025-08-18", "2025-08-26")
-"""--quick problems: three coil-bound days (mid, mid and low load) and an infeasible one. On the building in
-the paper's regime (optimal start) no day of the season is bound by the floor or the 13 °C bound any more,
-and 08-05 (once the floor-bound day) is infeasible."""
+SPEED_DAYS_QUICK = ("2025-08-13", "2025-08-22")
+BENCH_DAYS_QUICK = ("2025-08-13", "2025-08-22", "2025-08-18", "2025-08-26")
+"""--quick problems: two coil-bound days (high and mid load), an infeasible one (08-18) and one bound by the
+end-of-day outlet (08-26), as the calibrated submodels plan them."""
 N_VALUES = (30, 60, 120, 240, 480, 960, 1440)
 N_VALUES_QUICK = (30, 60, 120)
-SCALING_DAY = "2025-08-01"
+SCALING_DAY = "2025-08-13"
 
 MODE_METHODS = {
     "fixed": ("closed-form", "bisection", "ipopt", "sqpmethod", "sca"),
@@ -110,16 +109,13 @@ def load_models() -> tuple[Submodels, str]:
     path = os.environ.get("TESCHARGE_MODELS_DIR")
     if path:
         return Submodels.load(path, coil_form="bspline"), f"Submodels.load({path!r})"
-    from ..surrogates import IndoorHumidityModel, SmoothCoilLimit, TESModel, ZoneLoadModel
-    from ..surrogates.coil import CoilModel
-    from ..surrogates.data import split
+    from ..planning.calibration import fit_submodels
 
-    frame = bas_view(emulated_season())
-    coil = CoilModel().fit(split(frame, "coil")[0])
-    models = Submodels(IndoorHumidityModel().fit(split(frame, "humidity")[0]),
-                       ZoneLoadModel().fit(split(frame, "zone_load")[0]),
-                       SmoothCoilLimit().fit(coil=coil), TESModel().fit(split(frame, "tes")[0]))
-    return models, "fitted on the calibration splits (as tests/test_fixed_mode.py)"
+    fitted, _ = fit_submodels(emulated_season(commissioning=True))
+    models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
+                       coil_form="bspline", coil=fitted["coil"], tank_load=fitted["tank_load"],
+                       plate_hx=fitted["plate_hx"], coil_inputs=fitted["coil_inputs"])
+    return models, "fitted here on the calibration splits (no back-offs)"
 
 
 def season_days(frame: pd.DataFrame, first: str = SEASON_WINDOW[0], last: str = SEASON_WINDOW[1]) -> list[str]:

@@ -68,9 +68,9 @@ SPLITS = {
     "coil": {"train": ("2025-07-01", "2025-08-11"), "test": ("2025-08-12", "2025-09-30")},
     "tes": {"train": ("2025-07-01", "2025-08-11"), "test": ("2025-08-12", "2025-09-30")},
 }
-SPLITS["margins"] = ("2025-09-01", "2025-09-30")
-"""... and the closed-loop run the robust margins are calibrated on (:mod:`tescharge.planning.margins`): the
-season's last weeks, on which no submodel is fitted."""
+MARGIN_PERIOD = ("2025-09-01", "2025-09-30")
+"""The days of :data:`SEASON` the robust margins are calibrated on in closed loop (:mod:`tescharge.planning.margins`):
+the season's last weeks, on which no submodel is fitted."""
 """Calendar splits (inclusive days) of :data:`SEASON` for each submodel."""
 
 
