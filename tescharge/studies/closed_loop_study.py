@@ -25,16 +25,16 @@ What is applied
   planned room trajectory as the zone setpoint schedule during operating hours
   (:func:`~tescharge.studies.closed_loop.zone_setpoint_schedule`).
 * A day planned *infeasible* (even 5 °C misses the coil limit somewhere) has no stable charge.
-  :data:`INFEASIBLE_CHARGE` ``"end_limit"`` (the default) charges it at the warmest charge that
-  still holds the end-of-day limit in the plan's view (the record's ``t0_end_limit_c``,
-  :func:`~tescharge.formulation.fixed.end_limit_t0`), but never warmer than conventional 6 °C and
-  never colder than 5 °C: the yardstick is conventional operation, so a colder charge would buy
-  comfort with energy the comparison does not ask for, except where the tank would otherwise run
-  out before the end of the day. ``"conventional"`` charges those days at 6 °C,
-  ``"coldest"`` at :attr:`TankConfig.min_charge_c` (5 °C, the least shortfall the tank can give;
-  on the typical year's perfect-forecast fixed plans that cost 4 % more heat-pump electricity on
-  those 20 days than 6 °C). A *failed* plan falls back to the conventional 6 °C (``fallback``).
-  Days without operation keep the conventional 6 °C.
+  :data:`INFEASIBLE_CHARGE` ``"conventional"`` (the default) charges it as conventional operation
+  does, 6 °C: the yardstick is conventional operation, and a colder charge buys comfort with energy
+  the comparison does not ask for. ``"coldest"`` charges those days at
+  :attr:`TankConfig.min_charge_c` (5 °C, the least shortfall the tank can give; on the typical
+  year's perfect-forecast fixed plans that cost 4 % more heat-pump electricity on those 20 days);
+  ``"end_limit"`` at the warmest charge that holds the end-of-day limit in the plan's view (the
+  record's ``t0_end_limit_c``, :func:`~tescharge.formulation.fixed.end_limit_t0`), within 5-6 °C
+  (measured on the same plans: no fewer end-limit violations than ``"conventional"``, 7 days each,
+  for 78 % of the oracle's saving against 85 %). A *failed* plan falls back to the conventional 6 °C
+  (``fallback``). Days without operation keep the conventional 6 °C.
 * ``oracle`` (when present): the warmest charge found on the emulator itself whose day is no worse
   than conventional (:func:`tescharge.studies.oracle.oracle_metrics`).
 
@@ -121,7 +121,7 @@ and the oracle (``margin_scale`` and the margins empty)."""
 # plans -> what the emulator is given
 # ---------------------------------------------------------------------------------------------
 INFEASIBLE_CHARGES = ("end_limit", "conventional", "coldest")
-INFEASIBLE_CHARGE = "end_limit"
+INFEASIBLE_CHARGE = "conventional"
 """What a day planned infeasible is charged to (module docstring, "What is applied")."""
 
 
