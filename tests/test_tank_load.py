@@ -87,12 +87,13 @@ _coef = st.tuples(st.floats(2.0, 12.0), st.floats(MIXING_BOUNDS[0][1], 0.0), st.
 @settings(max_examples=60, deadline=None)
 @given(coef=_coef, t0=st.floats(5.0, 13.0), rise=st.floats(0.0, 14.0))
 def test_mixing_outlet_rises_with_the_charge_and_with_the_rise(coef, t0, rise):
-    """Strictly increasing in T0 at fixed rise (what makes every step's largest charge a unique root) and in the
-    rise at fixed T0."""
+    """Strictly increasing in T0 at fixed rise (the slope is at least 1: what makes every step's largest charge a
+    unique root) and non-decreasing in the rise at fixed T0 (strictly in exact arithmetic; before the
+    breakthrough the slope is below double precision)."""
     h = 1e-4
     g = outlet_mixing_c
-    assert g(t0 + h, t0 + h + rise, coef) > g(t0, t0 + rise, coef)
-    assert g(t0, t0 + rise + h, coef) > g(t0, t0 + rise, coef)
+    assert g(t0 + h, t0 + h + rise, coef) - g(t0, t0 + rise, coef) >= 0.999 * h
+    assert g(t0, t0 + rise + h, coef) >= g(t0, t0 + rise, coef)
 
 
 @settings(max_examples=40, deadline=None)
@@ -117,3 +118,21 @@ def test_mixing_outlet_is_the_same_in_casadi_and_its_fit_recovers_it():
     assert outlet_mixing_c(8.0, 15.0, coef, t_cold_c=8.0) == outlet_mixing_c(8.0, 15.0, coef)
     with pytest.raises(ValueError, match="at least 8"):
         fit_mixing_outlet([6.0] * 3, [7.0] * 3, [6.0] * 3)
+
+
+def test_days_the_plant_did_not_keep_up_with_are_left_out():
+    """Two days with the coil valve fully open for an hour deliver half their load (the coils starved): the fit
+    leaves them out and still recovers the coefficients; keeping every day does not."""
+    f = _frame(days=10)
+    f["valve_pct"] = 60.0
+    starved = [d for d in sorted(set(f.index.date)) if d.weekday() < 5][:2]
+    for d in starved:
+        sel = (f.index.date == d) & (f["occupied_on"].to_numpy() > 0)
+        f.loc[sel, "m_tes_kgs"] *= 0.5
+        hour = np.flatnonzero(sel)[:12]
+        f.iloc[hour, f.columns.get_loc("valve_pct")] = 100.0
+    m = TankLoadModel().fit(f, zone_load=_Zone())
+    np.testing.assert_allclose(m.coef_, COEF, rtol=1e-6, atol=1e-6)
+    assert m.fit_info_["days_left_out"] == [str(d) for d in starved] and m.fit_info_["n_days"] == 6
+    every = TankLoadModel(max_saturated_min=float("inf")).fit(f, zone_load=_Zone())
+    assert not np.allclose(every.coef_, COEF, rtol=1e-3)

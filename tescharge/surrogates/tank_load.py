@@ -24,12 +24,20 @@ grey box on physically meaningful regressors the plan has a day ahead:
 * ``d`` [kW]: what does not scale — fan heat, pumps, the tank's standby gains.
 
 ``a, b, c >= 0`` by bounded least squares (``scipy.optimize.lsq_linear``) on every operating
-step of the training days; the target is the BAS tank energy
+step of the training days on which the plant kept up; the target is the BAS tank energy
 :math:`\dot m_{tes} c_p (T_{ret} - T_{sup})` while the tank discharges, and the regressors are
 the **plan's** forecasts (the zone-load model's ``q_req_kw`` and ``t_room_c``, run as the plan
 runs it, from each day's midnight) with the measured weather, so the fit sees the forecast errors
 the plan will make. The form is linear in ``Q_req`` and ``T_room`` — the shaping mode's
 decisions — and in the weather, so the NLP embeds it exactly.
+
+Days the plant did not keep up with are left out of the fit: where the reference coil's valve
+stood fully open (``valve_pct >= 99``) for more than ``max_saturated_min`` of the occupied time,
+the coils delivered what they could, not what the building asked, so the tank's energy that day
+is a lower bound of the load (censored data). On the emulated calibration season (whose
+commissioning test's warm charges starve the coils on half its days) fitting on every day gave a
+daily CV(RMSE) of 9.6 % and NMBE +4.6 % on the test days; fitting on the 15 days that kept up,
+5.6 % and +1.8 %.
 """
 from __future__ import annotations
 
@@ -43,7 +51,10 @@ from .base import Surrogate
 from .data import SUPPLY_AIR_KGS, operating_days, operating_mask, require_columns, select_days
 
 FIT_COLUMNS = ("t_oa_c", "rh_oa_pct", "p_oa_pa", "t_sa_c", "fan_on", "m_tes_kgs", "t_tes_sup_c", "t_tes_ret_c")
-"""BAS columns :meth:`TankLoadModel.fit` reads (besides the zone-load model's inputs)."""
+"""BAS columns :meth:`TankLoadModel.fit` reads (besides the zone-load model's inputs; ``valve_pct`` where
+present, to leave out the days the plant did not keep up with)."""
+VALVE_OPEN_PCT = 99.0
+"""A valve at or above this is fully open [%]."""
 
 CP_WATER_KJ_KGK = psy.CP_WATER_KJ_PER_KGK
 
@@ -93,6 +104,12 @@ def measured_tank_kw(frame: pd.DataFrame, cp_kj_kgk: float = CP_WATER_KJ_KGK) ->
 class TankLoadModel(Surrogate):
     """The tank's discharge as a grey box on the plan's forecasts (module docstring).
 
+    Parameters
+    ----------
+    max_saturated_min : float, default 30
+        Days whose reference coil valve was fully open for longer than this while occupied are left
+        out of the fit [min]; ``inf`` keeps every day.
+
     Attributes
     ----------
     coef_ : ndarray (4,)
@@ -106,8 +123,11 @@ class TankLoadModel(Surrogate):
         on the training days, the fit time [s].
     """
 
-    _params = ()
+    _params = ("max_saturated_min",)
     _fitted = ("coef_", "t_coil_c_", "step_s_", "fit_info_")
+
+    def __init__(self, max_saturated_min: float = 30.0):
+        self.max_saturated_min = max_saturated_min
 
     def regressors(self, frame: pd.DataFrame, zone_load) -> pd.DataFrame:
         """Per operating step of every day of ``frame``: the target and the plan-side regressors.
@@ -134,6 +154,18 @@ class TankLoadModel(Surrogate):
             raise ValueError("TankLoadModel: the frame has no operating step")
         return pd.concat(parts)
 
+    def saturated_minutes(self, frame: pd.DataFrame) -> dict:
+        """Per operating day, the occupied minutes with the reference coil's valve fully open [min] (empty without
+        ``valve_pct``)."""
+        if "valve_pct" not in frame.columns:
+            return {}
+        step_min = float(pd.Timedelta(frame.index[1] - frame.index[0]).total_seconds()) / 60.0
+        out = {}
+        for d in operating_days(frame):
+            day = select_days(frame, str(d), str(d))
+            out[d] = step_min * int(((day["valve_pct"].to_numpy(float) >= VALVE_OPEN_PCT) & operating_mask(day)).sum())
+        return out
+
     def fit(self, frame: pd.DataFrame, zone_load=None) -> TankLoadModel:
         """Calibrate on a BAS frame (the training days) with a fitted zone-load model.
 
@@ -151,15 +183,21 @@ class TankLoadModel(Surrogate):
         fan = frame["fan_on"].to_numpy(float) > 0.5
         self.t_coil_c_ = float(np.median(frame["t_sa_c"].to_numpy(float)[fan]))
         reg = self.regressors(frame, zone_load)
+        sat = self.saturated_minutes(frame)
+        starved = sorted(d for d, m in sat.items() if m > float(self.max_saturated_min))
+        reg = reg[~reg["date"].isin(starved)]
         n_days = reg["date"].nunique()
         if n_days < 5:
-            raise ValueError(f"TankLoadModel.fit: {n_days} operating day(s) (need at least 5)")
+            raise ValueError(f"TankLoadModel.fit: {n_days} operating day(s) the plant kept up with (need at least 5; "
+                             f"{len(starved)} left out with the coil valve fully open for more than "
+                             f"{self.max_saturated_min:g} min)")
         x = self._design(reg)
         sol = lsq_linear(x, reg["q_tank_kw"].to_numpy(float), bounds=([0, 0, 0, -np.inf], [np.inf] * 4))
         self.coef_ = np.asarray(sol.x, float)
         self.step_s_ = float(pd.Timedelta(reg.index[1] - reg.index[0]).total_seconds())
         self.fit_info_ = {}
         self.fit_info_ = {"n_days": int(n_days), "n_steps": int(len(reg)), **self.scores(reg),
+                          "days_left_out": [str(d) for d in starved], "valve_known": bool(sat),
                           "fit_s": time.perf_counter() - t_start}
         return self
 
