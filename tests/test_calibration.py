@@ -170,7 +170,8 @@ def test_second_writer_keeps_the_first_folder(cold, tmp_path):
     models, folder, _ = cold
     fitted = {"humidity": models.humidity, "zone_load": models.zone_load, "smooth_coil": models.coil_limit,
               "tes": models.tes, "coil": models.coil, "tank_load": models.tank_load, "plate_hx": models.plate_hx,
-              "coil_inputs": models.coil_inputs}
+              "coil_inputs": models.coil_inputs,
+              "charging": models.charging}
     target = tmp_path / folder.name
     building = {"building_scale": models.building_scale}
     cal._write(target, fitted, models.backoffs, {"key": "x", "writer": 1}, building)
@@ -205,7 +206,8 @@ def test_missing_file_is_rebuilt(cold, caplog, monkeypatch):
     first, folder, _ = cold
     fitted = {"humidity": first.humidity, "zone_load": first.zone_load, "smooth_coil": first.coil_limit,
               "tes": first.tes, "coil": first.coil, "tank_load": first.tank_load, "plate_hx": first.plate_hx,
-              "coil_inputs": first.coil_inputs}
+              "coil_inputs": first.coil_inputs,
+              "charging": first.charging}
     calls = []
     monkeypatch.setattr(cal, "fit_submodels", lambda frame: calls.append(len(frame)) or (fitted, {"stub": 0.0}))
     monkeypatch.setattr(cal, "measure_backoffs", lambda models, frame, q: (first.backoffs, {"stub": True}))

@@ -136,3 +136,18 @@ def test_days_the_plant_did_not_keep_up_with_are_left_out():
     assert m.fit_info_["days_left_out"] == [str(d) for d in starved] and m.fit_info_["n_days"] == 6
     every = TankLoadModel(max_saturated_min=float("inf")).fit(f, zone_load=_Zone())
     assert not np.allclose(every.coef_, COEF, rtol=1e-3)
+
+
+def test_charging_model_bounds_what_one_night_can_reach():
+    from tescharge.surrogates.charging import ChargingModel
+
+    idx = pd.date_range("2025-07-07", periods=288 * 4, freq="5min", tz="Asia/Seoul")
+    h = idx.hour
+    q = np.where((h >= 22) | (h < 8), 480.0, 0.0)
+    q[idx.date == idx[0].date()] *= 0.5                   # the first night (and the morning) at half output
+    m = ChargingModel().fit(pd.DataFrame({"q_hp_kw": q}, index=idx))
+    assert m.night_kwh_max_ == pytest.approx(480.0 * 10.0)  # 22:00-08:00 at full output
+    cap = 1.1424e6                                         # 273 m3 of water [kJ/K]
+    assert m.coldest_start_c(20.0, cap) == pytest.approx(20.0 - 4800.0 * 3600.0 / cap)
+    with pytest.raises(ValueError, match="q_hp_kw"):
+        ChargingModel().fit(pd.DataFrame({"x": q}, index=idx))

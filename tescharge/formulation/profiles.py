@@ -74,6 +74,9 @@ class Submodels:
         unless calibrated on the BAS tank energy (:func:`tescharge.planning.calibration.fit_building_scale`).
     tank_load : TankLoadModel or None
         The tank's discharge forecast (:mod:`tescharge.surrogates.tank_load`); None: ``building_scale``.
+    charging : ChargingModel or None
+        What the heat pump can deliver in one night (:mod:`tescharge.surrogates.charging`): the
+        season flags plans it cannot reach; None: not checked.
     coil_inputs : CoilLimitInputs or None
         What the coil limit is fed (:mod:`tescharge.surrogates.coil_inputs`): the mixed-air
         entering state and the coil's sensible duty from the plan's room and outdoor air; None:
@@ -94,6 +97,7 @@ class Submodels:
     tank_load: object = None
     plate_hx: object = None
     coil_inputs: object = None
+    charging: object = None
 
     @classmethod
     def load(cls, directory, coil_form: str = "sx") -> Submodels:
@@ -104,6 +108,7 @@ class Submodels:
         from pathlib import Path
 
         from ..surrogates import IndoorHumidityModel, SmoothCoilLimit, TESModel, ZoneLoadModel
+        from ..surrogates.charging import ChargingModel
         from ..surrogates.coil import HybridCoilModel
         from ..surrogates.coil_inputs import CoilLimitInputs
         from ..surrogates.plate_hx import PlateHXModel
@@ -128,7 +133,8 @@ class Submodels:
                    SmoothCoilLimit.load(d / "smooth_coil.json"), TESModel.load(d / "tes.json"), coil_form, backoffs,
                    coil, scale, tank,
                    PlateHXModel.load(d / "plate_hx.json") if (d / "plate_hx.json").exists() else None,
-                   CoilLimitInputs.load(d / "coil_inputs.json") if (d / "coil_inputs.json").exists() else None)
+                   CoilLimitInputs.load(d / "coil_inputs.json") if (d / "coil_inputs.json").exists() else None,
+                   ChargingModel.load(d / "charging.json") if (d / "charging.json").exists() else None)
 
     @cached_property
     def coil_fn(self):

@@ -48,6 +48,7 @@ from ..surrogates import humidity as hum_mod
 from ..surrogates import tank_load as tank_mod
 from ..surrogates import tes as tes_mod
 from ..surrogates import zone_load as zone_mod
+from ..surrogates.charging import ChargingModel
 from ..surrogates.coil_inputs import fit_coil_limit
 from ..surrogates.data import SHR, bas_view, operating_days, operating_mask, select_days, split
 from ..surrogates.plate_hx import PlateHXModel
@@ -62,7 +63,7 @@ COIL_FORMS = ("sx", "bspline")
 """Forms of the coil limit's CasADi function (:attr:`Submodels.coil_form`)."""
 
 MODEL_FILES = ("humidity.json", "zone_load.json", "smooth_coil.json", "tes.json", "coil.json", "tank_load.json",
-               "plate_hx.json", "coil_inputs.json")
+               "plate_hx.json", "coil_inputs.json", "charging.json")
 """The fitted submodels' files in a cache folder (the names :meth:`Submodels.load` reads)."""
 CACHE_FILES = MODEL_FILES + ("building.json", "backoffs.json", "meta.json")
 """Every file of a complete cache folder."""
@@ -112,6 +113,7 @@ def fit_submodels(frame: pd.DataFrame) -> tuple[dict, dict]:
     seconds["tank_load"] = time.perf_counter() - t
     log.info("fitted tank_load in %.1f s: %s", seconds["tank_load"], models["tank_load"].fit_info_)
     models["plate_hx"] = PlateHXModel().fit(split(bas, "tes")[0])
+    models["charging"] = ChargingModel().fit(split(bas, "tes")[0])
     return models, seconds
 
 
@@ -367,7 +369,7 @@ def _write(folder: Path, fitted: dict, backoffs: Backoffs, meta: dict, building:
     try:
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; the cache is an ordinary folder
         for name, fname in zip(("humidity", "zone_load", "smooth_coil", "tes", "coil", "tank_load", "plate_hx",
-                                "coil_inputs"), MODEL_FILES):
+                                "coil_inputs", "charging"), MODEL_FILES):
             fitted[name].save(tmp / fname)
         (tmp / "backoffs.json").write_text(json.dumps(backoffs.as_dict(), indent=1))
         (tmp / "building.json").write_text(json.dumps(building, indent=1))
@@ -448,7 +450,7 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
     fitted, seconds = fit_submodels(frame)
     models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
                        coil_form=coil_form, coil=fitted["coil"], tank_load=fitted["tank_load"],
-                       plate_hx=fitted["plate_hx"], coil_inputs=fitted["coil_inputs"])
+                       plate_hx=fitted["plate_hx"], coil_inputs=fitted["coil_inputs"], charging=fitted["charging"])
     models.building_scale, building = fit_building_scale(models, frame)
     log.info("building scale (tank discharge / reference coil duty) %.3f", models.building_scale)
     t = time.perf_counter()

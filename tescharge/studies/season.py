@@ -438,6 +438,50 @@ def truth_potential(bas: pd.DataFrame, days) -> pd.Series:
 
 
 # ---------------------------------------------------------------------------------------------
+# can the heat pump reach the plans?
+# ---------------------------------------------------------------------------------------------
+def realisability(long: pd.DataFrame, models, strategies=STRATEGIES[1:]) -> dict:
+    """Per strategy, the optimal days whose charge the heat pump cannot reach in one night.
+
+    The night before day D opens with the tank where D-1's plan left it (its planned end state, or the
+    conventional day's when D-1 was not planned optimal; after a day without operation the tank is taken as
+    recharged, unconstrained); the coldest charge it can reach is that less the most the heat pump delivered in
+    one night of the calibration record (:class:`~tescharge.surrogates.charging.ChargingModel`). Without a
+    charging model nothing is flagged.
+
+    Returns
+    -------
+    dict
+        ``days_unrealisable_<s>`` and ``unrealisable_<s>`` (``date``, planned ``t0_c``, reachable
+        ``t0_reachable_c`` [°C], ``t_start_c`` the tank at the start of the night [°C]).
+    """
+    charging = getattr(models, "charging", None)
+    out = {}
+    cap = float(models.tes.capacity_kj_per_k_)
+    op = long[long["operating"]]
+    conv = op[op["strategy"] == "conventional"].set_index("date")["t_tank_end_c"]
+    for s in strategies:
+        g = op[op["strategy"] == s].set_index("date")
+        rows = []
+        if charging is not None:
+            for d, r in g.iterrows():
+                prev = d - timedelta(days=1)
+                if r["status"] != "optimal" or prev not in conv.index:
+                    continue
+                end = g.at[prev, "t_tank_end_c"] if prev in g.index and g.at[prev, "status"] == "optimal" \
+                    else conv.get(prev)
+                if end is None or not np.isfinite(end):
+                    continue
+                reach = float(charging.coldest_start_c(float(end), cap))
+                if r["t0_c"] < reach - 1e-9:
+                    rows.append({"date": str(d), "t0_c": float(r["t0_c"]), "t0_reachable_c": reach,
+                                 "t_start_c": float(end)})
+        out[f"days_unrealisable_{s}"] = len(rows)
+        out[f"unrealisable_{s}"] = rows
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
 # the summary
 # ---------------------------------------------------------------------------------------------
 def summarize(long: pd.DataFrame, *, potential_truth: pd.Series, daily: pd.DataFrame, days) -> dict:
@@ -619,6 +663,7 @@ def run(out_dir="results/season", *, quick: bool = False, weather: str = "seoul-
     long = records_table(store, days)
     truth = truth_potential(bas, [d for d in days if operating_days(days)[d]])
     summary = summarize(long, potential_truth=truth, daily=daily, days=days)
+    summary.update(realisability(long, models))
     t = time.perf_counter()
     long.to_csv(out / "records.csv", index=False)
     wide = wide_table(long)
@@ -675,6 +720,11 @@ def table_text(s: dict) -> str:
     if s["infeasible_fixed"]:
         lines += ["", "infeasible days (fixed): " + ", ".join(
             f"{r['date']} ({r['binding']}, short {_fmt(r['shortfall_k'])} K)" for r in s["infeasible_fixed"])]
+    for st in STRATEGIES[1:]:
+        if s.get(f"unrealisable_{st}"):
+            lines.append(f"beyond the heat pump's night ({st}): " + ", ".join(
+                f"{r['date']} (planned {_fmt(r['t0_c'])}, reachable {_fmt(r['t0_reachable_c'])} °C)"
+                for r in s[f"unrealisable_{st}"]))
     for st in ("shaping", "robust"):
         if s[f"infeasible_{st}"]:
             lines.append(f"infeasible days ({st}): " + ", ".join(

@@ -114,7 +114,7 @@ def load_models() -> tuple[Submodels, str]:
     fitted, _ = fit_submodels(emulated_season(commissioning=True))
     models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
                        coil_form="bspline", coil=fitted["coil"], tank_load=fitted["tank_load"],
-                       plate_hx=fitted["plate_hx"], coil_inputs=fitted["coil_inputs"])
+                       plate_hx=fitted["plate_hx"], coil_inputs=fitted["coil_inputs"], charging=fitted["charging"])
     return models, "fitted here on the calibration splits (no back-offs)"
 
 

@@ -267,7 +267,7 @@ WARM_DAY_C = 7.0
 def _models(models: dict) -> Submodels:
     return Submodels(models["humidity"], models["zone_load"], models["smooth_coil"], models["tes"],
                      coil=models["coil"], tank_load=models.get("tank_load"), plate_hx=models.get("plate_hx"),
-                     coil_inputs=models.get("coil_inputs"))
+                     coil_inputs=models.get("coil_inputs"), charging=models.get("charging"))
 
 
 def _rmse(a) -> float:
