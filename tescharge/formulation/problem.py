@@ -89,8 +89,8 @@ WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound
 
 NLP_SOLVERS = ("ipopt", "sqpmethod")
 """CasADi's NLP solvers that fit this problem. fatrop does not: its structure detection needs every
-constraint of stage k to depend on stage k's variables only, and ``T0`` enters every stage's floor check
-and the end-of-day check."""
+constraint of stage k to depend on stage k's variables only, and ``T0`` enters every stage's coil check (the
+mixing outlet; the floor check of the eq. 13 form) and the end-of-day check."""
 
 
 def scale_t(t_c):

@@ -29,7 +29,10 @@ class Settings:
         Multiplier on the coil's UA [-] (``coil.ua_scale``), applied through an equivalent duty at
         the fitted UA (:func:`tescharge.formulation.problem.equivalent_duty`).
     shr : float
-        Sensible heat ratio that turns sensible into total coil duty [-] (``coil.shr``).
+        Sensible heat ratio that turns sensible into total coil duty [-] (``coil.shr``): the paper's eq. 5.
+        It acts on the coil limit's duty only on the paper's return-air path (models without
+        ``coil_inputs``) and on the tank's load only through the building scale (models without
+        ``tank_load``); the calibrated mixed-air coil and tank-load model fit the sensible share instead.
     comfort_lower_k, comfort_upper_k : float
         Shaping mode's comfort band below / above the zone setpoint [K] (``comfort.lower_k``,
         ``comfort.upper_k``).
