@@ -124,7 +124,7 @@ def test_backoffs_finite_and_signed(cold):
         assert math.isfinite(getattr(b, name))
     assert b.load_factor >= 1.0 and b.limit_k >= 0.0 and b.outlet_k >= 0.0
     assert b.quantile == margins.COVERAGE
-    # plausible sizes (measured: an outlet margin of 2.80 K, the largest of 22 closed-loop scores)
+    # plausible sizes (measured: an outlet margin of 3.35 K, the largest of 22 closed-loop scores)
     assert b.load_factor < 2.0 and b.limit_k < 5.0 and b.outlet_k < 5.0
     assert "closed loop" in b.source and MARGIN_PERIOD[0] in b.source
 
