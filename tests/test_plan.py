@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -47,7 +48,12 @@ def test_realistic_forecast_is_seeded(models):
     a = tescharge.plan(DAY, overrides={"forecast.error": "realistic", "forecast.seed": 3}, models=models)
     b = tescharge.plan(DAY, overrides={"forecast.error": "realistic", "forecast.seed": 3}, models=models)
     c = tescharge.plan(DAY, overrides={"forecast.error": "realistic", "forecast.seed": 4}, models=models)
-    assert a.t0_c == b.t0_c and a.t0_c != c.t0_c
+    # the same seed, the same forecast and plan; another seed, another forecast (the charge itself may sit on
+    # the 13 °C bound for both)
+    assert a.t0_c == b.t0_c
+    qa, qb, qc = (r.trajectory["q_tes_kw"].to_numpy() for r in (a, b, c))
+    np.testing.assert_array_equal(qa, qb)
+    assert not np.allclose(qa, qc)
 
 
 @pytest.mark.parametrize("overrides, match", [
