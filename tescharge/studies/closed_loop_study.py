@@ -33,8 +33,9 @@ What is applied
   ``"end_limit"`` at the warmest charge that holds the end-of-day limit in the plan's view (the
   record's ``t0_end_limit_c``, :func:`~tescharge.formulation.fixed.end_limit_t0`), within 5-6 °C
   (measured on the same plans: no fewer end-limit violations than ``"conventional"``, 7 days each,
-  for 78 % of the oracle's saving against 85 %). A *failed* plan falls back to the conventional 6 °C
-  (``fallback``). Days without operation keep the conventional 6 °C.
+  for 78 % of the oracle's saving against 85 %, counted over the operating days' charges). A *failed*
+  plan falls back to the conventional 6 °C (``fallback``). Days without operation keep the
+  conventional 6 °C.
 * ``oracle`` (when present): the warmest charge found on the emulator itself whose day is no worse
   than conventional (:func:`tescharge.studies.oracle.oracle_metrics`).
 
