@@ -15,8 +15,8 @@ from tescharge.planning.plan import PLAN_FIELDS, TRAJECTORY_COLUMNS
 
 # A day the plan serves in every mode, with room for +20 % load: the plan's forecast starts the AHUs at 08:00 (it
 # does not model the building's optimal start), so its morning pull-down makes 08-01, once the test day,
-# infeasible (closed form 4.59 °C; 5.69 °C with the BAS's own early fan start). Measured on 08-26: fixed
-# 8.34 °C, +20 % load 6.58 °C, robust 7.10 °C, robust with 3 scenarios 5.65 °C.
+# infeasible. Measured on 08-26 with the calibrated submodels: fixed 12.43 °C, +20 % load 10.17 °C, robust
+# 10.13 °C, robust with 3 scenarios (drawn around the plan's forecast) 10.13 °C.
 DAY = "2025-08-26"
 
 

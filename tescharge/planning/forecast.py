@@ -203,6 +203,29 @@ def _realistic(frame: pd.DataFrame, day: _dt.date, seed: int) -> pd.DataFrame:
     return out
 
 
+def perturbed_frame(frame: pd.DataFrame, seed: int) -> pd.DataFrame:
+    """A forecast frame with one more draw of the realistic day-ahead error on top (the robust mode's scenarios).
+
+    The realistic error model of the module docstring, applied to ``frame`` itself rather than to the weather:
+    around the plan's own forecast, not around the truth, so a scenario knows no more of the day than the
+    forecast does. The draw is fixed by ``(seed, the frame's date)``.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        A :func:`forecast_day_frame` output (one calendar day).
+    seed : int
+        A non-negative integer.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"perturbed_frame: seed must be a non-negative integer, got {seed!r}")
+    day = pd.Timestamp(frame.index[0]).date()
+    out = _realistic(frame, day, int(seed))
+    out.attrs.update(frame.attrs)
+    out.attrs["scenario_seed"] = int(seed)
+    return out
+
+
 def forecast_day_frame(date, weather: str = "seoul-tmyx", *, error: str = "perfect", seed: int = 0) -> pd.DataFrame:
     """One calendar day's forecast inputs at the BAS step, from the weather and the building's schedule.
 

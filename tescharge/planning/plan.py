@@ -42,6 +42,22 @@ def midnight_room_c(models, date, weather: str, cfg: PlanConfig) -> float:
     return float(sim["t_room_c"].iloc[-1])
 
 
+SCENARIO_SEED_BASE = 1_000_000
+"""Scenario k of a plan with forecast seed s draws its extra error with seed ``SCENARIO_SEED_BASE + 1000 s + k``:
+a stream apart from every forecast's own."""
+
+
+def _profiles_of(models, frame, t_room0_c: float, cfg: PlanConfig):
+    prof = day_profiles(models, frame, t_room0_c=t_room0_c)
+    step_s = 60.0 * cfg.step_min
+    if step_s != prof.step_s:
+        try:
+            prof = prof.coarsen(step_s)
+        except ValueError as exc:
+            raise ConfigError(f"horizon.step_min={cfg.step_min}: {exc}") from None
+    return prof
+
+
 def plan_profiles(date, weather: str = "seoul-tmyx", config: PlanConfig | None = None, models=None):
     """The day's :class:`~tescharge.formulation.DayProfiles` at the configured step (and the models)."""
     from .calibration import calibrated_submodels
@@ -50,24 +66,20 @@ def plan_profiles(date, weather: str = "seoul-tmyx", config: PlanConfig | None =
     cfg = config or load_config()
     models = models or calibrated_submodels(weather)
     frame = forecast_day_frame(date, weather, error=cfg["forecast.error"], seed=cfg["forecast.seed"])
-    prof = day_profiles(models, frame, t_room0_c=midnight_room_c(models, date, weather, cfg))
-    step_s = 60.0 * cfg.step_min
-    if step_s != prof.step_s:
-        try:
-            prof = prof.coarsen(step_s)
-        except ValueError as exc:
-            raise ConfigError(f"horizon.step_min={cfg.step_min}: {exc}") from None
-    return prof, models
+    return _profiles_of(models, frame, midnight_room_c(models, date, weather, cfg), cfg), models
 
 
 def scenario_profiles(date, weather: str, cfg: PlanConfig, models, n: int) -> list:
-    """``n`` further forecasts of the day for the robust mode's scenario form: the realistic day-ahead error
-    model with seeds ``forecast.seed + 1 .. + n`` (the plan's own forecast is scenario 0)."""
-    out = []
-    for k in range(1, n + 1):
-        c = load_config(overrides={**cfg.values, "forecast.error": "realistic", "forecast.seed": cfg["forecast.seed"] + k})
-        out.append(plan_profiles(date, weather, c, models)[0])
-    return out
+    """``n`` further forecasts of the day for the robust mode's scenario form: the plan's own forecast with one
+    more draw of the realistic day-ahead error each (:func:`~tescharge.planning.forecast.perturbed_frame`,
+    seeds :data:`SCENARIO_SEED_BASE` ``+ 1000 forecast.seed + 1 .. n``), so the scenarios spread around what the
+    plan believes, not around the weather (the plan's own forecast is scenario 0)."""
+    from .forecast import forecast_day_frame, perturbed_frame
+
+    frame = forecast_day_frame(date, weather, error=cfg["forecast.error"], seed=cfg["forecast.seed"])
+    t_room0 = midnight_room_c(models, date, weather, cfg)
+    base = SCENARIO_SEED_BASE + 1000 * int(cfg["forecast.seed"])
+    return [_profiles_of(models, perturbed_frame(frame, base + k), t_room0, cfg) for k in range(1, n + 1)]
 
 
 def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul-tmyx", overrides=None, *,
