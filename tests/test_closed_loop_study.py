@@ -189,3 +189,25 @@ def test_margin_scale_reaches_the_robust_plan(submodels):
     assert t0[0.0] == pytest.approx(fixed.t0_c, abs=1e-4)
     assert t0[0.0] >= t0[0.5] >= t0[1.0]
     assert t0[0.0] > t0[1.0] + 0.1   # the calibrated margins are not all zero
+
+
+def test_applied_charges_follow_the_plans_and_charge_a_break_for_the_day_after_it():
+    """Optimal -> its T0; infeasible -> 6 °C; failed -> NaN (the conventional fallback); the weekend before an
+    operating day gets that day's charge; a break after the last planned day stays conventional."""
+    from datetime import date
+
+    days = [date(2025, 8, d) for d in range(21, 27)]  # Thu .. Tue
+    rows = [("2025-08-21", True, "optimal", 9.5), ("2025-08-22", True, "infeasible", float("nan")),
+            ("2025-08-23", False, "no operation", float("nan")), ("2025-08-24", False, "no operation", float("nan")),
+            ("2025-08-25", True, "optimal", 11.25), ("2025-08-26", True, "failed", float("nan"))]
+    long = pd.DataFrame([{"date": date.fromisoformat(d), "strategy": "fixed", "operating": op, "status": st,
+                          "t0_c": t0, "t0_end_limit_c": None} for d, op, st, t0 in rows])
+    got = cls.applied_charges(long, "fixed", days)
+    assert got[days[0]] == 9.5 and got[days[1]] == 6.0
+    assert got[days[2]] == got[days[3]] == got[days[4]] == 11.25
+    assert np.isnan(got[days[5]])
+    assert cls.applied_charges(long, "fixed", days, infeasible="coldest")[days[1]] == 5.0
+    conv = cls.applied_charges(long.assign(strategy="conventional"), "conventional", days)
+    assert set(conv.values()) == {6.0}
+    with pytest.raises(ValueError, match="infeasible"):
+        cls.applied_charges(long, "fixed", days, infeasible="warmest")

@@ -54,7 +54,7 @@ def test_the_oracle_charge_is_acceptable_and_the_next_warmer_one_is_not(oracle):
     s = b.initial_state(CONVENTIONAL_CHARGE_C)
     while b.day_of(s) < DAYS[0]:
         _, s = b.run_day(s, CONVENTIONAL_CHARGE_C, keep_trace=False)
-    t, row, _, trials = search_day(b, s)
+    t, row, _, trials, _ = search_day(b, s)
     assert t == pytest.approx(t0.iloc[0], abs=1e-12)
     failed = [tr["charge_setpoint_c"] for tr in trials if not tr["acceptable"]]
     if t < 13.0:
@@ -79,3 +79,20 @@ def test_the_oracle_resumes_from_its_last_finished_day(oracle):
 def test_the_oracle_refuses_days_that_are_not_consecutive():
     with pytest.raises(ValueError, match="consecutive"):
         oracle_metrics("seoul-tmyx", [DAYS[0], DAYS[2]], spinup_days=1)
+
+
+def test_a_weekend_is_charged_for_its_monday(tmp_path):
+    """Saturday, Sunday and Monday 23-25 Aug: one search over the block, every night of it at Monday's charge,
+    judged on the Monday (measured: 11.88 °C with a one-day spin-up); killed after the Monday was stored but not
+    the Saturday, the resumed run redoes the whole block and gives the same table."""
+    days = list(pd.date_range("2025-08-23", "2025-08-25").date)
+    m = oracle_metrics("seoul-tmyx", days, spinup_days=1, store_dir=tmp_path)
+    assert list(m["operating"]) == [False, False, True]
+    t0 = m["charge_setpoint_c"].to_numpy()
+    assert t0[0] == t0[1] == t0[2] > CONVENTIONAL_CHARGE_C
+    assert m["trials"].iloc[0] == m["trials"].iloc[1] == 0 and m["trials"].iloc[2] >= 1
+    folder = next(p for p in tmp_path.iterdir() if p.is_dir())
+    (folder / "oracle" / f"{days[0].isoformat()}.json").unlink()
+    again = oracle_metrics("seoul-tmyx", days, spinup_days=1, store_dir=tmp_path)
+    assert again.attrs["days_reused"] == 0 and again.attrs["days_computed"] == 3
+    pd.testing.assert_frame_equal(again, m)

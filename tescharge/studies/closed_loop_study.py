@@ -34,8 +34,10 @@ What is applied
   record's ``t0_end_limit_c``, :func:`~tescharge.formulation.fixed.end_limit_t0`), within 5-6 °C
   (measured on the same plans: no fewer end-limit violations than ``"conventional"``, 7 days each,
   for 78 % of the oracle's saving against 85 %, counted over the operating days' charges). A *failed*
-  plan falls back to the conventional 6 °C (``fallback``). Days without operation keep the
-  conventional 6 °C.
+  plan falls back to the conventional 6 °C (``fallback``). Days without operation that lead into an
+  operating day (a weekend before its Monday) are charged like it, as the oracle charges them: the
+  tank waits at the Monday's charge instead of being cooled to 6 °C for nothing; other days without
+  operation keep the conventional 6 °C.
 * ``oracle`` (when present): the warmest charge found on the emulator itself whose day is no worse
   than conventional (:func:`tescharge.studies.oracle.oracle_metrics`).
 
@@ -129,8 +131,9 @@ INFEASIBLE_CHARGE = "conventional"
 def applied_charges(long: pd.DataFrame, strategy: str, days, *, config: BuildingConfig | None = None,
                     infeasible: str = INFEASIBLE_CHARGE) -> dict:
     """The charge [°C] to apply per day for one strategy (see the module docstring): optimal -> T0,
-    infeasible -> by ``infeasible`` (:data:`INFEASIBLE_CHARGES`), failed -> NaN (conventional fallback), no
-    operation -> 6 °C."""
+    infeasible -> by ``infeasible`` (:data:`INFEASIBLE_CHARGES`), failed -> NaN (conventional fallback); a day
+    without operation that leads into an operating day (a weekend before its Monday) gets that day's charge, as
+    the oracle charges it; other days without operation 6 °C."""
     if infeasible not in INFEASIBLE_CHARGES:
         raise ValueError(f"applied_charges: infeasible must be one of {INFEASIBLE_CHARGES}, got {infeasible!r}")
     cfg = config or BuildingConfig()
@@ -138,7 +141,7 @@ def applied_charges(long: pd.DataFrame, strategy: str, days, *, config: Building
     out = {}
     for d in days:
         if strategy == "conventional" or d not in g.index or not bool(g.at[d, "operating"]):
-            out[d] = CONVENTIONAL_CHARGE_C
+            out[d] = CONVENTIONAL_CHARGE_C  # a break's charge is set from the day after it, below
             continue
         st = g.at[d, "status"]
         if st == "optimal":
@@ -147,6 +150,13 @@ def applied_charges(long: pd.DataFrame, strategy: str, days, *, config: Building
             out[d] = _infeasible_charge(g.loc[d], infeasible, cfg)
         else:
             out[d] = float("nan")
+    if strategy != "conventional":
+        nxt = None  # the charge of the next operating day, walking backwards
+        for d in reversed(list(days)):
+            if d in g.index and bool(g.at[d, "operating"]):
+                nxt = out[d]
+            elif nxt is not None and np.isfinite(nxt):
+                out[d] = nxt
     return out
 
 

@@ -18,7 +18,9 @@ by bisection on [6 °C, 13 °C]: first 13 °C, then halving the bracket until it
 ``resolution_k`` wide (9 trials at 0.05 K); the answer is the bracket's feasible end. The search
 assumes that a warmer charge never makes a day better; where the building is not monotone in the
 charge the oracle may miss a warmer feasible charge, never report an infeasible one. Days without
-occupancy are charged conventionally.
+occupancy that lead into an occupied day (a weekend before its Monday) are charged like that day: the
+search runs over the block, each trial charging every night of it, and judges its occupied day; days
+without occupancy after the last judged occupied day are charged conventionally.
 
 Every finished day is stored at once (a :class:`~tescharge.studies.store.DayStore` record with its
 trials, plus the plant's end state as bytes beside it), so a killed run resumes from the last
@@ -80,20 +82,33 @@ def acceptable(trial: pd.Series, conventional: pd.Series, *, tolerance_min: floa
                 and trial["t_tes_out_end_c"] <= end_limit + 1e-9)
 
 
+def _run_block(building: Building, state: PlantState, charge: float, n_days: int):
+    """``n_days`` charge days from ``state``, every night at ``charge``: (the days' metrics rows, their end states)."""
+    rows, states = [], []
+    for _ in range(n_days):
+        day = building.day_of(state)
+        res, state = building.run_day(state, charge)
+        rows.append(_judge(res, charge, day))
+        states.append(state)
+    return rows, states
+
+
 def search_day(building: Building, state: PlantState, *, tolerance_min: float = TOLERANCE_MIN,
-               resolution_k: float = RESOLUTION_K) -> tuple[float, pd.Series, PlantState, list[dict]]:
-    """The oracle's charge for the day ``state`` starts (module docstring).
+               resolution_k: float = RESOLUTION_K, lead_days: int = 0):
+    """The oracle's charge for the day ``state`` starts, or for the day after ``lead_days`` days without
+    occupancy that are charged like it (module docstring).
 
     Returns
     -------
-    (charge [C], the day's metrics row, the state after the day, the trials)
+    (charge [C], the judged day's metrics row, the state after it, the trials, the block)
         Each trial: ``charge_setpoint_c``, ``unmet_min_all_floors``, ``limit_exceed_min``,
-        ``t_tes_out_end_c``, ``acceptable``.
+        ``t_tes_out_end_c``, ``acceptable``. ``block``: ``(metrics rows, end states, conventional metrics
+        rows)`` of every day of the block at the chosen charge (the judged day last).
     """
     cfg = building.config
-    day = building.day_of(state)
-    conv_res, conv_state = building.run_day(state, CONVENTIONAL_CHARGE_C)
-    conv = _judge(conv_res, CONVENTIONAL_CHARGE_C, day)
+    n = int(lead_days) + 1
+    conv_rows, conv_states = _run_block(building, state, CONVENTIONAL_CHARGE_C, n)
+    conv, conv_state = conv_rows[-1], conv_states[-1]
     trials = []
 
     def record(t, m, ok):
@@ -103,24 +118,24 @@ def search_day(building: Building, state: PlantState, *, tolerance_min: float = 
 
     record(CONVENTIONAL_CHARGE_C, conv, True)
     if not bool(conv["operating"]):
-        return CONVENTIONAL_CHARGE_C, conv, conv_state, trials
-    best = (CONVENTIONAL_CHARGE_C, conv, conv_state)
+        return CONVENTIONAL_CHARGE_C, conv, conv_state, trials, (conv_rows, conv_states, conv_rows)
+    best = (CONVENTIONAL_CHARGE_C, (conv_rows, conv_states))
     lo, hi = CONVENTIONAL_CHARGE_C, float(cfg.tank.max_charge_c)
     probe = hi
     while True:
-        res, st = building.run_day(state, probe)
-        m = _judge(res, probe, day)
+        rows, states = _run_block(building, state, probe, n)
+        m = rows[-1]
         ok = acceptable(m, conv, tolerance_min=tolerance_min, end_limit_c=cfg.tank.discharge_limit_c)
         record(probe, m, ok)
         if ok:
-            lo, best = probe, (probe, m, st)
+            lo, best = probe, (probe, (rows, states))
         else:
             hi = probe
         if (ok and probe == cfg.tank.max_charge_c) or hi - lo <= resolution_k:
             break
         probe = round(0.5 * (lo + hi), 6)
-    t0, m, st = best
-    return t0, m, st, trials
+    t0, block = best
+    return t0, block[0][-1], block[1][-1], trials, (*block, conv_rows)
 
 
 def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config: BuildingConfig | None = None,
@@ -203,21 +218,40 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
         from tqdm import tqdm
 
         bar = tqdm(total=len(days), initial=done, unit="day", desc="oracle")
+    occupied = set(pd.DatetimeIndex(building.index[building.occupied]).date)
     try:
-        for d in days[done:]:
+        i = done
+        while i < len(days):
+            d = days[i]
             if building.day_of(state) != d:
                 raise RuntimeError(f"oracle: the plant is at {building.day_of(state)}, expected {d}")
+            # a break before an occupied day is charged like that day: one block, one search
+            j = i
+            while j < len(days) and days[j] not in occupied:
+                j += 1
+            lead = j - i if j < len(days) else 0
+            block_days = days[i:i + lead + 1]
             t_day = time.perf_counter()
-            t0, m, state, trials = search_day(building, state, tolerance_min=tolerance_min,
-                                              resolution_k=resolution_k)
-            rec = {"t0_oracle_c": t0, "metrics": m.to_dict(), "trials": trials,
-                   "wall_s": time.perf_counter() - t_day}
-            if store is not None:
-                write_atomic(store.directory / "states" / f"{d.isoformat()}.npz", state.to_bytes())
-                store.put(STRATEGY, d, rec)
-            records[d] = rec
+            t0, _, state, trials, (rows, states, conv_rows) = search_day(
+                building, state, tolerance_min=tolerance_min, resolution_k=resolution_k, lead_days=lead)
+            wall = time.perf_counter() - t_day
+            # the judged day is stored first: a run killed part-way through a block finds the block's first day
+            # missing and redoes the whole block
+            for k in reversed(range(len(block_days))):
+                bd = block_days[k]
+                last = k == len(block_days) - 1
+                own_conv = [{"charge_setpoint_c": CONVENTIONAL_CHARGE_C, "acceptable": True,
+                             **{c: float(conv_rows[k][c]) for c in ("unmet_min_all_floors", "limit_exceed_min",
+                                                                    "t_tes_out_end_c")}}]
+                rec = {"t0_oracle_c": t0, "metrics": rows[k].to_dict(), "trials": trials if last else own_conv,
+                       "block_of": str(block_days[-1]), "wall_s": wall if last else 0.0}
+                if store is not None:
+                    write_atomic(store.directory / "states" / f"{bd.isoformat()}.npz", states[k].to_bytes())
+                    store.put(STRATEGY, bd, rec)
+                records[bd] = rec
+            i += len(block_days)
             if bar is not None:
-                bar.update(1)
+                bar.update(len(block_days))
     finally:
         if bar is not None:
             bar.close()
