@@ -76,7 +76,7 @@ def evaluate(profiles: DayProfiles, t0_c: float, settings: Settings | None = Non
     Returns
     -------
     dict
-        ``t_avg_c`` (N+1 states), ``t_out_model_c`` (N, eq. 13 at the END-of-interval state),
+        ``t_avg_c`` (N+1 states), ``t_out_model_c`` (N, the TES model's operating outlet at the END-of-interval state),
         ``t_out_c`` (N, floored at ``t0_c`` when the TES model floors, plus the outlet back-off),
         ``t_lim_c`` (N, back-off included), ``t_out_end_c`` (eq. 14, floored likewise),
         ``t_out_end_model_c``, ``rise_k``, ``load_rate_kw``, ``violation_k`` (max over the checks

@@ -48,8 +48,8 @@ Modes
 Scaling: temperatures ``z = (T - 10 °C) / 5 K``, duties in 100 kW, residuals in K.
 
 Sparsity: the end-of-day load rate is written as ``(T(N) - T0) C / (N Δt)`` (equal to the mean discharge
-through the dynamics) instead of a sum over every step's duty, and in shaping mode the floor checks read a
-chain of copies of ``T0`` (``c(0) = T0, c(k) = c(k-1)``) instead of ``T0`` itself (the floor checks of the
+through the dynamics) instead of a sum over every step's duty, and in shaping mode the checks that read ``T0``
+read a chain of copies of it (``c(0) = T0, c(k) = c(k-1)``) instead of ``T0`` itself (the floor checks of the
 eq. 13 form, and the coil and end checks of the mixing form, which reads ``T0`` at every step): without a dense row or
 column the constraint Jacobian compresses to a few colours (CasADi's colouring of a dense row or column
 costs about one direction per step).

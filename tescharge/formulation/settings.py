@@ -3,8 +3,7 @@
 :class:`Settings` are the scalars the day-ahead NLP takes as CasADi parameters
 (so a sensitivity sweep re-solves without rebuilding, and ``dT0*/dp`` comes from
 the NLP's parametric derivatives); :class:`Backoffs` are the robust mode's margins,
-measured from the submodels' validation residuals (quantiles of what the BAS shows,
-never of hidden truths).
+measured from what the BAS shows (never from hidden truths).
 """
 from __future__ import annotations
 
@@ -79,27 +78,29 @@ class Settings:
 
 @dataclass(frozen=True)
 class Backoffs:
-    """Robust mode's margins (DESIGN.md §4), from quantiles of validation residuals.
+    """Robust mode's margins (DESIGN.md §4), applied in the direction that makes the plan safer.
 
-    Every margin is measured on the submodels' test splits from what the BAS records
-    (never hidden truths) and applied in the direction that makes the plan safer.
-    The coil limit is not monotone in RH (it rises with RH in the wet regime at a
-    given sensible duty, falls in the dry one), so the forecast errors of load, room
-    temperature and RH are not backed off one by one: their joint effect on the limit is.
+    Two sources, both from what the BAS records (never hidden truths): the closed-loop conformal
+    margin the calibration gives the robust mode (:func:`tescharge.planning.margins.conformal_backoffs`:
+    ``outlet_k`` or ``load_factor`` alone), and the submodel-by-submodel quantiles of
+    :func:`tescharge.planning.calibration.measure_backoffs`, kept for comparison. The coil limit is
+    not monotone in RH (it rises with RH in the wet regime at a given sensible duty, falls in the dry
+    one), so the forecast errors of load, room temperature and RH are not backed off one by one there:
+    their joint effect on the limit is.
 
     Attributes
     ----------
     load_factor : float
-        Multiplier >= 1 on the tank's discharge [-]: the quantile, over test days, of measured
-        over predicted daily cumulative sensible load (zone-load model).
+        Multiplier >= 1 on the tank's discharge [-] (submodel quantiles: of measured over planned
+        daily tank energy on the test days).
     limit_k : float
-        Subtracted from the coil limit [K]: the quantile, over operating test steps, of
-        ``T_lim,s(forecast inputs) - T_lim,s(measured inputs)`` — how much the planned limit
-        overestimates the limit at the conditions that occurred (duty = measured sensible load / SHR,
-        the measured return-air temperature and RH); floored at 0.
+        Subtracted from the coil limit [K] (submodel quantiles: of ``T_lim,s(forecast inputs) -
+        T_lim,s(measured inputs)`` over the operating test steps); floored at 0.
     outlet_k : float
-        Added to the tank outlet before the coil check [K]: the quantile of
-        (measured outlet - eq. 13 at the measured tank average) during operation; floored at 0.
+        Added to the tank outlet before the coil and end-of-day checks [K] (closed loop: the conformal
+        quantile of the coil-inlet water's excess over the plan near the binding steps; submodel
+        quantiles: of measured outlet minus the problem's outlet at the measured start and tank
+        average); floored at 0.
     quantile : float
         The quantile the margins were taken at [-].
     source : str

@@ -274,7 +274,7 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
                        "mean_k": float(diffs.mean()), "outside_envelope_share": outside / diffs.size,
                        "split": _split_dates(BACKOFF_SPLITS["limit_k"])}
 
-    # tank outlet: BAS outlet against eq. 13 at the BAS layer mean
+    # tank outlet: BAS outlet against the problem's outlet at the measured start and layer mean
     test = split(bas, BACKOFF_SPLITS["outlet_k"])[1]
     res = []
     tes_days = models.tes.days(test)

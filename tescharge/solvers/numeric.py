@@ -13,7 +13,7 @@ from .verify import FEASIBILITY_TOL_K, finish_numeric, infeasible_numeric, scena
 
 
 def solve_closed_form(profiles, *, mode, settings, backoffs, **options) -> Result:
-    """``T0* = min_k [g^-1(T_lim,k) - rise_k]`` and the other limits (fixed, robust: min over scenarios)."""
+    """``T0* = min_k T0_k`` (each step's largest charge) and the other limits (fixed, robust: min over scenarios)."""
     if mode == "shaping":
         raise ValueError("solve: the closed form exists for the fixed and robust modes only (shaping's duty "
                          "schedule is a decision); use method='ipopt' or 'bisection'")
