@@ -40,6 +40,20 @@ def _source_digest() -> str:
     return files_digest(files + sorted((_PKG / "data" / "weather").glob("*")))
 
 
+def weather_file_digest(weather) -> str:
+    """A digest of a weather source's bytes when it is a file of the user's (``""`` for the package's named
+    sources, whose files the source digest covers): a cache keyed on it is rebuilt when the file is edited in
+    place, not only when its path changes."""
+    from ..weather import PVLIB_CLIMATES, SOURCES
+
+    if isinstance(weather, str) and (weather in SOURCES or weather.lower() in PVLIB_CLIMATES):
+        return ""
+    path = Path(weather)
+    if not path.is_file():
+        return ""  # the reader names the missing file
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
 def emulation_key(start: str = "2025-07-01", end: str = "2025-09-30", *, weather: str = "seoul-tmyx",
                   charge_setpoint_c: float = 6.0, seed: int = 0, spinup_days: int = 7,
                   commissioning: bool = False) -> tuple[dict, str]:
@@ -48,11 +62,11 @@ def emulation_key(start: str = "2025-07-01", end: str = "2025-09-30", *, weather
     Returns
     -------
     (dict, str)
-        The arguments with the emulator/weather source digest under ``"src"``, and the
-        20-hex-digit key.
+        The arguments with the emulator/weather source digest under ``"src"`` (for a weather file of the
+        user's, with the digest of its bytes: :func:`weather_file_digest`), and the 20-hex-digit key.
     """
     args = {"start": str(start), "end": str(end), "weather": str(weather), "charge": float(charge_setpoint_c),
-            "seed": int(seed), "spinup": int(spinup_days), "src": _source_digest()}
+            "seed": int(seed), "spinup": int(spinup_days), "src": _source_digest() + weather_file_digest(weather)}
     if commissioning:
         from .commissioning import COMMISSIONING
 
@@ -80,7 +94,11 @@ def emulated_season(start: str = "2025-07-01", end: str = "2025-09-30", *, weath
                            spinup_days=spinup_days, commissioning=commissioning)
     path = cache_dir() / f"emulation_{key}.parquet"
     if use_cache and path.exists():
-        return pd.read_parquet(path)
+        try:
+            return pd.read_parquet(path)
+        except Exception as exc:  # noqa: BLE001 - a truncated or corrupted file of any kind: rebuild it
+            log.warning("cached emulation %s is unreadable (%s: %s): emulating again", path.name,
+                        type(exc).__name__, exc)
     log.info("emulating %s..%s on %s (cache miss)", start, end, weather)
     charges = charge_setpoint_c
     if commissioning:

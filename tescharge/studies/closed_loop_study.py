@@ -78,7 +78,7 @@ from ..emulator import CONVENTIONAL_CHARGE_C, BuildingConfig
 from ..reporting import json_ready
 from . import closed_loop as closed_loop_mod
 from . import season as season_mod
-from .closed_loop import BOOL_COLUMNS, TOLERANCE_MIN, compare, day_metrics, run_strategy
+from .closed_loop import BOOL_COLUMNS, DAY_COLUMNS, TOLERANCE_MIN, compare, day_metrics, run_strategy
 from .store import DayStore
 
 log = logging.getLogger("tescharge.studies.closed_loop_study")
@@ -241,8 +241,19 @@ def _emulate_all(runs: dict, weather: str, days, *, spinup: int, emu_cache: Path
                   "zone": _series_digest(zone), "src": src}
         key = hashlib.sha256(json.dumps(key_in, sort_keys=True).encode()).hexdigest()[:20]
         path = emu_cache / f"metrics_{key}.csv"
+        cached = None
         if path.exists():
-            metrics[name] = _read_metrics(path)
+            try:
+                cached = _read_metrics(path)
+                missing = sorted(set(DAY_COLUMNS) - set(cached.columns)) or sorted(set(days) - set(cached.index))
+                if missing:
+                    raise ValueError(f"incomplete table, lacks {missing[:3]}")
+            except Exception as exc:  # noqa: BLE001 - a truncated or corrupted file: emulate again
+                log.warning("cached metrics %s are unreadable (%s: %s): emulating again", path.name,
+                            type(exc).__name__, exc)
+                cached = None
+        if cached is not None:
+            metrics[name] = cached
         else:
             todo[name] = (path, (weather, str(days[0]), str(days[-1]), charges, zone, spinup, SEED))
     log.info("%s: %d emulations to run (%d cached)", label, len(todo), len(metrics))
