@@ -10,7 +10,7 @@ import pytest
 
 import tescharge
 from tescharge.cli import main
-from tescharge.planning.config import ConfigError, load_config
+from tescharge.planning.config import SETTINGS_KEYS, ConfigError, load_config
 from tescharge.planning.plan import PLAN_FIELDS, TRAJECTORY_COLUMNS
 
 # A day the plan serves in every mode, with room for +20 % load: the plan's forecast starts the AHUs at 08:00 (it
@@ -131,3 +131,26 @@ def test_robust_scenarios_from_seeded_forecasts(models):
     assert set(many.trajectory["scenario"]) == {0, 1, 2}
     with pytest.raises(ConfigError, match="robust.scenarios"):
         load_config(overrides={"robust.scenarios": 0})
+
+
+@pytest.mark.parametrize("key, name", list(SETTINGS_KEYS.items()))
+def test_every_setting_is_refused_outside_its_physical_range(key, name):
+    """Each setting's range (``Settings.RANGES``, documented in plan_defaults.toml): its ends are accepted, a
+    value just outside or absurdly far is refused with the key and the range named, before any solve."""
+    from tescharge.formulation.settings import Settings
+
+    lo, hi, _ = Settings.RANGES[name]
+    for ok in (lo, hi, 0.5 * (lo + hi)):
+        assert load_config(overrides={key: ok}).values[key] == ok
+    for bad in (hi + 1e-6 * max(1.0, abs(hi)), lo - 1e-6 * max(1.0, abs(lo)), 1e9, -1e9):
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.")) as err:
+            load_config(overrides={key: bad})
+        assert f"{lo:g}" in str(err.value) and f"{hi:g}" in str(err.value)
+
+
+def test_an_absurd_setting_is_a_clear_error_on_the_command_line():
+    from tescharge.cli import main
+
+    with pytest.raises(SystemExit) as err:
+        main(["plan", "--date", DAY, "--mode", "robust", "--set", "building.load_scale=1e9"])
+    assert err.value.code == 2

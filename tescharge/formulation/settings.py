@@ -48,19 +48,22 @@ class Settings:
     comfort_upper_k: float = 0.5
     oa_bias_k: float = 0.0
 
+    RANGES = {"load_scale": (0.1, 5.0, "-"), "volume_m3": (10.0, 1e5, "m3"), "ua_scale": (0.1, 5.0, "-"),
+              "shr": (0.3, 1.0, "-"), "comfort_lower_k": (0.0, 5.0, "K"), "comfort_upper_k": (0.0, 5.0, "K"),
+              "oa_bias_k": (-10.0, 10.0, "K")}
+    """The physical range of every setting ``(low, high, unit)``, inclusive: a load ten times smaller or five
+    times larger than forecast, a tank of 10 m3 to 100,000 m3, a coil a tenth to five times as conductive, a
+    comfort band up to 5 K, an outdoor-temperature forecast bias up to 10 K. Outside it a plan's answer means
+    nothing (a thousandfold load gives a shortfall of 1e18 K), so a value there is refused."""
+
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"Settings.{f.name} must be a finite number, got {v!r}")
-        for name in ("load_scale", "volume_m3", "ua_scale"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"Settings.{name} must be > 0, got {getattr(self, name)}")
-        if not 0.3 <= self.shr <= 1.0:
-            raise ValueError(f"Settings.shr must lie in [0.3, 1], got {self.shr}")
-        for name in ("comfort_lower_k", "comfort_upper_k"):
-            if not 0.0 <= getattr(self, name) <= 5.0:
-                raise ValueError(f"Settings.{name} must lie in [0, 5] K, got {getattr(self, name)}")
+            lo, hi, unit = self.RANGES[f.name]
+            if not lo <= v <= hi:
+                raise ValueError(f"Settings.{f.name} must lie in [{lo:g}, {hi:g}] {unit}, got {v!r}")
 
     NAMES = ("load_scale", "volume_m3", "ua_scale", "shr", "comfort_lower_k", "comfort_upper_k", "oa_bias_k")
 
