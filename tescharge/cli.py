@@ -125,11 +125,34 @@ STUDY_MODULES = {"closed_loop": "closed_loop_study"}
 """Studies whose runner module is not named after them (``closed_loop`` is the library the runner uses)."""
 
 
+def _writable_folder(path: Path, label: str | None = None) -> None:
+    """Refuse, before any work, an output folder that is a file or cannot be written (created if absent)."""
+    import tempfile
+
+    label = label or f"--out {path}"
+    if path.exists() and not path.is_dir():
+        raise CliError(f"{label} is a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".write-test-"):
+            pass
+    except OSError as exc:
+        raise CliError(f"{label} cannot be written: {exc.strerror or exc}") from None
+
+
+def _writable_file(path: Path) -> None:
+    """Refuse, before any work, an output file whose path is a folder or whose folder cannot be written."""
+    if path.is_dir():
+        raise CliError(f"--out {path} is a folder, not a file")
+    _writable_folder(path.parent, f"--out {path}: its folder {path.parent}")
+
+
 def cmd_season(args) -> int:
     from .planning.config import ConfigError
     from .studies.season import run as run_season
     from .studies.season import table_text
 
+    _writable_folder(args.out)
     try:
         doc = run_season(args.out, quick=args.quick, weather=args.weather, overrides=args.overrides,
                          progress=not args.no_progress)
@@ -155,6 +178,7 @@ def cmd_study(args) -> int:
                                                    "ignored for %s", args.name)
     module = importlib.import_module(f"tescharge.studies.{STUDY_MODULES.get(args.name, args.name)}")
     out = args.out or Path("results") / args.name
+    _writable_folder(out)
     kw = {"scheduler": args.scheduler, "workers": args.workers} if args.name == "sensitivity" else {}
     try:
         doc = module.run(out, quick=args.quick, **kw)
@@ -177,6 +201,7 @@ def cmd_plan(args) -> int:
     from .planning.config import ConfigError, load_config
     from .planning.plan import plan, summary_text, write_plan
 
+    _writable_folder(args.out)
     try:
         load_config(args.config, args.overrides)
         result = plan(args.date, mode=args.mode, method=args.method, weather=args.weather,
@@ -202,6 +227,7 @@ def cmd_emulate(args) -> int:
         raise CliError(f"--spinup-days must be >= 0, got {args.spinup_days}")
     if args.out.suffix != ".parquet":
         raise CliError(f"--out must end in .parquet, got {args.out}")
+    _writable_file(args.out)
     from dataclasses import replace
 
     from .emulator import BuildingConfig

@@ -126,3 +126,36 @@ def test_emulate_refuses_bad_arguments(args, message, tmp_path, capsys):
     err = capsys.readouterr().err
     assert message in err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv", [["season"], ["plan", "--date", "2025-08-20"], ["study", "season"],
+                                  ["emulate", "--start", "2025-07-01", "--end", "2025-07-01"]])
+def test_an_output_that_cannot_be_written_is_refused_before_any_work(argv, tmp_path, capsys, monkeypatch):
+    """A file where a folder is asked for (or a file under a file), refused at once with exit 2 - nothing is
+    emulated, calibrated or solved first (the calibration and the emulator are made to fail if they start)."""
+    import tescharge.emulator as emu
+    import tescharge.planning.calibration as cal
+
+    def boom(*a, **k):
+        raise AssertionError("work started before the output was checked")
+
+    monkeypatch.setattr(cal, "calibrated_submodels", boom)
+    monkeypatch.setattr(emu, "emulate_period", boom)
+    blocker = tmp_path / "taken"
+    blocker.write_text("x")
+    out = str(blocker / "z.parquet") if argv[0] == "emulate" else str(blocker)
+    with pytest.raises(SystemExit) as err:
+        main([*argv, "--out", out])
+    assert err.value.code == 2
+    assert "is a file, not a folder" in capsys.readouterr().err
+
+
+def test_an_unwritable_cache_folder_costs_the_cache_not_the_run(tmp_path, monkeypatch, caplog):
+    from tescharge.planning import datasets
+
+    blocker = tmp_path / "cache-is-a-file"
+    blocker.write_text("x")
+    monkeypatch.setenv("TESCHARGE_CACHE_DIR", str(blocker))
+    frame = datasets.emulated_season("2025-07-14", "2025-07-14", spinup_days=1)
+    assert len(frame) == 288
+    assert any("could not write the emulation cache" in r.getMessage() for r in caplog.records)

@@ -113,8 +113,11 @@ def emulated_season(start: str = "2025-07-01", end: str = "2025-09-30", *, weath
         charges.update({spin + pd.Timedelta(days=i): float(charge_setpoint_c) for i in range(int(spinup_days))})
     frame = emulate_period(weather, start, end, charges, seed=seed, spinup_days=spinup_days).bas
     if use_cache:
-        path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        frame.to_parquet(tmp)
-        tmp.replace(path)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            frame.to_parquet(tmp)
+            tmp.replace(path)
+        except OSError as exc:  # an unwritable cache folder costs the next call an emulation, not this one
+            log.warning("could not write the emulation cache %s (%s): continuing without it", path, exc)
     return frame
