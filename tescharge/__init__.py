@@ -12,6 +12,8 @@ Data flow, one way::
 
 from importlib.metadata import PackageNotFoundError, version
 
+from .errors import TeschargeError
+
 try:
     __version__ = version("tescharge")
 except PackageNotFoundError:  # pragma: no cover - source tree without install
@@ -21,7 +23,6 @@ TIMEZONE = "Asia/Seoul"
 """Every time index in the package is tz-aware in this zone."""
 
 
-
 def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul-tmyx", overrides=None, **kwargs):
     """Plan one day's charge: see :func:`tescharge.planning.plan.plan` (imported on first use)."""
     from .planning.plan import plan as _plan
@@ -29,4 +30,4 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
     return _plan(date, mode=mode, method=method, weather=weather, overrides=overrides, **kwargs)
 
 
-__all__ = ["TIMEZONE", "__version__", "plan"]
+__all__ = ["TIMEZONE", "TeschargeError", "__version__", "plan"]

@@ -9,8 +9,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from .errors import TeschargeError
 
-class CliError(Exception):
+
+class CliError(TeschargeError):
     """A bad argument; printed as ``tescharge: error: ...`` with exit status 2."""
 
 
@@ -261,8 +263,19 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args) or 0)
-    except CliError as exc:
+    except TeschargeError as exc:  # an error the package means: one line
         parser.exit(2, f"tescharge: error: {exc}\n")
+    except KeyboardInterrupt:
+        parser.exit(130, "tescharge: interrupted; the per-day records already written are kept, and the same "
+                         "command resumes from them\n")
+    except Exception as exc:  # noqa: BLE001 - anything else is a bug: say so, without a bare traceback
+        if args.verbose:
+            raise
+        from . import __version__
+
+        parser.exit(3, f"tescharge: internal error: {type(exc).__name__}: {exc}\n"
+                       f"  This is a bug in tescharge {__version__}; please report it with the command line "
+                       f"(rerun with --verbose for the traceback).\n")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -67,6 +67,8 @@ import numpy as np
 import pandas as pd
 import pvlib
 
+from .errors import TeschargeError
+
 __all__ = [
     "COLUMNS",
     "HOURLY_COLUMNS",
@@ -145,7 +147,7 @@ PVLIB_CLIMATES = {
 """Typical-year files shipped in ``pvlib/data`` that :func:`load_weather` reads by name."""
 
 
-class WeatherError(ValueError):
+class WeatherError(TeschargeError, ValueError):
     """A weather file, or a request on it, that cannot be used as it is.
 
     The message names the file, the column, the rows (timestamps, in the

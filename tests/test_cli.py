@@ -159,3 +159,33 @@ def test_an_unwritable_cache_folder_costs_the_cache_not_the_run(tmp_path, monkey
     frame = datasets.emulated_season("2025-07-14", "2025-07-14", spinup_days=1)
     assert len(frame) == 288
     assert any("could not write the emulation cache" in r.getMessage() for r in caplog.records)
+
+
+def test_every_error_the_package_means_is_a_tescharge_error():
+    import tescharge
+    from tescharge.cli import CliError
+    from tescharge.emulator import EmulatorError
+    from tescharge.planning.config import ConfigError
+    from tescharge.surrogates.base import NotFittedError
+    from tescharge.weather import WeatherError, load_weather
+
+    for cls in (CliError, ConfigError, EmulatorError, NotFittedError, WeatherError):
+        assert issubclass(cls, tescharge.TeschargeError), cls
+    with pytest.raises(tescharge.TeschargeError, match="unknown weather source"):
+        load_weather("no-such-place")
+
+
+def test_an_unexpected_error_is_reported_as_a_bug_without_a_traceback(monkeypatch, capsys, tmp_path):
+    import tescharge.planning.plan as plan_mod
+
+    def broken(*a, **k):
+        raise TypeError("an internal slip")
+
+    monkeypatch.setattr(plan_mod, "plan", broken)
+    with pytest.raises(SystemExit) as err:
+        main(["plan", "--date", "2025-08-20", "--out", str(tmp_path)])
+    assert err.value.code == 3
+    text = capsys.readouterr().err
+    assert "internal error: TypeError: an internal slip" in text and "bug" in text and "Traceback" not in text
+    with pytest.raises(TypeError):  # --verbose keeps the traceback for the report
+        main(["--verbose", "plan", "--date", "2025-08-20", "--out", str(tmp_path)])

@@ -31,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from .. import psychrometrics as psy
+from ..errors import TeschargeError
 from .bas import bas_frame
 from .coil import CP_W, rated_coil, valve_flow_fraction
 from .config import AIR_DENSITY_KG_M3, CONVENTIONAL_CHARGE_C, WATER_DENSITY_KG_M3, BuildingConfig
@@ -45,7 +46,7 @@ WEATHER_COLUMNS = ("t_oa_c", "rh_oa_pct", "p_oa_pa", "ghi_wm2", "poa_n_wm2", "po
                    "poa_s_wm2", "poa_w_wm2")
 
 
-class EmulatorError(ValueError):
+class EmulatorError(TeschargeError, ValueError):
     """Bad input to the emulator; the message names what is wrong."""
 
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from ..errors import TeschargeError
 from ..formulation.settings import Backoffs, Settings
 
 DEFAULTS_FILE = "plan_defaults.toml"
@@ -29,7 +30,7 @@ MARGIN_SCALE_RANGE = (0.0, 3.0)
 """The range of ``robust.margin_scale`` [-]."""
 
 
-class ConfigError(ValueError):
+class ConfigError(TeschargeError, ValueError):
     """A configuration key or value that cannot be used."""
 
 

@@ -18,10 +18,12 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..errors import TeschargeError
+
 FORMAT_VERSION = 1
 
 
-class NotFittedError(RuntimeError):
+class NotFittedError(TeschargeError, RuntimeError):
     """A submodel was used before ``fit`` (or ``load``)."""
 
 
