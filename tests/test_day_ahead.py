@@ -239,3 +239,28 @@ def test_fallback_answers_a_failed_solve(profiles, models):
     assert solve(p, one, x0=5.0).status == "failed"
     r = solve(p, one, x0=5.0, fallback="bisection")
     assert r.status == "optimal" and r.method == "bisection" and "failed" in r.message
+
+
+@settings(max_examples=6, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(day=st.sampled_from(DAYS[:3]), steps=st.integers(1, 6), heat=st.floats(5.0, 80.0))
+def test_shaping_never_does_worse_than_the_fixed_answer_when_the_forecast_asks_for_heat(profiles, day, steps, heat):
+    """A forecast whose first steps ask for heat (negative sensible load, as the RC model gives after a cool
+    night): the fixed answer stays feasible in the shaping mode, so shaping is optimal and not colder."""
+    p = profiles[day]
+    q = p.q_req_kw.copy()
+    q[:steps] = -heat
+    p = p.with_(q_req_kw=q)
+    fixed, shaped = solve(p, mode="fixed"), solve(p, mode="shaping")
+    if fixed.status == "optimal":
+        assert shaped.status == "optimal", shaped.message
+        assert shaped.t0_c >= fixed.t0_c - 1e-6
+
+
+def test_the_2018_day_shaping_once_failed_is_served(models):
+    """2 Jul 2018 with the typical-year models: fixed is optimal at 13 °C, and shaping failed (its RC forecast
+    asks for 63 kW of heat at 08:00, which the duty bound forbade although the fixed schedule has it)."""
+    import tescharge
+
+    f = tescharge.plan("2018-07-02", mode="fixed", weather="seoul-2018", models=models)
+    s = tescharge.plan("2018-07-02", mode="shaping", weather="seoul-2018", models=models)
+    assert f.status == s.status == "optimal" and s.t0_c >= f.t0_c - 1e-6

@@ -38,7 +38,8 @@ Modes
     ``[min(T_set - δ⁻, T_fixed), max(T_set + δ⁺, T_fixed)]`` never asks for more than the fixed
     schedule delivers (the RC model's start-up transient lies above the band): the fixed answer is
     always feasible, so shaping's ``T0*`` is never below it. RH follows the decided room temperature
-    at the forecast humidity ratio. The duty stays ``>= 0`` and within the coil limit's fitted duty
+    at the forecast humidity ratio. The duty stays ``>= 0`` (or at least the fixed duty where that is
+    negative: an RC forecast may ask for heat at the start) and within the coil limit's fitted duty
     range (or the fixed duty where that exceeds it).
 ``robust``
     The fixed mode with the back-offs (tank discharge x ``load_factor``, ``T_lim - limit_k``,
@@ -239,10 +240,12 @@ class DayAheadProblem:
                 lo = ca.fmin(base["t_set_c"] - lo_k, t_fixed)
                 blocks.append(("band_upper", e["t_room_c"] - hi, "le"))
                 blocks.append(("band_lower", lo - e["t_room_c"], "le"))
-                blocks.append(("duty_nonneg", -e["q_req_kw"] / Q_SCALE_KW, "le"))
+                # the duty stays >= 0, or >= the fixed trajectory's where that is negative (an RC forecast may ask
+                # for heat at the start): the fixed answer stays feasible by construction
+                blocks.append(("duty_nonneg", (ca.fmin(0.0, e["q_req_fixed_kw"]) - e["q_req_kw"]) / Q_SCALE_KW, "le"))
                 q_hi = models.q_envelope_kw[1]
-                q_eq_fixed = self._eq_fixed(models, e, settings)
-                blocks.append(("duty_envelope", (e["q_coil_eq_kw"] - ca.fmax(q_hi, q_eq_fixed)) / Q_SCALE_KW, "le"))
+                blocks.append(("duty_envelope", (e["q_coil_eq_kw"] - ca.fmax(q_hi, e["q_coil_eq_fixed_kw"]))
+                               / Q_SCALE_KW, "le"))
         self.blocks, start = {}, 0
         for name, expr, _ in blocks:
             self.blocks[name] = slice(start, start + expr.numel())
@@ -290,12 +293,6 @@ class DayAheadProblem:
         ol = models.zone_load.discrete_matrices(step_s)
         return (np.asarray(ol.A, float), np.asarray(ol.B_q, float), np.asarray(ol.C_mean, float),
                 np.asarray(ol.D_q_mean, float))
-
-    @staticmethod
-    def _eq_fixed(models, e, settings):
-        from .profiles import equivalent_duty
-
-        return equivalent_duty(e["q_req_fixed_kw"] / settings[3], settings[2], models.reference_ntu)
 
     def nlpsol(self, warm: bool = False):
         """The CasADi solver (cached): the configured plugin, or Ipopt set up for a warm start."""

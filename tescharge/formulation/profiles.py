@@ -399,7 +399,8 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
     dict
         ``q_req_kw, q_coil_kw, q_coil_eq_kw, q_tes_kw, t_room_c, rh_pct, t_lim_c, capacity_kj_k,
         outlet_k`` (plus ``t_room_fixed_c`` and ``q_req_fixed_kw``, the values without deviations, and
-        ``t_coil_in_c``, ``rh_coil_in_pct``, the air state the coil limit is evaluated at).
+        ``t_coil_in_c``, ``rh_coil_in_pct``, the air state the coil limit is evaluated at, and
+        ``q_coil_eq_fixed_kw``, the coil limit's duty input at the fixed trajectory).
     """
     load_scale, volume, ua_scale, shr, _lo, _up, bias = settings
     load_factor, limit_k, outlet_k = backoffs
@@ -410,12 +411,18 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
     rh = psy.relative_humidity_pct(t_room, base["w_room"], base["p_pa"])
     q_coil = q_req / shr
     t_oa = base["t_oa_c"] + bias
-    if models.coil_inputs is not None:
-        q_in, t_in, rh_in = models.coil_inputs(q_req, t_room, base["w_room"], t_oa, base["w_oa"], base["p_pa"],
-                                               shr=shr)
-    else:
-        q_in, t_in, rh_in = q_coil, t_room, rh
+
+    def coil_in(q, t, rh_):
+        if models.coil_inputs is not None:
+            return models.coil_inputs(q, t, base["w_room"], t_oa, base["w_oa"], base["p_pa"], shr=shr)
+        return q / shr, t, rh_
+
+    q_in, t_in, rh_in = coil_in(q_req, t_room, rh)
     q_eq = equivalent_duty(q_in, ua_scale, models.reference_ntu)
+    # the same at the fixed trajectory (no deviation): what the shaping mode's duty bound keeps within reach
+    q_eq_fixed = equivalent_duty(coil_in(q_fixed, t_fixed, psy.relative_humidity_pct(t_fixed, base["w_room"],
+                                                                                      base["p_pa"]))[0],
+                                 ua_scale, models.reference_ntu)
     if _is_casadi(q_eq, t_in, rh_in):
         ca = _ca()
         n = q_eq.numel() if hasattr(q_eq, "numel") else len(q_eq)
@@ -434,7 +441,7 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
             "q_tes_kw": q_tes, "t_room_c": t_room, "rh_pct": rh,
             "t_lim_c": t_lim, "capacity_kj_k": models.tes.capacity_kj_per_k_ * volume / models.tes.volume_m3,
             "outlet_k": outlet_k, "t_room_fixed_c": t_fixed, "q_req_fixed_kw": q_fixed, "t_coil_in_c": t_in,
-            "rh_coil_in_pct": rh_in}
+            "rh_coil_in_pct": rh_in, "q_coil_eq_fixed_kw": q_eq_fixed}
 
 
 def backoff_values(backoffs: Backoffs | None) -> tuple[float, float, float]:
