@@ -145,3 +145,30 @@ def test_failures_are_recorded_and_the_loop_goes_on(tmp_path):
     assert out["computed"] == [DATES[1]] and store.get("proposed", DATES[1])["status"] == "ok"
     with pytest.raises(ValueError, match="strategy name"):
         store.put("../escape", DATES[0], {})
+
+
+def test_a_second_run_into_the_same_folder_is_refused_before_it_starts(tmp_path, monkeypatch, capsys):
+    """While one run holds the folder, another season or closed-loop run into it is refused at once, naming
+    the folder and the holder (nothing is calibrated or planned); once the first ends, the folder is free."""
+    import pytest
+
+    import tescharge.planning.calibration as cal
+    from tescharge.cli import main
+    from tescharge.studies import closed_loop_study, season
+    from tescharge.studies.store import FolderBusyError, exclusive_folder
+
+    def boom(*a, **k):
+        raise AssertionError("work started in a folder another run holds")
+
+    monkeypatch.setattr(cal, "calibrated_submodels", boom)
+    out = tmp_path / "season"
+    with exclusive_folder(out):
+        with pytest.raises(FolderBusyError, match="is being written by process"):
+            season.run(out, quick=True)
+        with pytest.raises(FolderBusyError):
+            closed_loop_study.run(out, quick=True)
+        with pytest.raises(SystemExit) as err:
+            main(["season", "--out", str(out)])
+        assert err.value.code == 2 and "being written" in capsys.readouterr().err
+    with exclusive_folder(out):  # released
+        pass

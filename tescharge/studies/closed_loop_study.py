@@ -578,6 +578,17 @@ def run(out_dir="results/closed_loop", *, quick: bool = False, workers: int | No
     :data:`FRONTIER_CASE` with ``frontier_scales`` (default :data:`FRONTIER_SCALES`, under ``quick``
     :data:`QUICK_FRONTIER_SCALES`; an empty sequence skips it).
     """
+    from .store import exclusive_folder
+
+    with exclusive_folder(out_dir):  # a second run into the same folder is refused, not mixed in
+        return _run(out_dir, quick=quick, workers=workers, progress=progress, cases=cases, season_dir=season_dir,
+                    frontier_scales=frontier_scales, oracle=oracle)
+
+
+def _run(out_dir="results/closed_loop", *, quick: bool = False, workers: int | None = None,
+         progress: bool = True, cases=None, season_dir="results/season", frontier_scales=None,
+         oracle: bool = True) -> dict:
+    """The body of :func:`run`, with the output folder held."""
     t_wall = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -632,6 +632,16 @@ def run(out_dir="results/season", *, quick: bool = False, weather: str = "seoul-
 
     ``workers``: processes planning the days (default 2 for the season, 1 for ``quick``).
     """
+    from .store import exclusive_folder
+
+    with exclusive_folder(out_dir):  # a second run into the same folder is refused, not mixed in
+        return _run(out_dir, quick=quick, weather=weather, overrides=overrides, start=start, end=end,
+                    progress=progress, workers=workers)
+
+
+def _run(out_dir="results/season", *, quick: bool = False, weather: str = "seoul-tmyx", overrides=None,
+         start=None, end=None, progress: bool = True, workers: int | None = None) -> dict:
+    """The body of :func:`run`, with the output folder held."""
     t_wall = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

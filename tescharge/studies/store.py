@@ -26,6 +26,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..errors import TeschargeError
+
 log = logging.getLogger("tescharge.studies.store")
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
@@ -297,3 +299,48 @@ def run_days(store: DayStore, strategy: str, dates: Iterable, fn: Callable[[date
         if bar is not None:
             bar.close()
     return result
+
+
+class FolderBusyError(TeschargeError):
+    """Another run is writing to the same output folder."""
+
+
+class exclusive_folder:
+    """Hold ``<folder>/.lock`` (an exclusive ``flock``) while a study writes the folder.
+
+    A second run into the same folder is refused at once with :class:`FolderBusyError`, naming the folder
+    and the process that holds it, instead of both mixing their summaries. The lock goes with the process
+    (a killed run leaves no stale lock). Where ``fcntl`` does not exist (not POSIX) nothing is locked.
+    """
+
+    def __init__(self, folder):
+        self.path = Path(folder) / ".lock"
+        self._fh = None
+
+    def __enter__(self):
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX
+            return self
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fh = open(self.path, "a+")  # noqa: SIM115 - held for the duration of the run
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            fh.close()
+            raise FolderBusyError(f"{self.path.parent} is being written by {holder}: wait for that run to finish, "
+                                  f"or give this one another output folder") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"process {os.getpid()}")
+        fh.flush()
+        self._fh = fh
+        return self
+
+    def __exit__(self, *exc):
+        if self._fh is not None:
+            self._fh.close()  # closing releases the lock
+            self._fh = None
+        return False
