@@ -259,9 +259,15 @@ def _emulate_all(runs: dict, weather: str, days, *, spinup: int, emu_cache: Path
     log.info("%s: %d emulations to run (%d cached)", label, len(todo), len(metrics))
     if todo:
         if workers > 1 and len(todo) > 1:
-            with ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
-                futs = {s: pool.submit(_emulate_metrics, *a) for s, (_, a) in todo.items()}
-                done = {s: f.result() for s, f in futs.items()}
+            from .workers import pool_kwargs, stop_pool
+
+            with ProcessPoolExecutor(max_workers=min(workers, len(todo)), **pool_kwargs()) as pool:
+                try:
+                    futs = {s: pool.submit(_emulate_metrics, *a) for s, (_, a) in todo.items()}
+                    done = {s: f.result() for s, f in futs.items()}
+                except KeyboardInterrupt:
+                    stop_pool(pool)
+                    raise
         else:
             done = {s: _emulate_metrics(*a) for s, (_, a) in todo.items()}
         for s, m in done.items():

@@ -251,18 +251,24 @@ def _plan_parallel(weather, days, cfg, store, strategies, workers, progress) -> 
 
         bar = tqdm(total=len(days), unit="day", desc=f"season {weather} ({len(chunks)} workers)")
     counts = {"computed": 0, "skipped": 0, "failed": 0, "profile_s": 0.0, "solve_s": 0.0}
-    with ProcessPoolExecutor(max_workers=len(chunks), mp_context=mp.get_context("spawn")) as pool:
-        futs = [pool.submit(_plan_chunk, weather, c, dict(cfg.values), str(store.directory), tuple(strategies))
-                for c in chunks]
-        while bar is not None and not all(f.done() for f in futs):
-            n = sum(1 for d in days if all((store.directory / s / f"{d.isoformat()}.json").exists()
-                                         for s in strategies))
-            bar.n = n
-            bar.refresh()
-            time.sleep(0.5)
-        for f in futs:
-            for k, v in f.result().items():
-                counts[k] += v
+    from .workers import pool_kwargs, stop_pool
+
+    with ProcessPoolExecutor(max_workers=len(chunks), mp_context=mp.get_context("spawn"), **pool_kwargs()) as pool:
+        try:
+            futs = [pool.submit(_plan_chunk, weather, c, dict(cfg.values), str(store.directory), tuple(strategies))
+                    for c in chunks]
+            while bar is not None and not all(f.done() for f in futs):
+                n = sum(1 for d in days if all((store.directory / s / f"{d.isoformat()}.json").exists()
+                                             for s in strategies))
+                bar.n = n
+                bar.refresh()
+                time.sleep(0.5)
+            for f in futs:
+                for k, v in f.result().items():
+                    counts[k] += v
+        except KeyboardInterrupt:
+            stop_pool(pool)  # the days in progress are not recorded; the finished ones are kept
+            raise
     if bar is not None:
         bar.n = len(days)
         bar.close()

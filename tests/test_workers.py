@@ -1,0 +1,120 @@
+"""Pool workers die with their parent (kill -9) and leave an interrupt to it (SIGINT to the process group)."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+SCRIPT = textwrap.dedent("""
+    import multiprocessing as mp
+    import os
+    import sys
+    import time
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tescharge.studies.workers import pool_kwargs, stop_pool
+
+
+    def task(folder):
+        open(os.path.join(folder, str(os.getpid())), "w").close()
+        time.sleep(120)
+
+
+    if __name__ == "__main__":
+        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn"), **pool_kwargs()) as pool:
+            try:
+                futs = [pool.submit(task, sys.argv[1]) for _ in range(2)]
+                time.sleep(120)
+            except KeyboardInterrupt:
+                stop_pool(pool)
+                print("interrupted", flush=True)
+                sys.exit(130)
+""")
+
+
+def _alive(pid: int) -> bool:
+    status = Path(f"/proc/{pid}/status")
+    if status.exists():  # a zombie (reparented, not yet reaped) has finished
+        return "State:\tZ" not in status.read_text()
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def _start(tmp_path):
+    script = tmp_path / "pool.py"
+    script.write_text(SCRIPT)
+    marks = tmp_path / "pids"
+    marks.mkdir()
+    proc = subprocess.Popen([sys.executable, str(script), str(marks)], start_new_session=True,
+                            stdout=subprocess.PIPE, text=True)
+    t = time.time()
+    while len(list(marks.iterdir())) < 2:
+        if time.time() - t > 60 or proc.poll() is not None:
+            proc.kill()
+            pytest.fail("the pool's workers did not start")
+        time.sleep(0.1)
+    return proc, [int(p.name) for p in marks.iterdir()]
+
+
+def _gone(pids, within_s=10.0) -> bool:
+    t = time.time()
+    while time.time() - t < within_s:
+        if not any(_alive(p) for p in pids):
+            return True
+        time.sleep(0.1)
+    return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc as on Linux")
+def test_workers_die_when_their_parent_is_killed(tmp_path):
+    proc, workers = _start(tmp_path)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    try:
+        assert _gone(workers), "workers outlived their killed parent"
+    finally:
+        for p in workers:
+            if _alive(p):
+                os.kill(p, signal.SIGKILL)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc as on Linux")
+def test_an_interrupt_of_the_process_group_is_the_parents_to_handle(tmp_path):
+    proc, workers = _start(tmp_path)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 130 and "interrupted" in out
+    assert _gone(workers), "the pool's workers were not stopped"
+
+
+def test_an_interrupted_solve_is_an_interrupt_not_a_plan(submodels):
+    """Ctrl-C while Ipopt runs: CasADi stops the solver (``NonIpopt_Exception_Thrown``) and the fallback would have
+    answered the day; the interrupt is raised instead, so no record is written for it."""
+    import threading
+
+    from tescharge.formulation import day_profiles
+    from tescharge.planning.datasets import emulated_season
+    from tescharge.solvers import solve
+    from tescharge.surrogates.data import bas_view, select_days
+
+    p = day_profiles(submodels, select_days(bas_view(emulated_season()), "2025-08-22", "2025-08-22")).resample(480)
+    solve(p, mode="shaping")  # built once, so that the interrupt lands in the solve itself
+    timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    returned = []
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            returned.append(solve(p, mode="shaping", x0="midpoint", fallback="bisection"))
+            time.sleep(5.0)  # the interrupt lands here if the solve finished before it
+    finally:
+        timer.cancel()
+    assert not returned, "the solve returned a result although it was interrupted (or finished before 0.2 s)"
