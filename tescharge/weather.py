@@ -662,9 +662,67 @@ def _check_interval(irradiance_interval, allowed):
         raise ValueError(f"irradiance_interval must be one of {allowed}, not {irradiance_interval!r}")
 
 
+EPW_FIELDS = 35
+"""Fields of an EPW data row (EnergyPlus Auxiliary Programs, "Weather Data Format")."""
+EPW_HEADER_LINES = 8
+"""Header records of an EPW file, LOCATION first and DATA PERIODS last."""
+_EPW_TEXT_FIELD = 5  # the data source and uncertainty flags, the one non-numeric field of a data row
+
+
+def check_epw_file(path) -> None:
+    """Refuse a file that is not a readable EPW, naming the file, the line and the field.
+
+    Checked before any parsing: text (not binary), the eight header records starting with
+    ``LOCATION`` (numeric latitude, longitude, time zone and elevation), at least one data row,
+    :data:`EPW_FIELDS` fields in every data row, and a number in every field but the flags.
+
+    Raises
+    ------
+    WeatherError
+        The first problem found.
+    """
+    path = Path(path)
+    raw = path.read_bytes()
+    if b"\x00" in raw[:65536] or (raw and sum(b < 9 or 13 < b < 32 for b in raw[:65536]) > 0.01 * min(len(raw), 65536)):
+        raise WeatherError(f"{path}: not a text file (an EPW weather file is comma-separated text)")
+    text = raw.decode("latin-1")
+    lines = text.splitlines()
+    if not lines or not lines[0].upper().startswith("LOCATION,"):
+        first = lines[0][:60] if lines else ""
+        raise WeatherError(f"{path}, line 1: expected the EPW header record 'LOCATION,...', got {first!r} (not an EPW "
+                           f"file, or its header is missing)")
+    loc = lines[0].split(",")
+    for k, name in ((6, "latitude"), (7, "longitude"), (8, "time zone"), (9, "elevation")):
+        try:
+            float(loc[k])
+        except (IndexError, ValueError):
+            raise WeatherError(f"{path}, line 1 (LOCATION), field {k + 1} ({name}): expected a number, got "
+                               f"{loc[k] if k < len(loc) else 'nothing'!r}") from None
+    if len(lines) < EPW_HEADER_LINES or not lines[EPW_HEADER_LINES - 1].upper().startswith("DATA PERIODS"):
+        raise WeatherError(f"{path}: expected {EPW_HEADER_LINES} header records ending with 'DATA PERIODS' "
+                           f"(line {EPW_HEADER_LINES}); the file has {min(len(lines), EPW_HEADER_LINES)} header line(s)")
+    data = [ln for ln in lines[EPW_HEADER_LINES:] if ln.strip()]
+    if not data:
+        raise WeatherError(f"{path}: the header is there but no data row follows it")
+    for i, ln in enumerate(lines[EPW_HEADER_LINES:], start=EPW_HEADER_LINES + 1):
+        if not ln.strip():
+            continue
+        cells = ln.split(",")
+        if len(cells) != EPW_FIELDS:
+            raise WeatherError(f"{path}, line {i}: {len(cells)} fields, expected {EPW_FIELDS}")
+        for k, c in enumerate(cells):
+            if k == _EPW_TEXT_FIELD:
+                continue
+            try:
+                float(c)
+            except ValueError:
+                raise WeatherError(f"{path}, line {i}, field {k + 1}: expected a number, got {c.strip()[:30]!r}") from None
+
+
 def _epw_rows(path, *, tmy_year, irradiance_interval="auto") -> _FileRows:
     _check_interval(irradiance_interval, ("auto", "ending", "centred"))
     path = Path(path)
+    check_epw_file(path)
     data, head = pvlib.iotools.read_epw(str(path))
     with open(path, encoding="latin-1") as f:
         header = [next(f, "") for _ in range(8)]
