@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import functools
+import io
 import logging
 import math
 import re
@@ -683,7 +684,9 @@ def check_epw_file(path) -> None:
     """
     path = Path(path)
     raw = path.read_bytes()
-    if b"\x00" in raw[:65536] or (raw and sum(b < 9 or 13 < b < 32 for b in raw[:65536]) > 0.01 * min(len(raw), 65536)):
+    head = raw[:65536]
+    control = len(head) - len(head.translate(None, bytes(range(9)) + bytes(range(14, 32))))
+    if b"\x00" in head or control > 0.01 * len(head):
         raise WeatherError(f"{path}: not a text file (an EPW weather file is comma-separated text)")
     text = raw.decode("latin-1")
     lines = text.splitlines()
@@ -701,22 +704,23 @@ def check_epw_file(path) -> None:
     if len(lines) < EPW_HEADER_LINES or not lines[EPW_HEADER_LINES - 1].upper().startswith("DATA PERIODS"):
         raise WeatherError(f"{path}: expected {EPW_HEADER_LINES} header records ending with 'DATA PERIODS' "
                            f"(line {EPW_HEADER_LINES}); the file has {min(len(lines), EPW_HEADER_LINES)} header line(s)")
-    data = [ln for ln in lines[EPW_HEADER_LINES:] if ln.strip()]
-    if not data:
+    rows = [(i, ln) for i, ln in enumerate(lines[EPW_HEADER_LINES:], start=EPW_HEADER_LINES + 1) if ln.strip()]
+    if not rows:
         raise WeatherError(f"{path}: the header is there but no data row follows it")
-    for i, ln in enumerate(lines[EPW_HEADER_LINES:], start=EPW_HEADER_LINES + 1):
-        if not ln.strip():
-            continue
-        cells = ln.split(",")
-        if len(cells) != EPW_FIELDS:
-            raise WeatherError(f"{path}, line {i}: {len(cells)} fields, expected {EPW_FIELDS}")
-        for k, c in enumerate(cells):
-            if k == _EPW_TEXT_FIELD:
-                continue
-            try:
-                float(c)
-            except ValueError:
-                raise WeatherError(f"{path}, line {i}, field {k + 1}: expected a number, got {c.strip()[:30]!r}") from None
+    for i, ln in rows:
+        if ln.count(",") != EPW_FIELDS - 1:
+            raise WeatherError(f"{path}, line {i}: {ln.count(',') + 1} fields, expected {EPW_FIELDS}")
+    # every field but the flags a number: parsed in bulk, the first bad cell located only when there is one
+    cells = pd.read_csv(io.StringIO("\n".join(ln for _, ln in rows)), header=None, keep_default_na=False)
+    first = None
+    for col in cells.columns.drop(_EPW_TEXT_FIELD):
+        if not pd.api.types.is_numeric_dtype(cells[col]):  # text in it: where is the first cell that is no number?
+            r = int(np.flatnonzero(pd.to_numeric(cells[col].astype(str).str.strip(), errors="coerce").isna())[0])
+            first = min(first or (r, col), (r, col))
+    if first is not None:
+        r, col = first
+        raise WeatherError(f"{path}, line {rows[r][0]}, field {col + 1}: expected a number, got "
+                           f"{str(cells.iat[r, col]).strip()[:30]!r}")
 
 
 def _epw_rows(path, *, tmy_year, irradiance_interval="auto") -> _FileRows:
