@@ -143,33 +143,32 @@ def closed_form_t0(profiles: DayProfiles, t0_max_c: float = T0_MAX_C, settings: 
         cands.append((T_END_MAX_C, "floor", None))
     r_n = float(rise[-1])
     lr = float(np.mean(d.q_tes_kw))
+    t_end_max = T_END_MAX_C - d.outlet_backoff_k
     if tes.outlet_form == "mixing":
         # the end limit on the trajectory's own outlet: the same form at the last state
-        cands.append((float(tes.largest_start_c(T_END_MAX_C - d.outlet_backoff_k, r_n)), "end", None))
-        u, binding, step = min(cands, key=lambda c: c[0])
-        return u if binding != "end" or u > -20.0 + 1e-6 else -np.inf, binding, step
+        cands.append((float(tes.largest_start_c(t_end_max, r_n)), "end", None))
+        return min(cands, key=lambda c: c[0])
     u, binding, step = min(cands, key=lambda c: c[0])
-    a, b, c, dd, e, f = (float(v) for v in tes.end_coef_)
-
-    t_end_max = T_END_MAX_C - d.outlet_backoff_k
-
-    def end_excess(t0):
-        return end_outlet_poly_c(t0 + r_n, r_n, lr, tes.end_coef_) - t_end_max
-
-    if end_excess(u) <= 0.0:
+    if end_outlet_poly_c(u + r_n, r_n, lr, tes.end_coef_) <= t_end_max:
         return u, binding, step
-    # a (T0 + R)^2 + b (T0 + R) + const - 17 = 0, in T0
+    return _eq14_start(tes, r_n, lr, t_end_max, u), "end", None
+
+
+def _eq14_start(tes, r_n: float, lr: float, t_end_max: float, upper: float = np.inf) -> float:
+    """The largest ``T0 <= upper`` at which eq. 14 meets ``t_end_max`` at fixed rise and load rate: a root of
+    ``a (T0 + R)^2 + b (T0 + R) + c R + (d + e R) LR + f = t_end_max``; ``-inf`` if none."""
+    a, b, c, dd, e, f = (float(v) for v in tes.end_coef_)
     const = c * r_n + (dd + e * r_n) * lr + f - t_end_max
     coeffs = [a, 2 * a * r_n + b, a * r_n ** 2 + b * r_n + const]
     roots = np.roots(coeffs) if abs(a) > 0 else np.roots(coeffs[1:])
     best = -np.inf
     for r in roots:
-        if abs(r.imag) > 1e-12 or r.real > u:
+        if abs(r.imag) > 1e-12 or r.real > upper:
             continue
         r = float(r.real)
-        if end_excess(r - 1e-6) <= 0.0:
+        if end_outlet_poly_c(r - 1e-6 + r_n, r_n, lr, tes.end_coef_) <= t_end_max:
             best = max(best, r)
-    return best, "end", None
+    return best
 
 
 def end_limit_t0(profiles: DayProfiles, settings: Settings | None = None, backoffs: Backoffs | None = None,
@@ -183,15 +182,7 @@ def end_limit_t0(profiles: DayProfiles, settings: Settings | None = None, backof
     d = derived or profiles.derived(settings, backoffs)
     tes = profiles.models.tes
     r_n = float(rise_k(profiles, derived=d)[-1])
+    t_end_max = T_END_MAX_C - d.outlet_backoff_k
     if tes.outlet_form == "mixing":
-        t0 = float(tes.largest_start_c(T_END_MAX_C - d.outlet_backoff_k, r_n))
-        return t0 if t0 > -20.0 + 1e-6 else -np.inf
-    lr = float(np.mean(d.q_tes_kw))
-    a, b, c, dd, e, f = (float(v) for v in tes.end_coef_)
-    const = c * r_n + (dd + e * r_n) * lr + f - (T_END_MAX_C - d.outlet_backoff_k)
-    coeffs = [a, 2 * a * r_n + b, a * r_n ** 2 + b * r_n + const]
-    roots = np.roots(coeffs) if abs(a) > 0 else np.roots(coeffs[1:])
-    real = [float(r.real) for r in roots if abs(r.imag) <= 1e-12]
-    ok = [r for r in real if end_outlet_poly_c(r - 1e-6 + r_n, r_n, lr, tes.end_coef_) <= T_END_MAX_C
-          - d.outlet_backoff_k]
-    return max(ok) if ok else -np.inf
+        return float(tes.largest_start_c(t_end_max, r_n))
+    return _eq14_start(tes, r_n, float(np.mean(d.q_tes_kw)), t_end_max)

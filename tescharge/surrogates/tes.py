@@ -366,8 +366,8 @@ def mixing_start_c(limit_c, rise_k, coef, t0_ref_c: float = MIXING_T0_REF_C, lo:
     """The largest charge ``T0`` whose mixing-form outlet after ``rise_k`` is at most ``limit_c`` [C].
 
     Vectorised bisection on ``[lo, hi]`` to 1e-12 K (the form is strictly increasing in ``T0``
-    at fixed rise, :func:`outlet_mixing_c`); ``lo`` where even ``lo`` is too warm, ``hi``
-    where ``hi`` still meets the limit.
+    at fixed rise, :func:`outlet_mixing_c`); ``-inf`` where even ``lo`` is too warm (no charge
+    serves the step), ``hi`` where ``hi`` still meets the limit.
 
     Parameters
     ----------
@@ -388,6 +388,7 @@ def mixing_start_c(limit_c, rise_k, coef, t0_ref_c: float = MIXING_T0_REF_C, lo:
         if np.all(b - a < 1e-12):
             break
     a = np.where(outlet_mixing_c(hi, hi + r, coef, t0_ref_c) <= y, hi, a)
+    a = np.where(outlet_mixing_c(float(lo), float(lo) + r, coef, t0_ref_c) <= y, a, -np.inf)
     return a if a.ndim else float(a)
 
 
