@@ -624,8 +624,13 @@ def _typical_rows(raw: pd.DataFrame, *, file, tz, tmy_year, typical: bool):
         feb29 = (month == 2) & (day == 29)
         spans_feb29 = ((month == 2) & (day == 28)).any() and ((month == 3) & (day == 1)).any()
         if year0.is_leap_year and spans_feb29 and not feb29.any():
-            raise WeatherError(f"{file}: tmy_year={tmy_year} is a leap year but the file has no "
-                               f"29 February; choose a non-leap year")
+            # a leap year over a 365-day typical year: 29 February repeats the 28th's rows
+            feb28 = (month == 2) & (day == 28)
+            extra = raw.loc[feb28].assign(day=29)
+            cut = int(np.flatnonzero(feb28)[-1]) + 1
+            raw = pd.concat([raw.iloc[:cut], extra, raw.iloc[cut:]])
+            month, day, hour = (raw[c].to_numpy() for c in ("month", "day", "hour"))
+            logger.info("%s: tmy_year=%s is a leap year; 29 February repeats 28 February's rows", file, tmy_year)
         if feb29.any() and not year0.is_leap_year:
             logger.warning("%s: %d rows of 29 February dropped to fit tmy_year=%s", file,
                            int(feb29.sum()), tmy_year)
@@ -1343,8 +1348,22 @@ def _wallclock(value, name) -> pd.Timestamp:
     return ts
 
 
+DEFAULT_TMY_YEAR = 2025
+"""The calendar year a typical-year file is mapped to when a request names no day (:func:`load_weather`)."""
+
+
+def _requested_years(start, end) -> list[int]:
+    """The calendar years a request ``start``..``end`` (inclusive days, wall clock) touches."""
+    s = _wallclock(start, "start")
+    if end is None:
+        return [s.year]
+    e = _wallclock(end, "end")
+    last = e if e == e.normalize() else e.ceil("h") - pd.Timedelta(minutes=1)
+    return list(range(s.year, max(s.year, last.year) + 1))
+
+
 def load_weather(source="seoul-tmyx", *, step_min: int = 5, start=None, end=None,
-                 tmy_year: int = 2025) -> pd.DataFrame:
+                 tmy_year: int | None = None) -> pd.DataFrame:
     """Outdoor weather and façade irradiance at the emulator's time step.
 
     Parameters
@@ -1361,10 +1380,16 @@ def load_weather(source="seoul-tmyx", *, step_min: int = 5, start=None, end=None
         `end` with a time of day is an inclusive instant rounded up to the next
         whole hour.  Naive values are ``Asia/Seoul`` wall-clock time.  Outside
         the file's period: :class:`WeatherError` naming that period.
-    tmy_year : int, default 2025
+    tmy_year : int, optional
         Calendar year of a typical-year file, whose months come from different
-        years: every row keeps its month, day and hour.  Must not be a leap
-        year for a 365-day file.  Not used for ``"seoul-2018"``.
+        years: every row keeps its month, day and hour.  By default a typical
+        year serves **any** requested year, as a building simulation runs a
+        typical year for any run period: the rows of each requested calendar
+        year are that year's (a request across New Year joins two copies of the
+        typical year, which is cyclic), and :data:`DEFAULT_TMY_YEAR` when no
+        ``start`` is given.  In a leap year, 29 February repeats the 28th's
+        rows of a 365-day file.  An actual-year file (``"seoul-2018"``, an EPW
+        of one real year) serves its own period only and ignores this.
 
     Returns
     -------
@@ -1390,6 +1415,21 @@ def load_weather(source="seoul-tmyx", *, step_min: int = 5, start=None, end=None
     :func:`read_seoul_2018` (time labels of the files).
     """
     step_min = _check_step(step_min)
+    if tmy_year is None:
+        fr = _source_rows(source, DEFAULT_TMY_YEAR)
+        if fr.meta.get("typical_year") and start is not None:
+            years = _requested_years(start, end)
+            if len(years) > 1:
+                parts = [load_weather(source, step_min=step_min, tmy_year=y,
+                                      start=start if y == years[0] else f"{y}-01-01",
+                                      end=end if y == years[-1] else f"{y}-12-31") for y in years]
+                frame = pd.concat(parts)
+                frame.index = pd.DatetimeIndex(frame.index, freq=f"{step_min}min")
+                frame.attrs = dict(parts[0].attrs)
+                return frame
+            tmy_year = years[0]
+        else:
+            tmy_year = DEFAULT_TMY_YEAR
     fr = _source_rows(source, tmy_year)
     t0, t1 = fr.period
     tz = t0.tz
@@ -1401,7 +1441,8 @@ def load_weather(source="seoul-tmyx", *, step_min: int = 5, start=None, end=None
         e = _wallclock(end, "end")
         e = e + pd.Timedelta(days=1) if e == e.normalize() else e.ceil("h")
     if s < p0 or s >= p1 or e > p1:
-        note = f"; a typical year is mapped to tmy_year={tmy_year}" if fr.meta.get("typical_year") else ""
+        note = (f"; a typical year is mapped to tmy_year={tmy_year}" if fr.meta.get("typical_year")
+                else "; an actual-year file serves its own period only")
         raise WeatherError(
             f"{source}: requested {_fmt_t(s)} to {_fmt_t(e)} (end exclusive) is outside the available "
             f"period {_fmt_t(p0)} to {_fmt_t(p1)} (file {Path(str(fr.meta.get('file'))).name}{note})")

@@ -129,9 +129,38 @@ def test_tmy_mapped_to_one_contiguous_year(tmyx):
     assert (hourly.index.year == 2023).all() and len(hourly) == 8760
 
 
-def test_tmy_leap_year_refused():
-    with pytest.raises(WeatherError, match="leap year"):
-        read_epw(EPW, tmy_year=2024)
+def test_tmy_leap_year_repeats_28_february():
+    hourly, meta = read_epw(EPW, tmy_year=2024)
+    assert len(hourly) == 8784 and meta["cyclic"]
+    feb28 = hourly.loc["2024-02-28 01:00":"2024-02-29 00:00", "t_oa_c"].to_numpy()
+    feb29 = hourly.loc["2024-02-29 01:00":"2024-03-01 00:00", "t_oa_c"].to_numpy()
+    np.testing.assert_array_equal(feb29[:-1], feb28[:-1])
+
+
+@pytest.mark.parametrize("year", [2019, 2026, 2031])
+def test_typical_year_serves_any_year(year):
+    """A typical year serves the requested year: the same weather by day of year, that year's dates."""
+    a = load_weather("seoul-tmyx", start=f"{year}-07-15", end=f"{year}-07-16")
+    b = load_weather("seoul-tmyx", start="2025-07-15", end="2025-07-16")
+    assert a.index[0] == pd.Timestamp(f"{year}-07-15", tz="Asia/Seoul") and len(a) == len(b) == 2 * 288
+    for c in ("t_oa_c", "rh_oa_pct"):
+        np.testing.assert_array_equal(a[c].to_numpy(), b[c].to_numpy())
+    # the hour's irradiance is the file's; within the hour it follows that year's sun
+    hourly = [x["ghi_wm2"].to_numpy().reshape(-1, 12).mean(axis=1) for x in (a, b)]
+    np.testing.assert_allclose(hourly[0], hourly[1], atol=0.5)
+
+
+def test_typical_year_across_new_year_and_leap_day():
+    w = load_weather("seoul-tmyx", start="2027-12-30", end="2028-01-02")
+    assert len(w) == 4 * 288 and w.index.is_monotonic_increasing and w.index.freq == pd.Timedelta("5min")
+    assert w.index[0].year == 2027 and w.index[-1].year == 2028
+    leap = load_weather("seoul-tmyx", start="2028-02-29", end="2028-02-29")
+    assert len(leap) == 288 and (leap.index.day == 29).all()
+
+
+def test_actual_year_serves_its_own_period_only():
+    with pytest.raises(WeatherError, match="own period only"):
+        load_weather("seoul-2018", start="2019-07-01", end="2019-07-01")
 
 
 def test_seoul_2018_keeps_its_real_dates(uci):
@@ -329,14 +358,15 @@ def test_start_end_timestamps_and_dates():
 
 
 @pytest.mark.parametrize("source, start, end, period", [
-    ("seoul-tmyx", "2024-12-31", "2025-01-02", "2025-01-01 00:00 to 2026-01-01 00:00"),
+    ("seoul-tmyx", "2024-12-31", "2025-01-02", "2025-01-01 00:00 to 2026-01-01 00:00"),  # a fixed tmy_year
     ("seoul-tmyx", "2025-12-01", "2026-01-01", "2025-01-01 00:00 to 2026-01-01 00:00"),
     ("seoul-2018", "2018-11-01", "2018-12-01", "2017-12-01 00:00 to 2018-12-01 00:00"),
     ("seoul-2018", "2017-11-30", None, "2017-12-01 00:00 to 2018-12-01 00:00"),
 ])
 def test_ranges_outside_the_file_refused(source, start, end, period):
+    kw = {"tmy_year": 2025} if source == "seoul-tmyx" else {}
     with pytest.raises(WeatherError, match="outside the available period") as err:
-        load_weather(source, start=start, end=end)
+        load_weather(source, start=start, end=end, **kw)
     assert period in str(err.value)
 
 
