@@ -212,9 +212,9 @@ def cmd_plan(args) -> int:
         raise CliError(str(exc)) from exc
     except (ValueError, OSError) as exc:  # dates outside the weather, bad weather files: named by the readers
         raise CliError(str(exc)) from exc
-    plan_path, traj_path = write_plan(result, args.out)
+    paths = write_plan(result, args.out)
     print(summary_text(result))
-    print(f"wrote {plan_path} and {traj_path}")
+    print("wrote " + ", ".join(str(p) for p in paths))
     return 0 if result.status != "failed" else 1
 
 

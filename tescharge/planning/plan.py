@@ -129,9 +129,13 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
     return res
 
 
-def write_plan(result: Result, out_dir) -> tuple[Path, Path]:
+def write_plan(result: Result, out_dir) -> tuple[Path, ...]:
     """``out_dir/plan.json`` (:data:`PLAN_FIELDS`, plus the binding limit, the end outlet, the solver and the
-    configuration) and ``out_dir/trajectory.csv`` (:data:`TRAJECTORY_COLUMNS` first). Returns both paths."""
+    configuration), ``out_dir/trajectory.csv`` (:data:`TRAJECTORY_COLUMNS` first), ``out_dir/setpoint.csv`` (the
+    charging window and the setpoint for the BAS, :func:`~tescharge.planning.plan_output.write_setpoint_csv`) and
+    ``out_dir/plan.png`` (:func:`~tescharge.planning.plan_output.plan_figure`). Returns the paths, in that order."""
+    from .plan_output import plan_figure, write_setpoint_csv
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     record = {f: getattr(result, f) for f in PLAN_FIELDS}
@@ -151,29 +155,29 @@ def write_plan(result: Result, out_dir) -> tuple[Path, Path]:
     else:
         traj = pd.DataFrame(columns=list(TRAJECTORY_COLUMNS))
     traj.to_csv(traj_path, index=False, float_format="%.6f")
-    return plan_path, traj_path
+    setpoint_path = write_setpoint_csv(result, out / "setpoint.csv")
+    figure_path = plan_figure(result, out / "plan.png")
+    return plan_path, traj_path, setpoint_path, figure_path
 
 
 def summary_text(result: Result) -> str:
-    """A few lines for a person: the charge, why it stops there, and how it was found."""
+    """A few lines for a person: the charge, the limit that stops it there in words
+    (:func:`~tescharge.planning.plan_output.binding_text`), the coil-envelope warning naming its steps, and how it
+    was found."""
+    from ..formulation.problem import T0_MIN_C
+    from .plan_output import binding_text, envelope_text
+
     p = result.stats.get("plan", {})
     head = f"{p.get('date', '?')} ({p.get('weather', '?')}), {result.mode} mode, {result.method}"
     if result.status == "optimal":
-        where = f" at {result.binding_time:%H:%M}" if result.binding_time is not None else ""
-        body = f"charge tonight to {result.t0_c:.2f} °C; binding: {result.binding}{where}"
+        body = f"charge tonight to {result.t0_c:.2f} °C; binding: {binding_text(result)}"
     elif result.status == "infeasible":
-        where = f" at {result.binding_time:%H:%M}" if result.binding_time is not None else ""
-        body = (f"INFEASIBLE: even a 5 °C charge misses the {result.binding} limit by {result.shortfall_k:.2f} K"
-                f"{where}; charge to 5 °C and expect the coil to fall short")
+        body = (f"INFEASIBLE: even a {T0_MIN_C:g} °C charge misses the {binding_text(result)} by "
+                f"{result.shortfall_k:.2f} K; charge to {T0_MIN_C:g} °C and expect the coil to fall short")
     else:
         body = f"FAILED: {result.message}"
-    from ..solvers.verify import envelope_counts
-
-    n_out, n, binding_out = envelope_counts(result.trajectory, result.binding_step)
-    if binding_out:
-        body += (f"\n  WARNING: the binding step's coil inputs lie outside the coil limit's fitted envelope "
-                 f"({n_out} of {n} steps outside); its limit is the envelope's boundary value, not a fitted one")
-    elif n_out:
-        body += f"\n  note: {n_out} of {n} steps have coil inputs outside the coil limit's fitted envelope"
+    envelope = envelope_text(result)
+    if envelope:
+        body += f"\n  {envelope}"
     return (f"{head}\n  {body}\n  {result.iterations} iterations, build {result.build_s:.3f} s, "
             f"solve {result.solve_s * 1e3:.1f} ms")
