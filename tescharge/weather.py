@@ -1099,6 +1099,42 @@ def facade_irradiance(times, ghi, dni, dhi, latitude, longitude, altitude, *,
 # resampling
 # ---------------------------------------------------------------------------
 
+def facade_from_ghi(index: pd.DatetimeIndex, ghi_wm2, latitude: float, longitude: float,
+                    altitude: float) -> pd.DataFrame:
+    """Façade irradiance from global horizontal irradiance alone (a BAS pyranometer or a forecast's GHI).
+
+    GHI is split into beam and diffuse by the Erbs model (:func:`pvlib.irradiance.erbs`) with the sun at
+    the middle of each step, then :func:`facade_irradiance` (Perez sky).
+
+    Parameters
+    ----------
+    index : DatetimeIndex
+        tz-aware step starts at a regular step; the irradiance is the mean over each step.
+    ghi_wm2 : array-like
+        Global horizontal irradiance [W/m^2].
+    latitude, longitude : float
+        Site [degrees north, degrees east].
+    altitude : float
+        Site altitude [m].
+
+    Returns
+    -------
+    DataFrame
+        :data:`FACADE_AZIMUTHS` columns [W/m^2] on ``index``.
+    """
+    import pvlib
+
+    step = pd.Timedelta(index.freq) if index.freq is not None else pd.Timedelta(index[1] - index[0])
+    mid = index + step / 2
+    sp = _solar_position(mid, latitude, longitude, altitude)
+    ghi = np.clip(np.nan_to_num(np.asarray(ghi_wm2, float)), 0.0, None)
+    parts = pvlib.irradiance.erbs(ghi, sp["apparent_zenith"].to_numpy(), mid)
+    poa = facade_irradiance(mid, ghi, np.nan_to_num(np.asarray(parts["dni"], float)),
+                            np.nan_to_num(np.asarray(parts["dhi"], float)), latitude, longitude, altitude,
+                            solar_position=sp)
+    return poa[list(FACADE_AZIMUTHS)].set_axis(index)
+
+
 def spread_hourly_mean(hour_mean, weights) -> np.ndarray:
     """Spread hourly means over sub-steps in proportion to weights, conserving each mean.
 
@@ -1350,6 +1386,15 @@ def _wallclock(value, name) -> pd.Timestamp:
 
 DEFAULT_TMY_YEAR = 2025
 """The calendar year a typical-year file is mapped to when a request names no day (:func:`load_weather`)."""
+
+
+def weather_period(source="seoul-tmyx") -> tuple[pd.Timestamp, pd.Timestamp, bool]:
+    """The period a weather source covers, ``[first, end)`` as Asia/Seoul wall-clock Timestamps, and whether
+    it is a typical year (which serves any year, :func:`load_weather`; its period is then that of
+    :data:`DEFAULT_TMY_YEAR`)."""
+    fr = _source_rows(source, DEFAULT_TMY_YEAR)
+    t0, t1 = (pd.Timestamp(t.tz_localize(None)).tz_localize(TIMEZONE) for t in fr.period)
+    return t0, t1, bool(fr.meta.get("typical_year"))
 
 
 def _requested_years(start, end) -> list[int]:

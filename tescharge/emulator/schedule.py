@@ -25,14 +25,14 @@ LIGHTING_OFF = np.full(24, 0.05)
 EQUIPMENT_OFF = np.full(24, 0.15)
 
 
-def working_days(index: pd.DatetimeIndex) -> np.ndarray:
-    """True for samples on a working day: Monday-Friday and not a Korean public holiday.
+def working_days(index: pd.DatetimeIndex, country: str = "KR") -> np.ndarray:
+    """True for samples on a working day: Monday-Friday and not a public holiday of ``country``.
 
-    Holidays (incl. lunar-calendar ones and substitute days) come from the
-    ``holidays`` package's South Korea calendar for the years in ``index``.
+    Holidays (for South Korea, the default, incl. lunar-calendar ones and substitute days) come from the
+    ``holidays`` package's calendar of ``country`` (ISO 3166 code) for the years in ``index``.
     """
     years = sorted(set(index.year))
-    kr = holidays.country_holidays("KR", years=years)
+    kr = holidays.country_holidays(country, years=years)
     dates = index.date
     unique = pd.unique(dates)
     free = {d for d in unique if d in kr}

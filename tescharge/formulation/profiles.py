@@ -98,6 +98,11 @@ class Submodels:
     plate_hx: object = None
     coil_inputs: object = None
     charging: object = None
+    nameplate: object = None
+    """The building's :class:`~tescharge.planning.nameplate.Nameplate` (a models folder of ``tescharge calibrate``;
+    None: the virtual building's)."""
+    meta: dict = field(default_factory=dict)
+    """What the calibration recorded (``meta.json`` of a models folder)."""
 
     @classmethod
     def load(cls, directory, coil_form: str = "sx") -> Submodels:

@@ -50,9 +50,19 @@ from ..surrogates import tes as tes_mod
 from ..surrogates import zone_load as zone_mod
 from ..surrogates.charging import ChargingModel
 from ..surrogates.coil_inputs import fit_coil_limit
-from ..surrogates.data import SHR, bas_view, operating_days, operating_mask, select_days, split
+from ..surrogates.data import (
+    SHR,
+    bas_view,
+    frame_period,
+    margin_period_for,
+    operating_days,
+    operating_mask,
+    select_days,
+    split,
+    splits_for,
+)
 from ..surrogates.plate_hx import PlateHXModel
-from .datasets import cache_dir, emulated_season, emulation_key, files_digest
+from .datasets import cache_dir, emulated_season, emulation_key, files_digest, summer_period
 from .margins import conformal_backoffs
 
 log = logging.getLogger("tescharge.planning")
@@ -77,14 +87,20 @@ _MEMO: dict[str, Submodels] = {}
 # ---------------------------------------------------------------------------------------------
 # fitting
 # ---------------------------------------------------------------------------------------------
-def fit_submodels(frame: pd.DataFrame) -> tuple[dict, dict]:
+def fit_submodels(frame: pd.DataFrame, splits: dict | None = None, *, tes=None) -> tuple[dict, dict]:
     """Fit the four submodels on their calibration splits of the BAS view of ``frame``.
 
     Parameters
     ----------
     frame : DataFrame
-        An emulated season (:func:`~tescharge.planning.datasets.emulated_season`); its hidden
-        ``true_`` columns are dropped first (:func:`~tescharge.surrogates.data.bas_view`).
+        An emulated season (:func:`~tescharge.planning.datasets.emulated_season`) or a building's
+        checked BAS data (:func:`~tescharge.planning.bas_import.check_bas`); hidden ``true_`` columns
+        are dropped first (:func:`~tescharge.surrogates.data.bas_view`).
+    splits : dict, optional
+        The calendar splits (:func:`~tescharge.surrogates.data.splits_for`); default the shares of
+        :data:`~tescharge.surrogates.data.SPLIT_FRACTIONS` of the frame's days.
+    tes : TESModel, optional
+        The unfitted TES model (e.g. with the building's tank volume); default ``TESModel()``.
 
     Returns
     -------
@@ -98,22 +114,23 @@ def fit_submodels(frame: pd.DataFrame) -> tuple[dict, dict]:
         (:class:`~tescharge.surrogates.plate_hx.PlateHXModel`); ``seconds``: the fit time of each [s].
     """
     bas = bas_view(frame)
+    splits = splits or splits_for(*frame_period(bas))
     models, seconds = {}, {}
     for name, make in (("humidity", hum_mod.IndoorHumidityModel), ("zone_load", zone_mod.ZoneLoadModel),
-                       ("tes", tes_mod.TESModel)):
+                       ("tes", lambda: tes if tes is not None else tes_mod.TESModel())):
         t = time.perf_counter()
-        models[name] = make().fit(split(bas, name)[0])
+        models[name] = make().fit(split(bas, name, splits)[0])
         seconds[name] = time.perf_counter() - t
         log.info("fitted %s in %.1f s", name, seconds[name])
     t = time.perf_counter()
-    models["coil_inputs"], models["coil"], models["smooth_coil"] = fit_coil_limit(split(bas, "coil")[0])
+    models["coil_inputs"], models["coil"], models["smooth_coil"] = fit_coil_limit(split(bas, "coil", splits)[0])
     seconds["coil"] = time.perf_counter() - t
     t = time.perf_counter()
-    models["tank_load"] = tank_mod.TankLoadModel().fit(split(bas, "tes")[0], zone_load=models["zone_load"])
+    models["tank_load"] = tank_mod.TankLoadModel().fit(split(bas, "tes", splits)[0], zone_load=models["zone_load"])
     seconds["tank_load"] = time.perf_counter() - t
     log.info("fitted tank_load in %.1f s: %s", seconds["tank_load"], models["tank_load"].fit_info_)
-    models["plate_hx"] = PlateHXModel().fit(split(bas, "tes")[0])
-    models["charging"] = ChargingModel().fit(split(bas, "tes")[0])
+    models["plate_hx"] = PlateHXModel().fit(split(bas, "tes", splits)[0])
+    models["charging"] = ChargingModel().fit(split(bas, "tes", splits)[0])
     return models, seconds
 
 
@@ -125,7 +142,8 @@ def _measured_load_kw(frame: pd.DataFrame) -> np.ndarray:
                                               frame["p_oa_pa"], frame["fan_on"])
 
 
-def fit_building_scale(models: Submodels, frame: pd.DataFrame, split_name: str = "tes") -> tuple[float, dict]:
+def fit_building_scale(models: Submodels, frame: pd.DataFrame, split_name: str = "tes",
+                       splits: dict | None = None) -> tuple[float, dict]:
     """The tank's discharge over the reference floor's planned coil duty, from what the BAS records.
 
     Over the operating steps of the training days of ``split_name``: the tank energy the BAS
@@ -140,7 +158,8 @@ def fit_building_scale(models: Submodels, frame: pd.DataFrame, split_name: str =
         The ratio [-] and its evidence: days, both energies [kWh], the daily ratios' mean and spread.
     """
     bas = bas_view(frame)
-    train = split(bas, split_name)[0]
+    splits = splits or splits_for(*frame_period(bas))
+    train = split(bas, split_name, splits)[0]
     step_h = float(models.zone_load.step_s) / 3600.0
     cp = float(models.tes.cp_kj_kgk)
     e_tank, e_coil, ratios = 0.0, 0.0, []
@@ -161,7 +180,7 @@ def fit_building_scale(models: Submodels, frame: pd.DataFrame, split_name: str =
     scale = e_tank / e_coil
     return scale, {"building_scale": scale, "n_days": len(ratios), "tank_kwh": e_tank, "ref_coil_kwh": e_coil,
                    "daily_ratio_mean": float(np.mean(ratios)), "daily_ratio_std": float(np.std(ratios)),
-                   "split": _split_dates(split_name)}
+                   "split": list(splits[split_name]["train"])}
 
 
 def _limit_at_measured(models: Submodels, steps: pd.DataFrame, settings: Settings) -> tuple[np.ndarray, np.ndarray]:
@@ -185,7 +204,8 @@ def _limit_at_measured(models: Submodels, steps: pd.DataFrame, settings: Setting
                                                         e["rh_coil_in_pct"])
 
 
-def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0.9) -> tuple[Backoffs, dict]:
+def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0.9,
+                     splits: dict | None = None) -> tuple[Backoffs, dict]:
     r"""The robust mode's margins from the submodels' test splits, BAS columns only.
 
     Each margin is a quantile of a forecast error on the test split named in
@@ -234,11 +254,12 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
     if not 0.5 <= quantile < 1.0:
         raise ValueError(f"measure_backoffs: quantile must lie in [0.5, 1), got {quantile}")
     bas = bas_view(frame)
+    splits = splits or splits_for(*frame_period(bas))
     step_h = float(models.zone_load.step_s) / 3600.0
     info = {}
 
     # load factor: the tank's daily energy, measured over planned
-    test = split(bas, BACKOFF_SPLITS["load_factor"])[1]
+    test = split(bas, BACKOFF_SPLITS["load_factor"], splits)[1]
     ratios = []
     for d in operating_days(test):
         day = select_days(test, str(d), str(d))
@@ -252,10 +273,10 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
                          "tank-load test split")
     q_load = float(np.quantile(ratios, quantile))
     info["load_factor"] = {"raw": q_load, "n_days": len(ratios), "mean_ratio": float(np.mean(ratios)),
-                           "split": _split_dates(BACKOFF_SPLITS["load_factor"])}
+                           "split": list(splits[BACKOFF_SPLITS["load_factor"]]["test"])}
 
     # coil limit: planned inputs against the measured ones, step by step
-    test = split(bas, BACKOFF_SPLITS["limit_k"])[1]
+    test = split(bas, BACKOFF_SPLITS["limit_k"], splits)[1]
     settings = Settings()
     diffs, outside, n_days = [], 0, 0
     for d in operating_days(test):
@@ -272,10 +293,10 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
     q_lim = float(np.quantile(diffs, quantile))
     info["limit_k"] = {"raw": q_lim, "n_days": n_days, "n_steps": int(diffs.size),
                        "mean_k": float(diffs.mean()), "outside_envelope_share": outside / diffs.size,
-                       "split": _split_dates(BACKOFF_SPLITS["limit_k"])}
+                       "split": list(splits[BACKOFF_SPLITS["limit_k"]]["test"])}
 
     # tank outlet: BAS outlet against the problem's outlet at the measured start and layer mean
-    test = split(bas, BACKOFF_SPLITS["outlet_k"])[1]
+    test = split(bas, BACKOFF_SPLITS["outlet_k"], splits)[1]
     res = []
     tes_days = models.tes.days(test)
     for d in tes_days:
@@ -286,20 +307,14 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
     res = np.concatenate(res)
     q_out = float(np.quantile(res, quantile))
     info["outlet_k"] = {"raw": q_out, "n_days": len(tes_days), "n_steps": int(res.size),
-                        "mean_k": float(res.mean()), "split": _split_dates(BACKOFF_SPLITS["outlet_k"])}
+                        "mean_k": float(res.mean()), "split": list(splits[BACKOFF_SPLITS["outlet_k"]]["test"])}
 
-    source = (f"emulated season {bas.index[0].date()}..{bas.index[-1].date()} (BAS columns); test splits: "
+    source = (f"calibration data {bas.index[0].date()}..{bas.index[-1].date()} (BAS columns); test splits: "
               + ", ".join(f"{m} {k} {info[m]['split'][0]}..{info[m]['split'][1]}"
                           for m, k in BACKOFF_SPLITS.items()))
     backoffs = Backoffs(load_factor=max(1.0, q_load), limit_k=max(0.0, q_lim), outlet_k=max(0.0, q_out),
                         quantile=float(quantile), source=source)
     return backoffs, info
-
-
-def _split_dates(model: str) -> list[str]:
-    from ..surrogates.data import SPLITS
-
-    return list(SPLITS[model]["test"])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -323,7 +338,7 @@ def calibration_key(weather: str = "seoul-tmyx", *, coil_form: str = "bspline",
         and this module's sources), ``quantile``, ``coil_form``; and the 20-hex-digit key.
     """
     _check_args(coil_form, quantile)
-    emu_args, emu_key = emulation_key(weather=weather, commissioning=True)
+    emu_args, emu_key = emulation_key(*summer_period(weather), weather=weather, commissioning=True)
     inputs = {"emulation": emu_args, "emulation_key": emu_key, "sources": _sources_digest(),
               "quantile": float(quantile), "coil_form": str(coil_form)}
     return inputs, hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:20]
@@ -446,7 +461,8 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
             return models
     log.info("calibrating the submodels on %s (%s)", weather, "cache miss" if use_cache else "cache off")
     t_all = time.perf_counter()
-    frame = emulated_season(weather=weather, commissioning=True)
+    season = summer_period(weather)
+    frame = emulated_season(*season, weather=weather, commissioning=True)
     fitted, seconds = fit_submodels(frame)
     models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
                        coil_form=coil_form, coil=fitted["coil"], tank_load=fitted["tank_load"],
@@ -456,7 +472,7 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
     t = time.perf_counter()
     submodel_backoffs, info = measure_backoffs(models, frame, quantile)
     info = {"submodel_backoffs": submodel_backoffs.as_dict(), **info}
-    models.backoffs, info["conformal"] = conformal_backoffs(models, weather)
+    models.backoffs, info["conformal"] = conformal_backoffs(models, weather, period=margin_period_for(*season))
     seconds["backoffs"] = time.perf_counter() - t
     seconds["total"] = time.perf_counter() - t_all
     log.info("calibrated in %.1f s; back-offs %s", seconds["total"], models.backoffs)

@@ -54,6 +54,25 @@ def weather_file_digest(weather) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
 
 
+def summer_period(weather="seoul-tmyx") -> tuple[str, str]:
+    """July-September of the weather's summer, the emulated calibration season: of
+    :data:`~tescharge.weather.DEFAULT_TMY_YEAR` for a typical year (which serves any year), of the last year
+    whose July-September the file covers for an actual-year file (2018 for ``"seoul-2018"``)."""
+    from ..weather import DEFAULT_TMY_YEAR, WeatherError, weather_period
+
+    t0, t1, typical = weather_period(weather)
+    if typical:
+        year = DEFAULT_TMY_YEAR
+    else:
+        years = [y for y in range(t0.year, t1.year + 1)
+                 if t0 <= pd.Timestamp(f"{y}-07-01", tz=t0.tz) and pd.Timestamp(f"{y}-10-01", tz=t0.tz) <= t1]
+        if not years:
+            raise WeatherError(f"{weather}: the file ({t0:%Y-%m-%d} to {t1:%Y-%m-%d}) holds no whole July-September "
+                               f"to emulate a calibration season on")
+        year = years[-1]
+    return f"{year}-07-01", f"{year}-09-30"
+
+
 def emulation_key(start: str = "2025-07-01", end: str = "2025-09-30", *, weather: str = "seoul-tmyx",
                   charge_setpoint_c: float = 6.0, seed: int = 0, spinup_days: int = 7,
                   commissioning: bool = False) -> tuple[dict, str]:

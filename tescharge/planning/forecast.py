@@ -63,6 +63,7 @@ import pandas as pd
 
 from .. import TIMEZONE
 from .. import psychrometrics as psy
+from ..errors import TeschargeError
 
 FORECAST_ERRORS = ("perfect", "realistic")
 """The forecast error models of :func:`forecast_day_frame`."""
@@ -226,7 +227,8 @@ def perturbed_frame(frame: pd.DataFrame, seed: int) -> pd.DataFrame:
     return out
 
 
-def forecast_day_frame(date, weather: str = "seoul-tmyx", *, error: str = "perfect", seed: int = 0) -> pd.DataFrame:
+def forecast_day_frame(date, weather: str = "seoul-tmyx", *, error: str = "perfect", seed: int = 0,
+                       plate=None) -> pd.DataFrame:
     """One calendar day's forecast inputs at the BAS step, from the weather and the building's schedule.
 
     Parameters
@@ -235,8 +237,8 @@ def forecast_day_frame(date, weather: str = "seoul-tmyx", *, error: str = "perfe
         The day (Asia/Seoul wall clock; a tz-aware Timestamp is converted first, a time of day
         is ignored). Any day of the weather file.
     weather : str
-        A :func:`tescharge.weather.load_weather` source (default the Seoul typical year, mapped
-        to 2025).
+        A :func:`tescharge.weather.load_weather` source (default the Seoul typical year, which
+        serves any year).
     error : {"perfect", "realistic"}
         ``"perfect"``: the weather itself; ``"realistic"``: with the seeded day-ahead errors of
         the module docstring (:data:`T_OA_ERROR_SD_K`, :data:`T_DP_ERROR_SD_K`,
@@ -245,6 +247,9 @@ def forecast_day_frame(date, weather: str = "seoul-tmyx", *, error: str = "perfe
         Seed of the realistic error (a non-negative integer); with the date it fixes the
         draw, so the same ``(seed, date)`` gives the same forecast and different dates are
         independent. Unused for ``"perfect"``.
+    plate : Nameplate, optional
+        A building's nameplate whose schedule (occupied hours, setpoint, holidays) replaces the
+        virtual building's (:func:`schedule_frame`).
 
     Returns
     -------
@@ -268,7 +273,176 @@ def forecast_day_frame(date, weather: str = "seoul-tmyx", *, error: str = "perfe
         raise ValueError(f"forecast_day_frame: seed must be a non-negative integer, got {seed!r}")
     day = _parse_date(date)
     frame = _perfect(day, weather)
+    if plate is not None:
+        frame[["t_set_c", "fan_on"]] = schedule_frame(frame.index, plate)[["t_set_c", "fan_on"]]
     if error == "realistic":
         frame = _realistic(frame, day, int(seed))
     frame.attrs.update({"date": day.isoformat(), "weather": str(weather), "error": error, "seed": int(seed)})
     return frame
+
+
+# ---------------------------------------------------------------------------------------------
+# a forecast file
+# ---------------------------------------------------------------------------------------------
+FORECAST_FILE_COLUMNS = {
+    "time": "ISO 8601 with UTC offset, e.g. 2026-07-15T13:00:00+09:00; the start of the value's interval",
+    "t_oa_c": "outdoor dry bulb [°C], required",
+    "rh_oa_pct": "outdoor relative humidity [%], or t_dp_c",
+    "t_dp_c": "outdoor dew point [°C], or rh_oa_pct",
+    "ghi_wm2": "global horizontal irradiance [W/m2], mean over the interval starting at time, required",
+    "p_oa_pa": "outdoor pressure [Pa], optional (default: standard atmosphere at the site's altitude)",
+}
+"""The columns of a day-ahead forecast file (``tescharge plan --forecast FILE``): hourly or finer, regular."""
+
+
+class ForecastError(TeschargeError, ValueError):
+    """A forecast file that cannot be planned from; the message names the file, column and rows."""
+
+
+def read_forecast(path, plate=None) -> pd.DataFrame:
+    """A day-ahead forecast file (:data:`FORECAST_FILE_COLUMNS`) on the 5-min BAS grid.
+
+    States (temperature, humidity, pressure) are interpolated linearly between the file's instants (the last
+    value held for its own interval); the irradiance is the file's interval mean, spread evenly over the
+    interval's 5-min steps, and the façade irradiance follows from it at the site of ``plate``
+    (:func:`tescharge.weather.facade_from_ghi`). RH from a dew point by the Magnus form of
+    :mod:`tescharge.psychrometrics`.
+
+    Parameters
+    ----------
+    path : path or DataFrame
+        The CSV file (or a frame with the same columns).
+    plate : Nameplate, optional
+        The building (site, schedule); default the virtual building's.
+
+    Returns
+    -------
+    DataFrame
+        Columns ``t_oa_c, rh_oa_pct, p_oa_pa`` and the façade irradiance ``poa_*_wm2`` on a regular 5-min
+        Asia/Seoul index over the file's span.
+
+    Raises
+    ------
+    ForecastError
+        A missing file or column, text in numbers, naive or repeated times, a step longer than an hour or
+        irregular, values outside physical ranges.
+    """
+    import pvlib
+
+    from ..weather import facade_from_ghi
+    from .nameplate import load_nameplate
+
+    plate = plate or load_nameplate()
+    if isinstance(path, pd.DataFrame):
+        raw, name = path.copy(), path.attrs.get("file", "<forecast frame>")
+    else:
+        name = str(path)
+        try:
+            raw = pd.read_csv(path)
+        except FileNotFoundError:
+            raise ForecastError(f"forecast file not found: {path}") from None
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+            raise ForecastError(f"{path}: not a CSV file ({type(exc).__name__}: {exc})") from None
+    need = ["time", "t_oa_c", "ghi_wm2"]
+    missing = [c for c in need if c not in raw.columns]
+    if "rh_oa_pct" not in raw.columns and "t_dp_c" not in raw.columns:
+        missing.append("rh_oa_pct or t_dp_c")
+    if missing:
+        raise ForecastError(f"{name}: missing column(s) {missing}; a forecast file has "
+                            + ", ".join(f"{k} ({v})" for k, v in FORECAST_FILE_COLUMNS.items()))
+    if not len(raw):
+        raise ForecastError(f"{name}: no data rows")
+    try:
+        t = pd.to_datetime(raw["time"], format="ISO8601", utc=False)
+        idx = pd.DatetimeIndex(t)
+    except (ValueError, TypeError):
+        bad = pd.to_datetime(raw["time"], errors="coerce", utc=True, format="ISO8601").isna().to_numpy()
+        row = int(np.flatnonzero(bad)[0]) if bad.any() else 0
+        raise ForecastError(f"{name}: column 'time' row {row + 2}: {raw['time'].iloc[row]!r} is not an ISO 8601 time "
+                            f"with a UTC offset (all rows must carry the same offset, e.g. +09:00)") from None
+    if idx.tz is None:
+        raise ForecastError(f"{name}: column 'time' has no UTC offset (e.g. 2026-07-15T13:00:00+09:00): the hours "
+                            f"would be ambiguous")
+    idx = idx.tz_convert(TIMEZONE)
+    if idx.has_duplicates:
+        raise ForecastError(f"{name}: column 'time' repeats {idx[idx.duplicated()][0]}")
+    if not idx.is_monotonic_increasing:
+        raise ForecastError(f"{name}: column 'time' is not in increasing order")
+    cols = {}
+    ranges = {"t_oa_c": (-40.0, 55.0), "rh_oa_pct": (0.0, 100.0), "t_dp_c": (-60.0, 40.0),
+              "ghi_wm2": (0.0, 1500.0), "p_oa_pa": (60000.0, 110000.0)}
+    for c, (lo, hi) in ranges.items():
+        if c not in raw.columns:
+            continue
+        v = pd.to_numeric(raw[c], errors="coerce")
+        bad = v.isna().to_numpy()
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise ForecastError(f"{name}: column '{c}' row {row + 2}: {raw[c].iloc[row]!r} is not a number")
+        out = (v < lo) | (v > hi)
+        if out.any():
+            row = int(np.flatnonzero(out.to_numpy())[0])
+            raise ForecastError(f"{name}: column '{c}' row {row + 2}: {v.iloc[row]:g} lies outside [{lo:g}, {hi:g}]")
+        cols[c] = v.to_numpy(float)
+    step = (idx[1:] - idx[:-1]) / pd.Timedelta(minutes=1) if len(idx) > 1 else np.array([60.0])
+    step_min = float(np.min(step))
+    if len(idx) > 1 and (np.ptp(step) > 1e-9 or step_min > 60 or 60 % step_min or step_min % 5):
+        raise ForecastError(f"{name}: the time step must be regular, a multiple of 5 min and at most 60 min "
+                            f"(found steps of {sorted(set(np.round(step, 3)))[:5]} min)")
+    grid = pd.date_range(idx[0], idx[-1] + pd.Timedelta(minutes=step_min), freq="5min", inclusive="left",
+                         name="time")
+    x, xg = (np.asarray((i - idx[0]) / pd.Timedelta(seconds=1), float) for i in (idx, grid))
+    frame = pd.DataFrame(index=grid)
+    frame["t_oa_c"] = np.interp(xg, x, cols["t_oa_c"])
+    p = np.interp(xg, x, cols["p_oa_pa"]) if "p_oa_pa" in cols else \
+        np.full(len(grid), float(pvlib.atmosphere.alt2pres(plate.altitude_m)))
+    frame["p_oa_pa"] = p
+    if "rh_oa_pct" in cols:
+        frame["rh_oa_pct"] = np.interp(xg, x, cols["rh_oa_pct"])
+    else:
+        t_dp = np.minimum(np.interp(xg, x, cols["t_dp_c"]), frame["t_oa_c"].to_numpy())
+        frame["rh_oa_pct"] = np.clip(100.0 * psy.saturation_vapor_pressure_pa(t_dp)
+                                     / psy.saturation_vapor_pressure_pa(frame["t_oa_c"].to_numpy()), *RH_CLIP_PCT)
+    ghi = pd.Series(cols["ghi_wm2"], index=idx).reindex(grid, method="ffill").to_numpy(float)
+    poa = facade_from_ghi(pd.DatetimeIndex(grid, freq="5min"), ghi, plate.latitude_deg, plate.longitude_deg,
+                          plate.altitude_m)
+    for c in FACADE_COLUMNS:
+        frame[c] = poa[c].to_numpy(float)
+    frame.attrs["file"] = name
+    return frame
+
+
+def schedule_frame(index: pd.DatetimeIndex, plate=None) -> pd.DataFrame:
+    """The building's own schedule on a 5-min index: ``t_set_c`` [°C] and ``fan_on`` [0/1] (working days of
+    the nameplate's country between its occupied hours)."""
+    from ..emulator.schedule import ahu_on, working_days
+    from .nameplate import load_nameplate
+
+    plate = plate or load_nameplate()
+    fan = ahu_on(index, working_days(index, plate.holidays), plate.occupied_start_hour, plate.occupied_stop_hour)
+    return pd.DataFrame({"t_set_c": np.full(len(index), float(plate.setpoint_c)),
+                         "fan_on": np.asarray(fan, np.int8)}, index=index)
+
+
+def forecast_day_from_file(forecast, date, plate=None) -> pd.DataFrame:
+    """One calendar day of a forecast file (:func:`read_forecast`) as :func:`forecast_day_frame` gives it.
+
+    Raises
+    ------
+    ForecastError
+        The file does not cover the whole day (00:00 to 24:00, Asia/Seoul).
+    """
+    frame = forecast if isinstance(forecast, pd.DataFrame) and "poa_n_wm2" in forecast.columns \
+        else read_forecast(forecast, plate)
+    day = _parse_date(date)
+    start = pd.Timestamp(day).tz_localize(TIMEZONE)
+    index = pd.date_range(start, start + pd.Timedelta(days=1), freq="5min", inclusive="left", name="time")
+    if index[0] < frame.index[0] or index[-1] > frame.index[-1]:
+        raise ForecastError(f"{frame.attrs.get('file', '<forecast>')}: covers {frame.index[0]} to "
+                            f"{frame.index[-1]}, not the whole of {day} (00:00-24:00 Asia/Seoul)")
+    out = frame.reindex(index)
+    out = pd.concat([schedule_frame(index, plate), out], axis=1)[list(COLUMNS)]
+    out.index = pd.DatetimeIndex(out.index, freq="5min", name="time")
+    out.attrs.update({"date": day.isoformat(), "weather": frame.attrs.get("file", "<forecast>"), "error": "file",
+                      "seed": 0})
+    return out

@@ -26,20 +26,44 @@ PLAN_FIELDS = ("t0_c", "status", "mode", "method", "iterations", "build_s", "sol
                "binding_time", "shortfall_k", "message")
 
 
-def midnight_room_c(models, date, weather: str, cfg: PlanConfig) -> float:
+def day_frame(date, weather: str, cfg: PlanConfig, *, forecast=None, plate=None) -> pd.DataFrame:
+    """The day's forecast inputs: from a forecast file when one is given
+    (:func:`~tescharge.planning.forecast.forecast_day_from_file`, taken as it is: ``forecast.error`` does not
+    apply), else from the weather source (:func:`~tescharge.planning.forecast.forecast_day_frame` with the
+    configured error); the schedule is the nameplate's (``plate``) or the virtual building's."""
+    from .forecast import forecast_day_frame, forecast_day_from_file
+
+    if forecast is not None:
+        return forecast_day_from_file(forecast, date, plate)
+    return forecast_day_frame(date, weather, error=cfg["forecast.error"], seed=cfg["forecast.seed"], plate=plate)
+
+
+def midnight_room_c(models, date, weather: str, cfg: PlanConfig, *, forecast=None) -> float:
     """The room temperature the RC model starts the day from [°C]: the end of the previous day simulated from
     its forecast (started at that day's mean outdoor temperature); the day's own mean outdoor temperature when
-    the weather file has no previous day."""
-    from .forecast import forecast_day_frame
-
+    the weather file (or forecast file) has no previous day."""
     day = pd.Timestamp(date).normalize()
+    plate = getattr(models, "nameplate", None)
     try:
-        prev = forecast_day_frame((day - pd.Timedelta(days=1)).date(), weather, error=cfg["forecast.error"],
-                                  seed=cfg["forecast.seed"])
+        prev = day_frame((day - pd.Timedelta(days=1)).date(), weather, cfg, forecast=forecast, plate=plate)
     except ValueError:
-        return float(forecast_day_frame(day.date(), weather)["t_oa_c"].mean())
+        return float(day_frame(day.date(), weather, cfg, forecast=forecast, plate=plate)["t_oa_c"].mean())
     sim = models.zone_load.predict(prev, t_room0=float(prev["t_oa_c"].mean()))
     return float(sim["t_room_c"].iloc[-1])
+
+
+def resolve_models(models, weather: str):
+    """``models`` as Submodels: a models folder's path (:func:`~tescharge.planning.own_building.load_models`),
+    Submodels as they are, or None for the virtual building's calibration on ``weather`` (cached)."""
+    if models is None:
+        from .calibration import calibrated_submodels
+
+        return calibrated_submodels(weather)
+    if isinstance(models, (str, Path)):
+        from .own_building import load_models
+
+        return load_models(models)
+    return models
 
 
 SCENARIO_SEED_BASE = 1_000_000
@@ -58,32 +82,30 @@ def _profiles_of(models, frame, t_room0_c: float, cfg: PlanConfig):
     return prof
 
 
-def plan_profiles(date, weather: str = "seoul-tmyx", config: PlanConfig | None = None, models=None):
+def plan_profiles(date, weather: str = "seoul-tmyx", config: PlanConfig | None = None, models=None, *,
+                  forecast=None):
     """The day's :class:`~tescharge.formulation.DayProfiles` at the configured step (and the models)."""
-    from .calibration import calibrated_submodels
-    from .forecast import forecast_day_frame
-
     cfg = config or load_config()
-    models = models or calibrated_submodels(weather)
-    frame = forecast_day_frame(date, weather, error=cfg["forecast.error"], seed=cfg["forecast.seed"])
-    return _profiles_of(models, frame, midnight_room_c(models, date, weather, cfg), cfg), models
+    models = resolve_models(models, weather)
+    frame = day_frame(date, weather, cfg, forecast=forecast, plate=getattr(models, "nameplate", None))
+    return _profiles_of(models, frame, midnight_room_c(models, date, weather, cfg, forecast=forecast), cfg), models
 
 
-def scenario_profiles(date, weather: str, cfg: PlanConfig, models, n: int) -> list:
+def scenario_profiles(date, weather: str, cfg: PlanConfig, models, n: int, *, forecast=None) -> list:
     """``n`` further forecasts of the day for the robust mode's scenario form: the plan's own forecast with one
     more draw of the realistic day-ahead error each (:func:`~tescharge.planning.forecast.perturbed_frame`,
     seeds :data:`SCENARIO_SEED_BASE` ``+ 1000 forecast.seed + 1 .. n``), so the scenarios spread around what the
     plan believes, not around the weather (the plan's own forecast is scenario 0)."""
-    from .forecast import forecast_day_frame, perturbed_frame
+    from .forecast import perturbed_frame
 
-    frame = forecast_day_frame(date, weather, error=cfg["forecast.error"], seed=cfg["forecast.seed"])
-    t_room0 = midnight_room_c(models, date, weather, cfg)
+    frame = day_frame(date, weather, cfg, forecast=forecast, plate=getattr(models, "nameplate", None))
+    t_room0 = midnight_room_c(models, date, weather, cfg, forecast=forecast)
     base = SCENARIO_SEED_BASE + 1000 * int(cfg["forecast.seed"])
     return [_profiles_of(models, perturbed_frame(frame, base + k), t_room0, cfg) for k in range(1, n + 1)]
 
 
 def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul-tmyx", overrides=None, *,
-         config=None, models=None) -> Result:
+         config=None, models=None, forecast=None) -> Result:
     """Plan one day: the warmest charge [°C] tonight so that tomorrow the tank's outlet meets the coil limit.
 
     Parameters
@@ -102,8 +124,14 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
         Configuration keys (:mod:`tescharge.planning.config`), e.g. ``{"comfort.upper_k": 1.0}``.
     config : path, optional
         A TOML file of configuration keys.
-    models : Submodels, optional
-        Use these instead of the cached calibration.
+    models : Submodels or path, optional
+        Use these instead of the virtual building's cached calibration: Submodels, or the models folder
+        of ``tescharge calibrate`` (:func:`~tescharge.planning.own_building.calibrate`), whose nameplate
+        gives the schedule and site.
+    forecast : path or DataFrame, optional
+        A day-ahead forecast file (:data:`~tescharge.planning.forecast.FORECAST_FILE_COLUMNS`) to plan
+        from instead of the weather source; it must cover the day (and the day before, for the room's
+        starting temperature, or the day's mean outdoor temperature is used).
 
     Returns
     -------
@@ -116,13 +144,17 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
     if method not in METHODS:
         raise ValueError(f"plan: method must be one of {METHODS}, got {method!r}")
     cfg = load_config(config, overrides)
-    prof, models = plan_profiles(date, weather, cfg, models)
+    prof, models = plan_profiles(date, weather, cfg, models, forecast=forecast)
     if mode == "robust" and cfg["robust.scenarios"] > 1:
-        prof = [prof] + scenario_profiles(date, weather, cfg, models, cfg["robust.scenarios"] - 1)
+        prof = [prof] + scenario_profiles(date, weather, cfg, models, cfg["robust.scenarios"] - 1,
+                                          forecast=forecast)
     fallback = None if cfg["solver.fallback"] == "none" else cfg["solver.fallback"]
     backoffs = cfg.robust_backoffs(models) if mode == "robust" else None
     res = solve(prof, mode=mode, method=method, settings=cfg.settings(), backoffs=backoffs, fallback=fallback)
-    res.stats["plan"] = {"date": str(pd.Timestamp(date).date()), "weather": str(weather), "config": dict(cfg.values)}
+    source = str(weather) if forecast is None else f"forecast {getattr(forecast, 'attrs', {}).get('file', forecast)}"
+    res.stats["plan"] = {"date": str(pd.Timestamp(date).date()), "weather": source, "config": dict(cfg.values)}
+    if getattr(models, "nameplate", None) is not None:
+        res.stats["plan"]["building"] = models.nameplate.name
     if backoffs is not None:
         res.stats["plan"]["backoffs"] = backoffs.as_dict()
     log.info("plan %s: %s", res.stats["plan"]["date"], res.summary())

@@ -58,20 +58,64 @@ def iso_weeks(frame: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
 
 
 SEASON = ("2025-07-01", "2025-09-30")
-"""The emulated summer the submodels are calibrated and tested on (the paper's July-September)."""
+"""The emulated summer the submodels are calibrated and tested on by default (the paper's July-September of
+the typical year, mapped to 2025)."""
 
-SPLITS = {
+SPLIT_FRACTIONS = {
     # The paper's RC protocol: the first two weeks train, the next four test.
-    "zone_load": {"train": ("2025-07-01", "2025-07-14"), "test": ("2025-07-15", "2025-08-11")},
+    "zone_load": {"train": (0.0, 14 / 92), "test": (14 / 92, 42 / 92)},
     # Six weeks to fit (the last of them picks the ensemble weight), two test weeks.
-    "humidity": {"train": ("2025-07-01", "2025-08-11"), "test": ("2025-08-12", "2025-08-25")},
-    "coil": {"train": ("2025-07-01", "2025-08-11"), "test": ("2025-08-12", "2025-09-30")},
-    "tes": {"train": ("2025-07-01", "2025-08-11"), "test": ("2025-08-12", "2025-09-30")},
+    "humidity": {"train": (0.0, 42 / 92), "test": (42 / 92, 56 / 92)},
+    "coil": {"train": (0.0, 42 / 92), "test": (42 / 92, 1.0)},
+    "tes": {"train": (0.0, 42 / 92), "test": (42 / 92, 1.0)},
 }
-MARGIN_PERIOD = ("2025-09-01", "2025-09-30")
-"""The days of :data:`SEASON` the robust margins are calibrated on in closed loop (:mod:`tescharge.planning.margins`):
-the season's last weeks, on which no submodel is fitted."""
-"""Calendar splits (inclusive days) of :data:`SEASON` for each submodel."""
+"""Each submodel's train and test days as fractions ``[from, to)`` of a calibration period's days: on a
+July-September of 92 days exactly the paper's calendar splits (:data:`SPLITS`), on any other period the same
+shares (:func:`splits_for`)."""
+MARGIN_FRACTION = (62 / 92, 1.0)
+"""The share of a calibration period the robust margins are calibrated on in closed loop
+(:mod:`tescharge.planning.margins`): its last weeks (September of a July-September), on which no submodel is
+fitted."""
+
+
+def _period_days(first, last) -> pd.DatetimeIndex:
+    days = pd.date_range(pd.Timestamp(first).normalize(), pd.Timestamp(last).normalize(), freq="D")
+    if len(days) < 2:
+        raise ValueError(f"a calibration period needs at least two days, got {first}..{last}")
+    return days
+
+
+def _cut(days: pd.DatetimeIndex, lo: float, hi: float) -> tuple[str, str]:
+    n = len(days)
+    i, j = int(round(lo * n)), max(int(round(hi * n)), int(round(lo * n)) + 1)
+    return str(days[min(i, n - 1)].date()), str(days[min(j, n) - 1].date())
+
+
+def splits_for(first, last) -> dict:
+    """The calendar splits (inclusive days ``(first, last)`` per submodel, ``train`` and ``test``) of a
+    calibration period ``first``..``last``, by :data:`SPLIT_FRACTIONS`."""
+    days = _period_days(first, last)
+    return {m: {k: _cut(days, *f) for k, f in fr.items()} for m, fr in SPLIT_FRACTIONS.items()}
+
+
+def margin_period_for(first, last) -> tuple[str, str]:
+    """The closed-loop margin days (inclusive) of a calibration period, by :data:`MARGIN_FRACTION`."""
+    return _cut(_period_days(first, last), *MARGIN_FRACTION)
+
+
+def frame_period(frame: pd.DataFrame) -> tuple[str, str]:
+    """The first and last calendar day of a frame's index."""
+    if not len(frame):
+        raise ValueError("the frame has no rows")
+    return str(frame.index[0].date()), str(frame.index[-1].date())
+
+
+SPLITS = splits_for(*SEASON)
+"""The calendar splits (inclusive days) of :data:`SEASON` for each submodel: zone load trained 1-14 July and
+tested 15 July-11 August; humidity 1 July-11 August and 12-25 August; coil and tank 1 July-11 August and
+12 August-30 September."""
+MARGIN_PERIOD = margin_period_for(*SEASON)
+"""The margin days of :data:`SEASON`: September."""
 
 
 def select_days(frame: pd.DataFrame, first: str, last: str) -> pd.DataFrame:
@@ -82,7 +126,9 @@ def select_days(frame: pd.DataFrame, first: str, last: str) -> pd.DataFrame:
     return frame.loc[(frame.index >= lo) & (frame.index < hi)]
 
 
-def split(frame: pd.DataFrame, model: str) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """``(train, test)`` of ``frame`` for one submodel (:data:`SPLITS`)."""
-    s = SPLITS[model]
+def split(frame: pd.DataFrame, model: str, splits: dict | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``(train, test)`` of ``frame`` for one submodel: by ``splits`` (as :func:`splits_for` returns), by
+    default the shares of :data:`SPLIT_FRACTIONS` of the frame's own days (:data:`SPLITS` on the default
+    season)."""
+    s = (splits or splits_for(*frame_period(frame)))[model]
     return select_days(frame, *s["train"]), select_days(frame, *s["test"])
