@@ -75,8 +75,6 @@ PAPER = {"days": 62, "mean_gain_k": 2.55, "mean_potential_k": 4.52, "collapse_da
          "conventional_charge_c": 6.0}
 """The paper's season figures (Oh, Kim & Kim 2026: 62 days of July-August, Figs. 15 and 18)."""
 
-SEASON_YEAR = {"seoul-2018": 2018}
-"""Calendar year of each weather's summer; every other source is a typical year mapped to 2025."""
 PLANNING_WEATHER = {"seoul-2018": "seoul-tmyx"}
 """Weather whose emulated summer the planning models are calibrated on, where it differs (the
 2018 file is planned with the typical year's models: the building is the same)."""
@@ -99,8 +97,11 @@ _PKG = Path(__file__).resolve().parents[1]
 # days, configuration, digest
 # ---------------------------------------------------------------------------------------------
 def season_year(weather: str) -> int:
-    """The calendar year of ``weather``'s July-August (:data:`SEASON_YEAR`, else 2025)."""
-    return SEASON_YEAR.get(str(weather), 2025)
+    """The calendar year of ``weather``'s July-August: its calibration summer
+    (:func:`~tescharge.planning.datasets.summer_period`; 2025 for a typical year, 2018 for ``seoul-2018``)."""
+    from ..planning.datasets import summer_period
+
+    return int(summer_period(weather)[0][:4])
 
 
 def season_days(weather: str = "seoul-tmyx", *, quick: bool = False, start=None, end=None) -> list[date]:
