@@ -23,6 +23,14 @@ def _date(text: str) -> pd.Timestamp:
         raise argparse.ArgumentTypeError(f"not a date (YYYY-MM-DD): {text!r}") from exc
 
 
+def _range(text: str) -> tuple[str, str]:
+    """Two dates ``FIRST,LAST``."""
+    parts = [t.strip() for t in text.split(",")]
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"not two dates FIRST,LAST: {text!r}")
+    return tuple(str(_date(t).date()) for t in parts)
+
+
 def _charge(text: str) -> float | Path:
     """A charge setpoint [C], or the path of a per-night table (CSV ``date,charge_setpoint_c``)."""
     try:
@@ -81,7 +89,14 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--mode", default="fixed", choices=("fixed", "shaping", "robust"), help="default fixed")
     pl.add_argument("--method", default="ipopt", choices=("ipopt", "bisection", "closed-form", "sca", "sqpmethod"),
                     help="default ipopt")
-    pl.add_argument("--weather", default="seoul-tmyx", help="weather source (default seoul-tmyx)")
+    pl.add_argument("--weather", default="seoul-tmyx",
+                    help="weather source (default seoul-tmyx; a typical year serves any year)")
+    pl.add_argument("--forecast", type=Path, metavar="FILE.csv",
+                    help="a day-ahead forecast file instead of the weather: columns time (ISO 8601 with offset), "
+                    "t_oa_c, rh_oa_pct or t_dp_c, ghi_wm2 (optional p_oa_pa); hourly or finer")
+    pl.add_argument("--models", type=Path, metavar="DIR",
+                    help="a models folder written by `tescharge calibrate` (default: the virtual building's "
+                    "calibration on --weather, cached)")
     pl.add_argument("--config", type=Path, metavar="FILE.toml", help="configuration keys (TOML)")
     pl.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                     help="override one configuration key, e.g. --set comfort.upper_k=1.0 (repeatable)")
@@ -101,10 +116,41 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("--out", type=Path, default=Path("results/season"), metavar="DIR",
                     help="output folder (default results/season/)")
     se.add_argument("--weather", default="seoul-tmyx", help="weather source (default seoul-tmyx)")
+    se.add_argument("--start", type=_date, default=None,
+                    help="first day, YYYY-MM-DD (default 1 July of the weather's summer; a typical year serves "
+                    "any year)")
+    se.add_argument("--end", type=_date, default=None, help="last day, inclusive (default 31 August)")
     se.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                     help="override one planning configuration key (repeatable)")
     se.add_argument("--no-progress", action="store_true", help="no progress bar")
     se.set_defaults(func=cmd_season)
+
+    ca = sub.add_parser(
+        "calibrate",
+        help="your own building: fit the submodels from a BAS export and write a models folder",
+        description="Fit the four submodels (indoor humidity, zone load, coil limit, TES) with the tank's load, "
+        "the plate exchanger and the charging limit on a building's BAS data (CSV or Parquet, 1- or 5-min; "
+        "`tescharge schema` lists the points), check it first (repairs are listed, bad data refused with "
+        "file, column and rows), and write DIR with the models, the robust margins and meta.json. "
+        "Plan from it with `tescharge plan --models DIR`.",
+    )
+    ca.add_argument("--bas", type=Path, required=True, metavar="FILE", help="BAS export (.csv or .parquet)")
+    ca.add_argument("--weather", default=None,
+                    help="weather source over the BAS period, for the façade irradiance when the BAS has no "
+                    "poa_*_wm2 columns (else from its ghi_wm2)")
+    ca.add_argument("--building", type=Path, default=None, metavar="FILE.toml",
+                    help="the building's nameplate (copy tescharge/data/building_example.toml; default: the "
+                    "virtual building's)")
+    ca.add_argument("--train", type=_range, default=None, metavar="FIRST,LAST",
+                    help="days every submodel is fitted on (default: shares of the data's days)")
+    ca.add_argument("--test", type=_range, default=None, metavar="FIRST,LAST",
+                    help="days the fits and robust margins are tested on (with --train)")
+    ca.add_argument("--out", type=Path, required=True, metavar="DIR", help="models folder to write")
+    ca.set_defaults(func=cmd_calibrate)
+
+    sc = sub.add_parser("schema", help="print the BAS points `tescharge calibrate` reads",
+                        description="Print the BAS schema: names, units, required or optional, physical ranges.")
+    sc.set_defaults(func=cmd_schema)
 
     st = sub.add_parser(
         "study",
@@ -156,8 +202,12 @@ def cmd_season(args) -> int:
 
     _writable_folder(args.out)
     try:
+        if args.start is not None and args.end is not None and args.end < args.start:
+            raise CliError(f"--end {args.end.date()} is before --start {args.start.date()}")
         doc = run_season(args.out, quick=args.quick, weather=args.weather, overrides=args.overrides,
-                         progress=not args.no_progress)
+                         progress=not args.no_progress,
+                         start=None if args.start is None else str(args.start.date()),
+                         end=None if args.end is None else str(args.end.date()))
     except (ConfigError, ValueError, OSError) as exc:  # bad dates, weather files or keys: the readers' messages
         raise CliError(str(exc)) from exc
     print(table_text(doc))
@@ -207,7 +257,7 @@ def cmd_plan(args) -> int:
     try:
         load_config(args.config, args.overrides)
         result = plan(args.date, mode=args.mode, method=args.method, weather=args.weather,
-                      overrides=args.overrides, config=args.config)
+                      overrides=args.overrides, config=args.config, models=args.models, forecast=args.forecast)
     except ConfigError as exc:
         raise CliError(str(exc)) from exc
     except (ValueError, OSError) as exc:  # dates outside the weather, bad weather files: named by the readers
@@ -216,6 +266,51 @@ def cmd_plan(args) -> int:
     print(summary_text(result))
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0 if result.status != "failed" else 1
+
+
+def cmd_calibrate(args) -> int:
+    from .planning.config import ConfigError
+    from .planning.own_building import calibrate
+
+    if (args.train is None) != (args.test is None):
+        raise CliError("give both --train and --test, or neither")
+    _writable_folder(args.out)
+    t = time.perf_counter()
+    try:
+        models = calibrate(args.bas, args.weather, building=args.building, train=args.train, test=args.test,
+                           out=args.out)
+    except (ConfigError, ValueError, OSError) as exc:
+        raise CliError(str(exc)) from exc
+    meta = models.meta
+    chk = meta["checks"]
+    print(f"calibrated on {chk['period'][0]}..{chk['period'][1]}: {chk['operating_days']} operating days, "
+          f"nightly charges spanning {chk['charge_span_k']:.1f} K")
+    for n in chk["notes"]:
+        print(f"  note: {n}")
+    for w in chk["warnings"]:
+        print(f"  WARNING: {w}")
+    tl = meta["fit"].get("tank_load") or {}
+    if tl:
+        print(f"  tank load: daily CV(RMSE) {tl.get('daily_cvrmse_pct', float('nan')):.1f} % on "
+              f"{tl.get('n_days')} training days")
+    b = models.backoffs
+    print(f"  robust margins (test days {meta['splits']['tes']['test'][0]}..{meta['splits']['tes']['test'][1]}): "
+          f"load factor {b.load_factor:.3f}, coil limit {b.limit_k:.2f} K, outlet {b.outlet_k:.2f} K")
+    print(f"wrote {args.out}/ (meta.json lists every input, repair and fit figure); wall time "
+          f"{time.perf_counter() - t:.1f} s\nplan from it: tescharge plan --models {args.out} --date YYYY-MM-DD "
+          f"--forecast FILE.csv --out DIR")
+    return 0
+
+
+def cmd_schema(args) -> int:
+    from .planning.bas_import import schema_text
+    from .planning.forecast import FORECAST_FILE_COLUMNS
+
+    print(schema_text())
+    print("\nA day-ahead forecast file for `tescharge plan --forecast` (hourly or finer, regular):")
+    for k, v in FORECAST_FILE_COLUMNS.items():
+        print(f"  {k:<10} {v}")
+    return 0
 
 
 def cmd_emulate(args) -> int:
