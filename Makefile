@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run emulate study test test-all bench report validate clean
+.PHONY: setup run emulate study test test-all docs bench report validate clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV) || { $(PYTHON) -m pip install --quiet --user virtualenv && $(PYTHON) -m virtualenv $(VENV); }
@@ -33,9 +33,16 @@ study: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m ruff check tescharge tests experiments benchmarks
 	$(BIN)/python -m pytest -q
+	$(MAKE) --no-print-directory docs
 
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m "slow or not slow"
+
+## The API reference from the docstrings, warnings as errors: docs/_build/html/index.html. The module
+## pages are generated afresh each time (docs/_autosummary), so a new or removed module needs no edit.
+docs: $(STAMP)
+	rm -rf docs/_autosummary
+	$(BIN)/sphinx-build -E -W --keep-going -q -b html docs docs/_build/html
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_emulator.py
@@ -50,4 +57,4 @@ validate: $(STAMP)
 	$(BIN)/python experiments/submodel_validation.py
 
 clean:
-	rm -rf $(VENV) results .pytest_cache build *.egg-info
+	rm -rf $(VENV) results .pytest_cache build *.egg-info docs/_build docs/_autosummary

@@ -13,9 +13,11 @@ differentiated symbolically and embedded in the day-ahead NLP.
 Relations (DESIGN.md section 3)
 -------------------------------
 Temperatures :math:`T` in degrees Celsius, pressures in pascal. The paper's
-eqs. 1-4 give the dew point, absolute humidity, vapour pressure and
+eqs. 1-4 [1]_ give the dew point, absolute humidity, vapour pressure and
 saturation vapour pressure; humidity ratio and enthalpy are the standard
-ASHRAE relations the paper's coil model uses.
+ASHRAE relations [4]_ the paper's coil model uses; the effective specific heat
+of the coil's enthalpy potential (:func:`effective_specific_heat_kj_per_kgk`) is
+Braun, Klein & Mitchell's [5]_.
 
 * Dew point, Magnus-Tetens with :math:`a = 17.27`, :math:`b = 237.7` (paper
   eq. 1),
@@ -27,7 +29,7 @@ ASHRAE relations the paper's coil model uses.
   [g/m³] (paper eq. 2, printed there as :math:`217\,e/T` with T in kelvin).
 * Vapour pressure :math:`e = \mathrm{RH}/100 \cdot e_s(T)` (paper eq. 3).
 * Saturation vapour pressure over liquid water, Magnus form with the
-  Bolton (1980) constants (paper eq. 4, whose prefactor is printed as
+  Bolton (1980) [2]_ constants (paper eq. 4, whose prefactor is printed as
   6.12 hPa; 6.112 hPa = 611.2 Pa is Bolton's value and DESIGN.md's),
 
   .. math:: e_s(T) = 611.2 \exp\left(\frac{17.67\,T}{T + 243.5}\right).
@@ -47,7 +49,7 @@ T = 0...45 °C, RH = 10...100 % (zero at saturation).
 Validity
 --------
 The Magnus forms are fits over liquid water, good to a few tenths of a percent
-in :math:`e_s` for roughly -40...50 °C (Alduchov & Eskridge 1996 quote
+in :math:`e_s` for roughly -40...50 °C (Alduchov & Eskridge 1996 [3]_ quote
 -40...50 °C for this family of constants). Below 0 °C they describe
 supercooled water, not ice. Moist air is treated as an ideal-gas mixture
 without the enhancement factor, so :math:`W_s` is about 0.5 % below the
@@ -123,7 +125,7 @@ MW_RATIO = 0.621945
 R_DRY_AIR_J_PER_KGK = 287.042
 """Specific gas constant of dry air [J/(kg K)] (ASHRAE Fundamentals 2017)."""
 CPM_BLEND_HALF_WIDTH_K = 0.05
-"""Half-width of the band |T_a - T_w| < this [K] where
+"""Half-width of the band :math:`|T_a - T_w|` < this [K] where
 :func:`effective_specific_heat_kj_per_kgk` switches to its limit form."""
 SATURATION_TEMPERATURE_CASADI_NEWTON_STEPS = 4
 """Newton steps unrolled by :func:`saturation_temperature_from_enthalpy_c`

@@ -24,7 +24,8 @@ The meanings come from the source project's calibration models (see the
 shared data README); each was checked against the numbers of the file as
 follows (6,049 rows, 300 s apart, time 7,171,200 ... 9,072,000 s):
 
-``0 -> index``   time [s since the start of the year].  Exactly 300 s steps,
+``0 -> index``
+                 time [s since the start of the year].  Exactly 300 s steps,
                  day 83.0 to 104.0 of the year: 21 days, 21 x 288 + 1 rows.
 ``1..16 -> t_l01_c .. t_l16_c``
                  layer temperatures [C], top to bottom.  Verified: at rest
@@ -32,11 +33,14 @@ follows (6,049 rows, 300 s apart, time 7,171,200 ... 9,072,000 s):
                  bottom cold (median 4.3 C; top above bottom on 99.9 % of idle
                  steps): a stable stratification, which would be upside down
                  (and unstable) if the order were bottom to top.
-``17 -> t_avg_c`` tank average [C].  Verified: it IS the arithmetic mean of
+``17 -> t_avg_c``
+                 tank average [C].  Verified: it IS the arithmetic mean of
                  columns 1-16, to round-off (largest difference 5e-15 K over
                  all rows): a value the logger derived, not a separate sensor.
-``18 -> t_return_c``  warm-side (top diffuser, building return) water [C].
-``19 -> t_supply_c``  cold-side (bottom diffuser, supply) water [C].
+``18 -> t_return_c``
+                 warm-side (top diffuser, building return) water [C].
+``19 -> t_supply_c``
+                 cold-side (bottom diffuser, supply) water [C].
                  Verified as the warm and cold pipes, and only roughly as
                  "bracketing" the layers: the means are 10.2 C and 4.7 C with
                  the layers between.  While charging, col 18 follows the top
@@ -48,7 +52,8 @@ follows (6,049 rows, 300 s apart, time 7,171,200 ... 9,072,000 s):
                  (median -0.7 K, 5-95 % range -3.4 ... +1.4 K).  With no flow
                  the pipe sensors drift (col 19 reaches 19.7 C): they are
                  meaningful only while water flows.
-``20 -> flow_ls`` tank flow [L/s].  Its sign was ESTABLISHED from the layers,
+``20 -> flow_ls``
+                 tank flow [L/s].  Its sign was ESTABLISHED from the layers,
                  not assumed, three ways:
 
                  1. the layer mean rises when the flow is positive (+0.386 K/h

@@ -4,7 +4,7 @@ Generic over a built :class:`~tescharge.formulation.problem.DayAheadProblem` of 
 full-form NLP ``problem.nlp`` (``x, p, f, g`` with ``lbg/ubg, lbx/ubx``) and nothing mode-specific.
 
 Algorithm (an exact-penalty, trust-region sequential linear/quadratic method, Fletcher's Sℓ∞QP family)
------------------------------------------------------------------------------------------------------
+------------------------------------------------------------------------------------------------------
 *Structure, once per problem.* CasADi's structural sparsity of ``∂(nonzeros of ∂g/∂x)/∂x`` tells which
 nonzeros of the constraint Jacobian are constant in ``x``; a row all of whose nonzeros are constant is
 **linear** (the tank and zone dynamics, the band, duty and fixed-mode floor rows). ``f`` must be linear

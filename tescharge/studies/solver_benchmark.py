@@ -89,7 +89,7 @@ TARGET_LABELS = {
 }
 
 ACCURACY_TOL_K = 1e-3
-"""|ΔT0| up to which an optimal answer counts as the best one (the bisection's bracket is 1e-4 K)."""
+"""``|ΔT0|`` up to which an optimal answer counts as the best one (the bisection's bracket is 1e-4 K)."""
 FAILED = ("failed", "error", "timeout")
 
 
@@ -741,7 +741,7 @@ def accuracy(runs: pd.DataFrame, ref: pd.DataFrame) -> pd.DataFrame:
 
 def method_table(acc: pd.DataFrame) -> pd.DataFrame:
     """Per (mode, method): counts of each status, correct answers, median iterations and times, the
-    largest and median |ΔT0|."""
+    largest and median ``|ΔT0|``."""
     out = []
     for (mode, method), g in acc.groupby(["mode", "method"], sort=False):
         ok = g[g["status"].isin(("optimal", "infeasible"))]

@@ -3,7 +3,7 @@ r"""Cooling-coil submodel: a physics-informed ML capacity model and its smooth l
 The day-ahead problem needs, at every operating step, the **limit
 temperature** of the AHU coil: the warmest chilled-water inlet at which the
 coil, valve fully open, still removes the duty the zone asks for. This module
-is the paper's §3.4 (DESIGN.md §3 item 3) in two layers:
+is the paper's §3.4 [1]_ (DESIGN.md §3 item 3) in two layers:
 
 * :class:`HybridCoilModel` — the paper's physics-informed model, calibrated on
   BAS points only: an effectiveness-NTU baseline with one reference
@@ -12,7 +12,7 @@ is the paper's §3.4 (DESIGN.md §3 item 3) in two layers:
   :meth:`~HybridCoilModel.capacity_kw` and the limit temperature
   :meth:`~HybridCoilModel.limit_temperature_c` (vectorised bracketing);
 * :class:`SmoothCoilLimit` — the limit temperature re-fitted over the
-  operating envelope as a tensor-product cubic B-spline in (Q_req, T_RA,
+  operating envelope as a tensor-product cubic B-spline [5]_, [6]_ in (Q_req, T_RA,
   RH_RA), C² everywhere, with a CasADi form (:meth:`~SmoothCoilLimit.casadi_function`)
   that Ipopt can differentiate exactly. Trees are step functions; this is what
   the NLP sees.
@@ -49,7 +49,7 @@ With the effective specific heat :math:`c_{p,m} = (h_{a,in} - h_{s,w}) /
     \varepsilon_{phys} = 1 - \exp\!\left(-\frac{UA_{ref}}{\dot m_{air}\,c_{p,m}}\right)
     \quad\text{(eqs. 9-10)}.
 
-An XGBoost model (depth 3, learning rate 0.1, 100 trees, squared error,
+An XGBoost model [4]_ (depth 3, learning rate 0.1, 100 trees, squared error,
 eq. 11) learns :math:`\varepsilon_{mea} - \varepsilon_{phys}` from
 :math:`(T_{RA}, \mathrm{RH}, T_{w,in}, \varepsilon_{phys})`; the model's
 effectiveness is :math:`\varepsilon = \mathrm{clip}(\varepsilon_{phys} + r, 0, 1)`
@@ -84,7 +84,7 @@ while a dry coil still cools. The model carries both regimes of the same
 
 Both are :math:`\Delta T\, f(C)` with :math:`f(C) = C (1 - e^{-UA/C})`
 increasing in :math:`C` and the same :math:`\Delta T = T_{a,in} - T_{w,in}`,
-so the larger capacity (Braun's all-dry/all-wet rule, which the emulator's
+so the larger capacity (Braun's all-dry/all-wet rule [2]_, [3]_, which the emulator's
 coil also uses) is the one with the larger specific heat, and
 :math:`c_{p,m} > c_{air}` exactly when :math:`W_{a,in} > W_s(T_{w,in})`,
 i.e. when the water is colder than the entering dew point. The switch is
@@ -115,7 +115,7 @@ understates the latent duty of cold water), and a tree's steps along
 :math:`T_{w,in}` or :math:`\varepsilon_{phys}` can lift the capacity by a few
 kW over 0.1 K. XGBoost's monotone constraints (``monotone_constraints=
 "(1,0,-1,-1)"`` guarantees both directions) force the residual against that
-trend and were measured to raise the test supply-air CVRMSE from 0.95 % to
+trend and were measured to raise the test supply-air CVRMSE [7]_ from 0.95 % to
 3.65 %. Instead the capacity is **made monotone** by rearrangement: on a
 fixed inlet grid (``grid_step_k``, default 0.1 K, over
 :data:`T_W_GRID_RANGE_C`) the raw hybrid capacity is replaced by its running

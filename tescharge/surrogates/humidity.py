@@ -1,8 +1,8 @@
 r"""Indoor relative humidity submodel: two XGBoost models and a recursive day forecast.
 
 The coil model needs the state of the air entering the coil, so the day-ahead
-problem needs tomorrow's room humidity. This module is the paper's §3.2
-(DESIGN.md §3 item 1): a gradient-boosted tree model of the return-air relative
+problem needs tomorrow's room humidity. This module is the paper's §3.2 [1]_
+(DESIGN.md §3 item 1): a gradient-boosted tree model [2]_ of the return-air relative
 humidity during AHU operation, driven by weather and operating inputs that are
 known a day ahead, with physics-informed features built with
 :mod:`tescharge.psychrometrics`.
@@ -70,7 +70,7 @@ since the start of the day's operation are a feature: the room air is pulled
 down from its night state over the first hours after fan start. It matters
 most to the recursion: on three held-out weeks of the training split (measured
 when this was written) the
-ensemble's CVRMSE averaged 4.5 % with this clock and 6.6 % without it (Model B
+ensemble's CVRMSE [3]_ averaged 4.5 % with this clock and 6.6 % without it (Model B
 alone, recursive: 4.3 % and 7.1 %). The
 setpoint and the airflow are constant in the emulated data (26 °C, constant
 air volume), so :math:`\Delta T_{set}` carries only the room temperature and

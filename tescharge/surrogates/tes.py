@@ -1,6 +1,6 @@
 r"""Thermal energy storage (TES) submodel: one energy state and two outlet correlations.
 
-The paper's §3.5 (DESIGN.md §3 item 4). The tank is one state, its average
+The paper's §3.5 [1]_ (DESIGN.md §3 item 4). The tank is one state, its average
 temperature, driven by the discharge load (eq. 12, written so that the tank
 warms as it discharges), and two output equations give the water leaving the
 tank bottom:
@@ -67,7 +67,7 @@ On the cached emulated season (Seoul TMYx, 6 °C conventional charging, seed 0),
   day (SD 0.04 K, worst 0.16 K; +0.9 % of the day's rise), a steady 2.5 kW that is
   the tank's standby gain; the least-squares capacity is within 1 % of 273 m3;
 * eq. 13 on each day's **peak-load step** forecasts the test days' peak outlet with
-  CV(RMSE) 2.22 % (1.26 % with ``floor_at_start``); fitted on **every operating
+  CV(RMSE) [2]_ 2.22 % (1.26 % with ``floor_at_start``); fitted on **every operating
   step** it gives 11.3 % (10.3 %), because the cubic that must also follow the
   outlet's rise at 13-21 °C cannot stay flat on the 6 °C plateau where the peaks
   lie. ``fit_points="peak"`` is therefore the default. This choice was made on the
@@ -102,7 +102,7 @@ Eq. (14), outlet at the end of operation,
 
 Monotone fit. In the scaled variable :math:`z = (T - \mu)/s \in [-1, 1]`, the
 derivative of the cubic is a quadratic :math:`q(z)`; :math:`q(z) - s\,s_{min} \ge 0`
-on :math:`[-1, 1]` holds **if and only if** (Markov–Lukács) it equals
+on :math:`[-1, 1]` holds **if and only if** (Markov–Lukács [3]_) it equals
 :math:`\sigma_0(z) + \sigma_1 (1 - z^2)` with :math:`\sigma_0 = [1, z] S [1, z]^T`,
 :math:`S \succeq 0`, :math:`\sigma_1 \ge 0`. The least-squares fit under that exact
 certificate is a small semidefinite program, solved with cvxpy + Clarabel

@@ -57,8 +57,8 @@ with :math:`I` the façade irradiance, :math:`\phi` the gain fraction,
 :math:`A_r, A_e` [m²] effective solar apertures of the room (through the
 windows) and of the envelope, :math:`G_r, G_e` [W] the peak internal gains
 reaching each node, and :math:`Q` [W] the heat the AHU removes. The 3R2C
-network (:math:`R_{oe}, R_{er}, R_{or}, C_r, C_e`) is closed by the virtual
-resistance (paper §3.3, Fig. 4):
+network [2]_ (:math:`R_{oe}, R_{er}, R_{or}, C_r, C_e`) is closed by the virtual
+resistance (paper §3.3, Fig. 4 [1]_):
 
 .. math::
 
@@ -75,7 +75,7 @@ pull-down the coil valve saturates and the AHU is a weaker conductance) and
 schedule and not the weather: (i) in the BAS data the controller's tracking
 offset and saturation follow the time since start, not the outdoor
 temperature, and on the paper's split the weather regressors
-(:math:`T_{oa}`, solar, gains) fitted worse (measured: load per step CV(RMSE)
+(:math:`T_{oa}`, solar, gains) fitted worse (measured: load per step CV(RMSE) [4]_
 35 % against 16 %, room 1.6 % against 1.2 %); (ii) with :math:`R_{AHU}`
 independent of the heat inputs the closed loop stays a positive (Metzler)
 system, so more outdoor heat can never lower the required heat — a property
@@ -85,7 +85,7 @@ so one discretisation serves all days. The weather regressors (``"t_oa"``,
 the monotonicity is not guaranteed.
 
 Discretisation: the inputs are held over a step of :math:`\Delta t` (zero-order
-hold). For :math:`\dot x = A x + B w` the augmented matrix
+hold). For :math:`\dot x = A x + B w` the augmented matrix [3]_
 
 .. math::
 
@@ -204,7 +204,7 @@ PHYSICAL_BOUNDS = {
 LOG_R_AHU_BOUNDS = (np.log(1e-7), np.log(1e-1))
 """Bounds of the intercept ``a`` = ln R_AHU at zero regressors [ln(K/W)]."""
 COEF_BOUND = 15.0
-"""Bound on |b1|, |b2|, |c| (regressors are O(1)) [-]."""
+"""Bound on ``|b1|``, ``|b2|``, ``|c|`` (regressors are O(1)) [-]."""
 
 PAPER = {
     "table5_room_temperature": {"nmbe_pct": -0.24, "cvrmse_pct": 2.36, "r2": 0.1},
