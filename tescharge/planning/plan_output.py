@@ -141,9 +141,10 @@ def _active_times(result: Result) -> str:
     return _time_ranges(pd.DatetimeIndex(traj["time"][traj["slack_k"] <= ACTIVE_TOL_K]), _step_of(traj))
 
 
-def envelope_text(result: Result) -> str:
+def envelope_text(result: Result, *, short: bool = False) -> str:
     """The coil-envelope warning in words, naming the steps whose coil inputs lie outside the coil limit's fitted
-    envelope (there the limit is the envelope's boundary value, not a fitted one); empty when none do."""
+    envelope (there the limit is the envelope's boundary value, not a fitted one); empty when none do. ``short``:
+    one line without the times (the figure's title)."""
     traj = result.trajectory
     if "coil_in_envelope" not in traj or not len(traj):
         return ""
@@ -151,12 +152,18 @@ def envelope_text(result: Result) -> str:
     if inside.all():
         return ""
     times = _time_ranges(pd.DatetimeIndex(traj["time"][~inside]), _step_of(traj))
-    n_out, n = int((~inside).sum()), int(inside.size)
+    steps = f"{int((~inside).sum())} of {inside.size} steps"
+    if "scenario" in traj and traj["scenario"].nunique() > 1:
+        steps += f" of {traj['scenario'].nunique()} forecast scenarios"
     k = result.binding_step
     if k is not None and 0 <= k < inside.size and not inside[k]:
+        if short:
+            return f"WARNING: the binding step lies outside the coil limit's fitted envelope ({steps} outside)"
         return (f"WARNING: the binding step's coil inputs lie outside the coil limit's fitted envelope, so its "
-                f"limit is the envelope's boundary value, not a fitted one ({n_out} of {n} steps outside: {times})")
-    return f"note: {n_out} of {n} steps have coil inputs outside the coil limit's fitted envelope ({times})"
+                f"limit is the envelope's boundary value, not a fitted one ({steps} outside: {times})")
+    if short:
+        return f"note: {steps} have coil inputs outside the coil limit's fitted envelope"
+    return f"note: {steps} have coil inputs outside the coil limit's fitted envelope ({times})"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -276,7 +283,20 @@ def _finite(s: pd.Series) -> bool:
 
 
 def plan_figure(result: Result, path) -> Path:
-    """``plan.png``: the picture an operator checks before accepting tonight's setpoint.
+    """``plan.png`` (:func:`build_plan_figure`), written atomically; returns ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = build_plan_figure(result)
+    FigureCanvasAgg(fig)
+    tmp = path.with_name(path.name + ".tmp")
+    fig.savefig(tmp, dpi=FIGURE_DPI, format="png")
+    tmp.replace(path)
+    return path
+
+
+def build_plan_figure(result: Result) -> Figure:
+    """The picture an operator checks before accepting tonight's setpoint (a Matplotlib ``Figure`` on the Agg
+    canvas, no screen needed).
 
     Panels on one local-time axis (HH:MM in the trajectory's time zone): the tank outlet against the coil limit
     (less the plate exchanger's approach; the two sides of each step's coil check), the binding step marked and
@@ -285,10 +305,7 @@ def plan_figure(result: Result, path) -> Path:
     forecast scenarios: the plan's own forecast drawn full, the others thin. An infeasible plan (drawn at the
     coldest charge) has INFEASIBLE and its shortfall in the title and the steps above the limit shaded; a failed
     plan without a trajectory gives a figure that says so. Legends sit beside the axes, never over the data.
-    Written atomically; returns ``path``.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     traj = result.trajectory
     title, colour = _title(result)
     cols_ok = len(traj) and {"time", "t_out_c", "t_lim_c"} <= set(traj.columns)
@@ -299,7 +316,7 @@ def plan_figure(result: Result, path) -> Path:
         ax.text(0.5, 0.5, "no trajectory to show\n\n" + textwrap.fill(result.message or "(no message)", 100),
                 ha="center", va="center", fontsize=10, color=colour, transform=ax.transAxes)
         fig.suptitle(title, color=colour, fontsize=11)
-        return _save(fig, path)
+        return fig
 
     tz = plan_timezone(result)
     main, others = _scenario_frames(traj)
@@ -335,6 +352,12 @@ def plan_figure(result: Result, path) -> Path:
                             color=C_BAD, alpha=0.25, lw=0, interpolate=True)
         ax.fill_between([], [], [], color=C_BAD, alpha=0.25, lw=0,
                         label=f"outlet above the limit ({int(over.sum())} steps)")
+    if "coil_in_envelope" in main and not main["coil_in_envelope"].to_numpy(bool).all():
+        # a strip in the axes' bottom margin, below every curve
+        ax.margins(y=0.09)
+        ax.fill_between(t, 0.0, 0.03, where=~main["coil_in_envelope"].to_numpy(bool), step="post",
+                        transform=ax.get_xaxis_transform(), color="0.35", alpha=0.5, lw=0,
+                        label="coil inputs outside the limit's fitted envelope")
     row = _binding_row(result)
     if row is not None:
         tb = pd.Timestamp(row["time"]).to_pydatetime()
@@ -382,13 +405,8 @@ def plan_figure(result: Result, path) -> Path:
         step = _step_of(main)
         axes[-1].set_xlim(t[0], (pd.Timestamp(t[-1]) + step).to_pydatetime())
     axes[-1].set_xlabel(f"local time ({_tz_label(tz)}), {plan_date(result):%Y-%m-%d}")
+    envelope = envelope_text(result, short=True)
+    if envelope:
+        title += "\n" + envelope
     fig.suptitle(title, color=colour, fontsize=11)
-    return _save(fig, path)
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    FigureCanvasAgg(fig)
-    tmp = path.with_name(path.name + ".tmp")
-    fig.savefig(tmp, dpi=FIGURE_DPI, format="png")
-    tmp.replace(path)
-    return path
+    return fig
