@@ -22,15 +22,7 @@ exclude_patterns = ["_build"]
 # One stub page per module, recursively, so a new module appears without editing the docs.
 autosummary_generate = True
 autosummary_imported_members = False
-# Modules whose page leaves out the summary table (their members are documented in full): the first
-# sentence of a docstring there splits inside an inline literal (``a .. b``), which autosummary reports.
-# To be removed once those docstrings are fixed (their owners are editing these files).
-autosummary_context = {
-    "no_summary_table": [
-        "tescharge.planning.commissioning",  # commissioning_charges, stratified_charges
-        "tescharge.planning.plan",  # scenario_profiles
-    ],
-}
+autosummary_context = {"no_summary_table": []}
 autodoc_member_order = "bysource"
 autodoc_class_signature = "mixed"
 autodoc_preserve_defaults = False

@@ -18,8 +18,9 @@ file, column and rows. Every repair it makes is documented in its return value (
   physical range (:data:`SCHEMA`) become gaps.
 * **stuck sensors**: an analog point that does not change for more than :data:`STUCK_HOURS` while the fans run
   becomes a gap over that run.
-* **gaps**: missing steps are added; analog gaps up to :data:`MAX_FILL_MIN` are interpolated, status gaps
-  held; a day with a longer gap in a required point is left out of the fit (named).
+* **gaps**: missing steps are added; gaps of a required point up to :data:`MAX_FILL_MIN` are interpolated
+  (status points held); a day with a longer gap in a required point is left out of the fit (named); optional
+  points keep their gaps.
 * **enough data**: at least :data:`MIN_OPERATING_DAYS` operating days remain, or the file is refused.
 * **charge variation**: the nightly charge (the tank outlet at the first discharge of each day) spanning less
   than :data:`MIN_CHARGE_SPAN_K` gives a warning: warm charges are then extrapolated by the outlet model.
@@ -306,6 +307,8 @@ def _gaps(frame: pd.DataFrame, notes: list) -> tuple[pd.DataFrame, list]:
     long_gap = pd.Series(False, index=frame.index)
     for c in frame.columns:
         s = frame[c]
+        if not POINTS[c].required:
+            continue  # optional points keep their gaps (the heat pump's supply is empty while it is off)
         if c in STATUS_COLUMNS:
             frame[c] = s.ffill(limit=limit)
         else:

@@ -28,7 +28,7 @@ COMMISSIONING = {"lead_days": 14, "weeks": 3, "low_c": 5.0, "high_c": 12.0, "see
 def commissioning_charges(first: date, last: date, *, conventional_c: float = 6.0, lead_days: int = 14,
                           weeks: int = 3, low_c: float = 5.0, high_c: float = 12.0, seed: int = 2025,
                           working_day=None) -> dict[date, float]:
-    """The nightly charge setpoint of every day ``first .. last`` with a commissioning test in it.
+    """The nightly charge setpoint of every day from ``first`` to ``last`` with a commissioning test in it.
 
     Parameters
     ----------
@@ -75,7 +75,7 @@ def commissioning_charges(first: date, last: date, *, conventional_c: float = 6.
 
 
 def stratified_charges(days, low_c: float, high_c: float, seed: int) -> dict[date, float]:
-    """One setpoint per day from an evenly spaced grid over ``low_c .. high_c`` in a seeded random order [°C]
+    """One setpoint per day from an evenly spaced grid from ``low_c`` to ``high_c`` in a seeded random order [°C]
     (every part of the range once; rounded to 0.01 K)."""
     days = list(days)
     if not days:

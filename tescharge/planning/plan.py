@@ -94,8 +94,8 @@ def plan_profiles(date, weather: str = "seoul-tmyx", config: PlanConfig | None =
 def scenario_profiles(date, weather: str, cfg: PlanConfig, models, n: int, *, forecast=None) -> list:
     """``n`` further forecasts of the day for the robust mode's scenario form: the plan's own forecast with one
     more draw of the realistic day-ahead error each (:func:`~tescharge.planning.forecast.perturbed_frame`,
-    seeds :data:`SCENARIO_SEED_BASE` ``+ 1000 forecast.seed + 1 .. n``), so the scenarios spread around what the
-    plan believes, not around the weather (the plan's own forecast is scenario 0)."""
+    seeds :data:`SCENARIO_SEED_BASE` plus ``1000 forecast.seed + k`` for k from 1 to n), so the scenarios
+    spread around what the plan believes, not around the weather (the plan's own forecast is scenario 0)."""
     from .forecast import perturbed_frame
 
     frame = day_frame(date, weather, cfg, forecast=forecast, plate=getattr(models, "nameplate", None))
