@@ -118,3 +118,52 @@ def test_an_interrupted_solve_is_an_interrupt_not_a_plan(submodels):
     finally:
         timer.cancel()
     assert not returned, "the solve returned a result although it was interrupted (or finished before 0.2 s)"
+
+
+FORK_SCRIPT = textwrap.dedent("""
+    import multiprocessing as mp
+    import os
+    import signal
+    import sys
+    import time
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tescharge.studies.workers import pool_kwargs, stop_pool
+
+
+    def task(folder):
+        open(os.path.join(folder, str(os.getpid())), "w").close()
+        time.sleep(120)
+
+
+    if __name__ == "__main__":
+        # the CLI handles SIGTERM as an interrupt; a forked worker inherits that handler
+        signal.signal(signal.SIGTERM, lambda signum, frame: signal.raise_signal(signal.SIGINT))
+        pool = ProcessPoolExecutor(2, mp_context=mp.get_context("fork"), **pool_kwargs())
+        futs = [pool.submit(task, sys.argv[1]) for _ in range(2)]
+        while len(os.listdir(sys.argv[1])) < 2:
+            time.sleep(0.05)
+        stop_pool(pool)
+        print("stopped", flush=True)
+        time.sleep(120)  # the parent lives on: the workers must not wait for it
+""")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc as on Linux")
+def test_stopped_forked_workers_end_even_if_their_parent_handles_sigterm(tmp_path):
+    """stop_pool ends workers with SIGTERM; a worker forked from a process that handles SIGTERM (the CLI turns it
+    into an interrupt, which workers ignore) must still end at once, not when its task or its parent does."""
+    script = tmp_path / "fork_pool.py"
+    script.write_text(FORK_SCRIPT)
+    marks = tmp_path / "pids"
+    marks.mkdir()
+    proc = subprocess.Popen([sys.executable, str(script), str(marks)], start_new_session=True,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "stopped"
+        workers = [int(p.name) for p in marks.iterdir()]
+        assert len(workers) == 2
+        assert _gone(workers, within_s=5.0), "stopped workers are still running"
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)

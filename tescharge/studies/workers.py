@@ -5,8 +5,8 @@ The studies run days in process pools. Two things must hold for a run that is st
 * a worker never outlives the run: killed with ``kill -9``, the main process cannot shut its pool
   down, so each worker watches its parent (:func:`init_worker`: a daemon thread that ends the
   worker within about a second once the parent is gone);
-* an interrupt (Ctrl-C sends SIGINT to the whole process group) is the main process's to handle:
-  workers ignore it, so no solve is cut short inside a worker and recorded as that day's answer.
+* an interrupt (Ctrl-C sends SIGINT to the whole process group; the CLI handles ``kill PID``'s SIGTERM
+  to the main process the same way) is the main process's to handle: workers ignore SIGINT, so no solve is cut short inside a worker and recorded as that day's answer.
   The main process stops the pool (:func:`stop_pool`): the day a worker was on is not recorded, and
   every finished day is, so the same command resumes.
 """
@@ -29,8 +29,11 @@ def _watch(parent_pid: int) -> None:
 
 
 def init_worker(parent_pid: int) -> None:
-    """Process-pool initializer: ignore SIGINT, and exit as soon as ``parent_pid`` is no longer the parent."""
+    """Process-pool initializer: ignore SIGINT, end on SIGTERM (:func:`stop_pool`'s signal, whatever handler a
+    forked worker inherited from its parent: the CLI turns SIGTERM into an interrupt, which a worker would
+    ignore), and exit as soon as ``parent_pid`` is no longer the parent."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     threading.Thread(target=_watch, args=(int(parent_pid),), daemon=True, name="parent-watch").start()
 
 
