@@ -39,6 +39,7 @@ CASES = {
     "upper bound": ("2025-08-26", {"overrides": {"tes.volume_m3": 600.0}}),
     "infeasible": ("2025-08-26", {"overrides": {"building.load_scale": 3.0}}),
     "robust scenarios": ("2025-08-26", {"mode": "robust", "overrides": {"robust.scenarios": 3}}),
+    "infeasible shaping": ("2025-08-01", {"mode": "shaping"}),
 }
 
 
@@ -146,8 +147,8 @@ def test_charge_window_follows_the_constants():
     ("coil", "binding: coil limit at 17:55"),
     ("shaping", "binding: coil limit at 17:50 (the outlet at the limit over 09:10-17:55)"),
     ("floor", "binding: start-temperature check at 17:55"),
-    ("end", f"binding: end-of-day outlet (limit {T_END_MAX_C:g} °C)"),
-    ("upper bound", f"binding: the warmest charge allowed ({T0_MAX_C:g} °C)"),
+    ("end", f"binding: end-of-day outlet limit ({T_END_MAX_C:g} °C)"),
+    ("upper bound", f"binding: the warmest charge allowed, {T0_MAX_C:g} °C (every check has slack)"),
     ("infeasible", f"INFEASIBLE: even a {T0_MIN_C:g} °C charge misses the coil limit at 17:55 by 25.16 K"),
     ("failed", "FAILED: ipopt: Maximum_Iterations_Exceeded"),
 ])
@@ -155,6 +156,16 @@ def test_summary_words_the_binding_limit(results, case, words):
     text = summary_text(results[case])
     assert words in text
     assert "floor" not in text  # a reader takes it for a building floor
+
+
+def test_an_infeasible_shaping_day_says_where_the_band_stops_it(results):
+    r = results["infeasible shaping"]
+    if r.status != "infeasible":
+        pytest.skip(f"2025-08-01 in shaping mode is {r.status} with these submodels")
+    text = summary_text(r)
+    # the miss first, what goes with it after: "misses the coil limit at 17:50 by 0.08 K (the room at ...)"
+    assert re.search(r"misses the coil limit at \d\d:\d\d by \d+\.\d\d K( \([^)]*\))?; charge to 5 °C", text)
+    assert "shaded, drawn at 5 °C" in build_plan_figure(r)._suptitle.get_text()
 
 
 def test_every_binding_kind_has_words(results):

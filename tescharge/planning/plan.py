@@ -197,15 +197,15 @@ def summary_text(result: Result) -> str:
     (:func:`~tescharge.planning.plan_output.binding_text`), the coil-envelope warning naming its steps, and how it
     was found."""
     from ..formulation.problem import T0_MIN_C
-    from .plan_output import binding_text, envelope_text
+    from .plan_output import binding_text, envelope_text, shortfall_text
 
     p = result.stats.get("plan", {})
     head = f"{p.get('date', '?')} ({p.get('weather', '?')}), {result.mode} mode, {result.method}"
     if result.status == "optimal":
         body = f"charge tonight to {result.t0_c:.2f} °C; binding: {binding_text(result)}"
     elif result.status == "infeasible":
-        body = (f"INFEASIBLE: even a {T0_MIN_C:g} °C charge misses the {binding_text(result)} by "
-                f"{result.shortfall_k:.2f} K; charge to {T0_MIN_C:g} °C and expect the coil to fall short")
+        body = (f"INFEASIBLE: even a {T0_MIN_C:g} °C charge misses {shortfall_text(result)}; charge to "
+                f"{T0_MIN_C:g} °C and expect the coil to fall short")
     else:
         body = f"FAILED: {result.message}"
     envelope = envelope_text(result)

@@ -7,8 +7,9 @@
 * :func:`write_setpoint_csv` — ``setpoint.csv``: one row, the charging window leading into the planned day (the
   heat pump's off-peak window, :class:`~tescharge.emulator.config.HeatPumpConfig`) as ISO 8601 times with their
   offset, and the charge setpoint [°C] (empty unless the plan is optimal).
-* :func:`binding_text`, :func:`envelope_text` — the binding limit and the coil-envelope warning in words, for
-  :func:`~tescharge.planning.plan.summary_text` and the figure's title.
+* :func:`binding_text`, :func:`shortfall_text`, :func:`envelope_text` — the binding limit, an infeasible day's
+  miss and the coil-envelope warning in words, for :func:`~tescharge.planning.plan.summary_text` and the figure's
+  title.
 """
 from __future__ import annotations
 
@@ -71,42 +72,54 @@ def _binding_row(result: Result):
     return traj.iloc[k]
 
 
-def binding_text(result: Result) -> str:
-    """The limit that sets the charge (optimal) or that no charge meets (infeasible), in words.
+def binding_parts(result: Result) -> tuple[str, str]:
+    """``(limit, note)``: the limit that sets the charge (optimal) or that no charge meets (infeasible), in words,
+    and what goes with it ("" when nothing does).
 
     ``"coil"``: the tank outlet meets the coil limit (less the plate exchanger's approach) at the binding step,
-    ``"coil limit at 14:35"``; in shaping mode with the room at an edge of its comfort band then, that is said
-    too. ``"floor"``: the start-temperature check of the eq. 13 outlet form (no water in the tank is colder than
-    its charge, so the charge itself must meet the limit), ``"start-temperature check at 14:35"``. ``"end"``: the
-    end-of-day outlet against its limit (:data:`~tescharge.formulation.problem.T_END_MAX_C`). ``"upper bound"``:
-    the warmest charge allowed (:data:`~tescharge.formulation.problem.T0_MAX_C`), every check with slack.
-    A failed result has no binding limit.
+    ``"coil limit at 14:35"``; noted: the other steps with the outlet at the limit, and in shaping mode the room at
+    an edge of its comfort band then. ``"floor"``: the start-temperature check of the eq. 13 outlet form (no water
+    in the tank is colder than its charge, so the charge itself must meet the limit),
+    ``"start-temperature check at 14:35"``. ``"end"``: the end-of-day outlet against its limit
+    (:data:`~tescharge.formulation.problem.T_END_MAX_C`). ``"upper bound"``: the warmest charge allowed
+    (:data:`~tescharge.formulation.problem.T0_MAX_C`), every check with slack. A failed result has none.
     """
     b = result.binding
     when = f" at {_hhmm(result.binding_time)}" if result.binding_time is not None else ""
     row = _binding_row(result)
     if b == "coil":
-        text = f"coil limit{when}"
+        notes = []
         active = _active_times(result)
         if result.status == "optimal" and active and active != _hhmm(result.binding_time):
-            text += f" (the outlet at the limit over {active})"
+            notes.append(f"the outlet at the limit over {active}")
         if row is not None and "t_room_hi_c" in row.index and math.isfinite(float(row["t_room_c"])):
             if float(row["t_room_c"]) >= float(row["t_room_hi_c"]) - COMFORT_TOL_K:
-                text += f", the room at its comfort band's upper limit ({float(row['t_room_hi_c']):.1f} °C)"
+                notes.append(f"the room at its comfort band's upper limit, {float(row['t_room_hi_c']):.1f} °C")
             elif float(row["t_room_c"]) <= float(row["t_room_lo_c"]) + COMFORT_TOL_K:
-                text += f", the room at its comfort band's lower limit ({float(row['t_room_lo_c']):.1f} °C)"
-        return text
+                notes.append(f"the room at its comfort band's lower limit, {float(row['t_room_lo_c']):.1f} °C")
+        return f"coil limit{when}", "; ".join(notes)
     if b == "floor":
-        if not when:
-            return "start-temperature check (the coldest charge the tank can hold) at the end of the day"
-        return f"start-temperature check{when} (the charge itself must meet the coil limit)"
+        return (f"start-temperature check{when or ' at the end of the day'}",
+                "the coldest water the tank holds is its charge, so the charge itself must meet the coil limit")
     if b == "end":
-        return f"end-of-day outlet (limit {T_END_MAX_C:g} °C)"
+        return f"end-of-day outlet limit ({T_END_MAX_C:g} °C)", ""
     if b == "upper bound":
-        return f"the warmest charge allowed ({T0_MAX_C:g} °C); every check has slack"
+        return f"the warmest charge allowed, {T0_MAX_C:g} °C", "every check has slack"
     if b is None:
-        return "none (no verified answer)"
-    return f"{b}{when}"
+        return "none", "no verified answer"
+    return f"{b}{when}", ""
+
+
+def binding_text(result: Result) -> str:
+    """:func:`binding_parts` in one phrase: ``"coil limit at 14:35 (the outlet at the limit over 13:10-14:40)"``."""
+    limit, note = binding_parts(result)
+    return f"{limit} ({note})" if note else limit
+
+
+def shortfall_text(result: Result) -> str:
+    """An infeasible plan's miss in words: ``"the coil limit at 17:55 by 0.08 K (...)"``."""
+    limit, note = binding_parts(result)
+    return f"the {limit} by {result.shortfall_k:.2f} K" + (f" ({note})" if note else "")
 
 
 def _time_ranges(times: pd.DatetimeIndex, step: pd.Timedelta | None) -> str:
@@ -262,8 +275,8 @@ def _title(result: Result) -> tuple[str, str]:
     if result.status == "optimal":
         return f"{head}\ncharge tonight to {result.t0_c:.2f} °C; binding: {binding_text(result)}", "black"
     if result.status == "infeasible":
-        return (f"INFEASIBLE {head}\neven a {T0_MIN_C:g} °C charge misses the {binding_text(result)} by "
-                f"{result.shortfall_k:.2f} K (shaded; drawn at {T0_MIN_C:g} °C)"), C_BAD
+        return (f"INFEASIBLE {head}\neven a {T0_MIN_C:g} °C charge misses {shortfall_text(result)}; shaded, drawn "
+                f"at {T0_MIN_C:g} °C"), C_BAD
     return f"FAILED {head}\nno verified charge: the solver's answer is not presented", C_BAD
 
 
