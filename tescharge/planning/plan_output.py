@@ -280,6 +280,14 @@ def _title(result: Result) -> tuple[str, str]:
     return f"FAILED {head}\nno verified charge: the solver's answer is not presented", C_BAD
 
 
+TITLE_WIDTH = 125
+"""The figure's title lines are wrapped at this many characters [-] (11 in at 11 pt)."""
+
+
+def _wrapped(title: str) -> str:
+    return "\n".join(textwrap.fill(line, TITLE_WIDTH) for line in title.split("\n"))
+
+
 def _legend(ax):
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, frameon=False)
 
@@ -328,7 +336,7 @@ def build_plan_figure(result: Result) -> Figure:
         ax.set_axis_off()
         ax.text(0.5, 0.5, "no trajectory to show\n\n" + textwrap.fill(result.message or "(no message)", 100),
                 ha="center", va="center", fontsize=10, color=colour, transform=ax.transAxes)
-        fig.suptitle(title, color=colour, fontsize=11)
+        fig.suptitle(_wrapped(title), color=colour, fontsize=11)
         return fig
 
     tz = plan_timezone(result)
@@ -357,14 +365,19 @@ def build_plan_figure(result: Result) -> Figure:
     ax.plot(t, main["t_lim_c"], color=C_LIM, lw=1.2, label=f"{lim_label} [°C]")
     if _finite(main.get("t_avg_c")):
         ax.plot(t, main["t_avg_c"], color=C_AVG, lw=1.0, ls="--", label="tank average [°C]")
-    over = (traj["t_out_c"] - traj["t_lim_c"]).to_numpy(float) > SHOWN_TOL_K
+    excess = (traj["t_out_c"] - traj["t_lim_c"]).to_numpy(float)
+    over = excess > SHOWN_TOL_K
     if over.any():
         for g in [main] + others:
             gt = pd.DatetimeIndex(g["time"]).to_pydatetime()
             ax.fill_between(gt, g["t_lim_c"], g["t_out_c"], where=(g["t_out_c"] - g["t_lim_c"] > SHOWN_TOL_K).to_numpy(),
                             color=C_BAD, alpha=0.25, lw=0, interpolate=True)
-        ax.fill_between([], [], [], color=C_BAD, alpha=0.25, lw=0,
-                        label=f"outlet above the limit ({int(over.sum())} steps)")
+        # and a strip in the axes' top margin, visible however small the excess
+        ax.margins(y=0.09)
+        ax.fill_between(t, 0.97, 1.0, where=(main["t_out_c"] - main["t_lim_c"] > SHOWN_TOL_K).to_numpy(), step="post",
+                        transform=ax.get_xaxis_transform(), color=C_BAD, alpha=0.6, lw=0)
+        ax.fill_between([], [], [], color=C_BAD, alpha=0.4, lw=0,
+                        label=f"outlet above the limit ({int(over.sum())} steps, up to {excess.max():.2f} K)")
     if "coil_in_envelope" in main and not main["coil_in_envelope"].to_numpy(bool).all():
         # a strip in the axes' bottom margin, below every curve
         ax.margins(y=0.09)
@@ -421,5 +434,5 @@ def build_plan_figure(result: Result) -> Figure:
     envelope = envelope_text(result, short=True)
     if envelope:
         title += "\n" + envelope
-    fig.suptitle(title, color=colour, fontsize=11)
+    fig.suptitle(_wrapped(title), color=colour, fontsize=11)
     return fig
