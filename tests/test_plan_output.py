@@ -165,7 +165,7 @@ def test_an_infeasible_shaping_day_says_where_the_band_stops_it(results):
     text = summary_text(r)
     # the miss first, what goes with it after: "misses the coil limit at 17:50 by 0.08 K (the room at ...)"
     assert re.search(r"misses the coil limit at \d\d:\d\d by \d+\.\d\d K( \([^)]*\))?; charge to 5 °C", text)
-    assert "shaded, drawn at 5 °C" in build_plan_figure(r)._suptitle.get_text()
+    assert "shaded, drawn at 5 °C" in " ".join(build_plan_figure(r)._suptitle.get_text().split())
 
 
 def test_every_binding_kind_has_words(results):
