@@ -352,17 +352,55 @@ def cmd_emulate(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import signal
+    import threading
+
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    stopped_by = []
+
+    def on_sigterm(signum, frame):
+        # `kill PID` stops the run as Ctrl-C does: raised as SIGINT, so that inside a CasADi solve the solver's
+        # interrupt guard takes it (a KeyboardInterrupt raised here would end the solve as a failure, which the
+        # fallback would answer and the store record as the day's plan)
+        stopped_by.append(signum)
+        if callable(signal.getsignal(signal.SIGINT)):
+            signal.raise_signal(signal.SIGINT)
+        raise KeyboardInterrupt
+
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    old_sigterm = signal.signal(signal.SIGTERM, on_sigterm) if in_main_thread else None
     try:
         return int(args.func(args) or 0)
     except TeschargeError as exc:  # an error the package means: one line
         parser.exit(2, f"tescharge: error: {exc}\n")
     except KeyboardInterrupt:
-        parser.exit(130, "tescharge: interrupted; the per-day records already written are kept, and the same "
-                         "command resumes from them\n")
+        text = "interrupted; the per-day records already written are kept, and the same command resumes from them"
+        try:  # what is on disk, read back
+            study = args.name if args.command == "study" else args.command
+            out = getattr(args, "out", None) or Path("results") / study
+            if study == "season":
+                from .studies.season import STRATEGIES, run_config, run_digest, season_days
+                from .studies.store import complete_days
+
+                weather = getattr(args, "weather", "seoul-tmyx")
+                days = season_days(weather, quick=args.quick)
+                cfg = run_config(quick=args.quick, overrides=getattr(args, "overrides", None))
+                digest = run_digest(weather, cfg)[1]
+                n = complete_days(out / "records" / digest, STRATEGIES, days)
+                text = (f"interrupted: {n} of {len(days)} days are saved in {out}/; the same command resumes "
+                        "from them")
+            elif study == "closed_loop":
+                from .studies.closed_loop_study import saved_text
+
+                text = saved_text(out, quick=args.quick)
+            elif study in ("plan", "emulate"):
+                text = "interrupted before anything was written; run the command again"
+        except (Exception, KeyboardInterrupt):  # noqa: BLE001 - a second Ctrl-C or an unreadable folder: the short line
+            pass
+        parser.exit(128 + int(stopped_by[0] if stopped_by else signal.SIGINT), f"tescharge: {text}\n")
     except Exception as exc:  # noqa: BLE001 - anything else is a bug: say so, without a bare traceback
         if args.verbose:
             raise
@@ -371,6 +409,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.exit(3, f"tescharge: internal error: {type(exc).__name__}: {exc}\n"
                        f"  This is a bug in tescharge {__version__}; please report it with the command line "
                        f"(rerun with --verbose for the traceback).\n")
+    finally:
+        if old_sigterm is not None:
+            signal.signal(signal.SIGTERM, old_sigterm)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -630,6 +630,50 @@ def _run(out_dir="results/closed_loop", *, quick: bool = False, workers: int | N
     return doc
 
 
+def saved_text(out_dir, *, quick: bool = False, cases=None, season_dir="results/season",
+               frontier_scales=None) -> str:
+    """What an interrupted :func:`run` (same arguments) has saved in ``out_dir`` and will reuse, as the line the
+    command line prints: per case the days planned by every strategy and the oracle's days, the frontier's
+    fully planned margin scales, and the emulated strategy runs. Reads only."""
+    from .oracle import saved_days
+    from .store import complete_days
+
+    out = Path(out_dir)
+    chosen = cases or (CASES[:1] if quick else CASES)
+    if frontier_scales is None:
+        frontier_scales = QUICK_FRONTIER_SCALES if quick else FRONTIER_SCALES
+    spinup = QUICK_SPINUP_DAYS if quick else SPINUP_DAYS
+    parts, total = [], 0
+
+    def plans_dir(case, cfg):
+        digest = season_mod.run_digest(case["weather"], cfg)[1]
+        shared = Path(season_dir) / "records" / digest if season_dir is not None and not quick else None
+        return shared if shared is not None and shared.is_dir() else out / case["name"] / "plans" / digest
+
+    for case in chosen:
+        days = case_days(case, quick=quick)
+        cfg = season_mod.run_config(quick=quick, overrides=case["overrides"])
+        n_plans = complete_days(plans_dir(case, cfg), STRATEGIES, days)
+        n_oracle = saved_days(out / "oracle", case["weather"], days, seed=SEED, spinup_days=spinup,
+                              tolerance_min=TOLERANCE_MIN)
+        text = f"{case['name']}: plans of {n_plans} of {len(days)} days, oracle {n_oracle} of {len(days)} days"
+        total += n_plans + n_oracle
+        if case["name"] == FRONTIER_CASE and frontier_scales:
+            n_front = sum(complete_days(plans_dir(case, season_mod.run_config(
+                quick=quick, overrides={**case["overrides"], "robust.margin_scale": float(k)})), ("robust",), days)
+                == len(days) for k in frontier_scales)
+            if n_front:
+                text += f", frontier plans of {n_front} of {len(frontier_scales)} margin scales"
+            total += n_front
+        parts.append(text)
+    n_emu = len(list((out / "emulations").glob("metrics_*.csv")))
+    total += n_emu
+    if not total:
+        return f"interrupted: nothing is saved in {out}/ yet; the same command starts it again"
+    return (f"interrupted: saved in {out}/: {'; '.join(parts)}; {n_emu} emulated strategy run{'s' * (n_emu != 1)}; "
+            "the same command resumes from them")
+
+
 def _f(v, spec=".1f"):
     return "n/a" if v is None else format(v, spec)
 

@@ -67,6 +67,27 @@ def oracle_key(weather, start, end, *, seed: int, spinup_days: int, config: Buil
     return inputs, hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def saved_days(store_dir, weather, days, *, seed: int = 0, spinup_days: int = 7, config: BuildingConfig | None = None,
+               tolerance_min: float = TOLERANCE_MIN, resolution_k: float = RESOLUTION_K) -> int:
+    """How many of ``days`` a rerun of :func:`oracle_metrics` (same arguments) would reuse from ``store_dir``: the
+    leading run of days whose record and end state are both on disk. Reads only; creates nothing."""
+    days = [_as_date(d) for d in days]
+    if not days:
+        return 0
+    _, digest = oracle_key(weather, days[0], days[-1], seed=seed, spinup_days=spinup_days,
+                           config=config or BuildingConfig(), tolerance_min=tolerance_min, resolution_k=resolution_k)
+    folder = Path(store_dir) / digest
+    if not folder.is_dir():
+        return 0
+    store = DayStore(folder)
+    n = 0
+    for d in days:
+        if not (folder / "states" / f"{d.isoformat()}.npz").is_file() or store.get(STRATEGY, d) is None:
+            break
+        n += 1
+    return n
+
+
 def _judge(result, charge_c: float, day: date) -> pd.Series:
     """The closed loop's metrics of one emulated charge day."""
     result.meta.update(report_start=day.isoformat(), report_end=day.isoformat(),

@@ -218,6 +218,18 @@ class DayStore:
         return path
 
 
+def complete_days(directory, strategies: Iterable[str], days: Iterable) -> int:
+    """How many of ``days`` have a readable record of every one of ``strategies`` in the store at ``directory``
+    (0 when it does not exist; nothing is created). What an interrupted run has saved."""
+    directory = Path(directory)
+    strategies = list(strategies)
+    if not directory.is_dir() or not strategies:
+        return 0
+    store = DayStore.__new__(DayStore)  # read only: DayStore() would create the folder
+    store.directory, store.corrupt = directory, set()
+    return sum(all(store.has(s, d) for s in strategies) for d in dict.fromkeys(_as_date(d) for d in days))
+
+
 def write_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to a temporary file beside ``path``, flush it to disk and move it into place
     (:func:`os.replace`): a reader sees the old file or the new one, never a mix."""

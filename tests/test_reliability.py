@@ -1,0 +1,151 @@
+"""Nothing silently wrong, nothing lost (issue 12): runs stopped by SIGINT, SIGTERM or SIGKILL and resumed.
+
+The quick form of ``experiments/reliability.py`` kills ``tescharge season --quick`` at three seeded points (one
+per signal) and resumes it; the other tests stop the CLI at a chosen moment: the interrupt says what was saved
+and how to resume, SIGTERM is handled as Ctrl-C is (also inside a CasADi solve, where it must not become the
+day's plan).
+"""
+from __future__ import annotations
+
+import importlib.util
+import json
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LINUX = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals, process groups and /proc as on Linux")
+
+FAKE_SEASON = textwrap.dedent("""
+    import os, signal, sys, time
+    from pathlib import Path
+
+    import tescharge.studies.season as season
+    from tescharge.cli import main
+    from tescharge.studies.store import DayStore
+
+    SIG = getattr(signal, sys.argv[2])
+
+    def fake_run(out_dir, *, quick=False, weather="seoul-tmyx", overrides=None, **kw):
+        # two of the quick season's five days saved (every strategy), a third begun, then the signal
+        _, digest = season.run_digest(weather, season.run_config(quick=quick, overrides=overrides))
+        store = DayStore(Path(out_dir) / "records" / digest)
+        days = season.season_days(weather, quick=quick)
+        for d in days[:2]:
+            for s in season.STRATEGIES:
+                store.put(s, d, {"operating": True, "status": "optimal", "t0_c": 9.0})
+        store.put("conventional", days[2], {"operating": True, "status": "conventional", "t0_c": 6.0})
+        os.kill(os.getpid(), SIG)
+        time.sleep(30)
+        print("NOT INTERRUPTED")
+
+    season.run = fake_run
+    sys.exit(main(["season", "--quick", "--no-progress", "--out", sys.argv[1]]))
+""")
+
+
+@LINUX
+@pytest.mark.parametrize("sig, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_an_interrupt_says_what_was_saved_and_how_to_resume(tmp_path, sig, code):
+    """Ctrl-C (SIGINT) and ``kill PID`` (SIGTERM) end the run alike: no traceback, exit 128 + the signal, and one
+    line with the days saved (those with every strategy's record) and the command that resumes."""
+    script = tmp_path / "fake.py"
+    script.write_text(FAKE_SEASON)
+    out = tmp_path / "season"
+    proc = subprocess.run([sys.executable, str(script), str(out), sig], capture_output=True, text=True, timeout=120)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    assert "NOT INTERRUPTED" not in proc.stdout
+    assert proc.returncode == code, proc.stderr
+    assert proc.stderr.strip().splitlines()[-1] == (
+        f"tescharge: interrupted: 2 of 5 days are saved in {out}/; the same command resumes from them")
+
+
+FAKE_SOLVE = textwrap.dedent("""
+    import os, signal, sys, threading, time
+
+    import tescharge.cli as cli
+
+    def fake_season(args):
+        from tescharge.formulation import day_profiles
+        from tescharge.planning.calibration import calibrated_submodels
+        from tescharge.planning.datasets import emulated_season
+        from tescharge.solvers import solve
+        from tescharge.surrogates.data import bas_view, select_days
+
+        models = calibrated_submodels(coil_form="bspline")
+        p = day_profiles(models, select_days(bas_view(emulated_season()), "2025-08-22", "2025-08-22")).resample(480)
+        solve(p, mode="shaping")  # built once, so that the signal lands in the solve itself
+        threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGTERM)).start()
+        res = solve(p, mode="shaping", x0="midpoint", fallback="bisection")
+        print("RETURNED", res.status, res.method, flush=True)
+        time.sleep(5.0)  # the signal lands here if the solve finished before it
+        return 0
+
+    cli.cmd_season = fake_season
+    sys.exit(cli.main(["season", "--out", sys.argv[1]]))
+""")
+
+
+@LINUX
+def test_sigterm_during_a_solve_is_an_interrupt_not_a_plan(tmp_path, submodels):
+    """``kill PID`` while Ipopt runs: as for Ctrl-C, CasADi would stop the solver and the fallback answer the
+    day; the CLI makes SIGTERM the same interrupt, so the solve raises instead of returning a plan."""
+    script = tmp_path / "solve.py"
+    script.write_text(FAKE_SOLVE)
+    proc = subprocess.run([sys.executable, str(script), str(tmp_path / "out")], capture_output=True, text=True,
+                          timeout=300)
+    assert "RETURNED" not in proc.stdout, "the solve returned a result although it was stopped (or finished first)"
+    assert "Traceback" not in proc.stderr, proc.stderr
+    assert proc.returncode == 143, proc.stderr
+
+
+def test_closed_loop_interrupt_text_counts_what_is_saved(tmp_path):
+    """The closed-loop study's interrupt line names its plans, oracle days and emulated runs on disk."""
+    from tescharge.studies import closed_loop_study as cls
+    from tescharge.studies import season
+    from tescharge.studies.store import DayStore
+
+    out = tmp_path / "cl"
+    assert cls.saved_text(out, quick=True) == (
+        f"interrupted: nothing is saved in {out}/ yet; the same command starts it again")
+    case = cls.CASES[0]
+    days = cls.case_days(case, quick=True)
+    _, digest = season.run_digest(case["weather"], season.run_config(quick=True, overrides=case["overrides"]))
+    store = DayStore(out / case["name"] / "plans" / digest)
+    for d in days[:3]:
+        for s in season.STRATEGIES:
+            store.put(s, d, {"operating": True, "status": "optimal", "t0_c": 9.0})
+    (out / "emulations").mkdir(parents=True)
+    (out / "emulations" / "metrics_0123.csv").write_text("date\n")
+    assert cls.saved_text(out, quick=True) == (
+        f"interrupted: saved in {out}/: {case['name']}: plans of 3 of {len(days)} days, oracle 0 of {len(days)} "
+        "days; 1 emulated strategy run; the same command resumes from them")
+
+
+@LINUX
+def test_quick_form_loses_nothing_duplicates_nothing_and_changes_nothing(tmp_path):
+    """``experiments/reliability.py --quick``: season --quick killed at three seeded points (SIGINT to the group,
+    SIGTERM, SIGKILL) and resumed; every resumed folder equals an uninterrupted run to 1e-9."""
+    spec = importlib.util.spec_from_file_location("reliability_script", ROOT / "experiments" / "reliability.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--quick", "--out", str(tmp_path)]) == 0
+    doc = json.loads((tmp_path / "reliability_quick.json").read_text())
+    (res,) = doc["results"]
+    assert res["baseline"]["equal"], res["baseline"]
+    assert [r["signal"] for r in res["kills"]] == list(mod.SIGNALS)
+    for r in res["kills"]:
+        assert r["resume_rc"][-1] == 0, r
+        assert r["days_lost"] == 0 and r["duplicated"] == 0, r
+        assert r["equal"] and r["max_abs_diff"] <= 1e-9, r
+        assert not r["traceback"] and not r["resume_traceback"], r.get("stderr_tail")
+        assert r["orphans"] == 0 and not r["hung"], r
+        if not r["finished_before_kill"] and not r["startup_traceback"]:
+            assert r["rc"] == {"SIGINT-group": 130, "SIGTERM": 143, "SIGKILL": -signal.SIGKILL}[r["signal"]], r
+            if r["signal"] != "SIGKILL":
+                assert r["message_ok"], r["last_line"]
+    assert doc["passed"]
