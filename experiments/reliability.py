@@ -160,7 +160,7 @@ def kill_run(args: list[str], out: Path, delay_s: float, how: str, log_stem: Pat
     row["orphan_cmdlines"] = [o["cmdline"] for o in orphans]
     err = Path(f"{log_stem}.err").read_text(errors="replace")
     row.update(_traceback_kind(err))
-    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+    lines = [ln for ln in re.split(r"[\r\n]+", err) if ln.strip()]  # progress bars redraw with \r
     row["last_line"] = lines[-1][:300] if lines else ""
     if row["traceback"] or row["startup_traceback"]:
         row["stderr_tail"] = "\n".join(lines[-12:])
@@ -403,6 +403,8 @@ def run_target(name: str, work: Path, *, kills: int, seed: int, budget_s: float 
         out = work / f"kill{i:02d}"
         row = {"point": i, **kill_run(args, out, delay, how, work / f"kill{i:02d}")}
         row["saved_at_kill"] = count_complete(out) if name.startswith("season") else None
+        st = scan(out)
+        row["records_at_kill"] = sum(sum(v["keys"].values()) for v in st["stores"].values())
         row["message_ok"] = _message_ok(row, row["saved_at_kill"])
         resumes = []
         while True:
@@ -417,8 +419,8 @@ def run_target(name: str, work: Path, *, kills: int, seed: int, budget_s: float 
         rows.append(row)
         log(f"[{name}] point {i}: {how} at {delay:.1f} s -> rc {row['rc']}"
             f"{' (finished first)' if row['finished_before_kill'] else ''}, saved {row['saved_at_kill']}, "
-            f"resumed rc {row['resume_rc']}, lost {row['days_lost']}, dup {row['duplicated']}, "
-            f"max diff {row['max_abs_diff']}, traceback {row['traceback']}"
+            f"records {row['records_at_kill']}, resumed rc {row['resume_rc']}, lost {row['days_lost']}, "
+            f"dup {row['duplicated']}, max diff {row['max_abs_diff']}, traceback {row['traceback']}"
             f"{' (startup)' if row['startup_traceback'] else ''}, orphans {row['orphans']}; {row['last_line'][:120]}")
     return {"target": name, "command": "tescharge " + " ".join(args) + " --out DIR", "reference_wall_s": r0["wall_s"],
             "second_run_wall_s": wall, "baseline": baseline, "kills": rows, "by_signal": by_signal(rows)}
@@ -441,7 +443,9 @@ def by_signal(rows: list[dict]) -> list[dict]:
                     "tracebacks": sum(bool(r["traceback"]) for r in g) + sum(bool(r["resume_traceback"]) for r in g),
                     "startup_tracebacks": sum(bool(r["startup_traceback"]) for r in g),
                     "orphans": sum(r["orphans"] for r in g), "hung": sum(r["hung"] for r in g),
-                    "message_ok": f"{sum(msgs)}/{len(msgs)}" if msgs else "-",
+                    "stray_temp_files": sum(r.get("stray_temp_files") or 0 for r in g),
+                    "corrupt_records": sum(r.get("corrupt_records") or 0 for r in g),
+                    "message_ok": f"{sum(msgs)}/{len(msgs)}" if msgs else "-", "messages_wrong": len(msgs) - sum(msgs),
                     "exit_codes": sorted({r["rc"] for r in g})})
     return out
 
@@ -501,7 +505,8 @@ def main(argv=None) -> int:
            "wall_s": time.perf_counter() - t, "tescharge": tescharge_command(), "results": results}
     doc["passed"] = all(r["baseline"]["equal"] and all(
         s["days_lost"] == 0 and s["duplicated"] == 0 and s["all_equal"] and s["tracebacks"] == 0
-        and s["orphans"] == 0 and s["hung"] == 0 for s in r["by_signal"]) for r in results)
+        and s["orphans"] == 0 and s["hung"] == 0 and s["messages_wrong"] == 0 for s in r["by_signal"])
+        for r in results)
     a.out.mkdir(parents=True, exist_ok=True)
     path = a.out / f"reliability{'_quick' if a.quick else ''}.json"
     path.write_text(json.dumps(doc, indent=1, default=str) + "\n")
