@@ -167,7 +167,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-STUDIES = ("season", "closed_loop", "sensitivity", "solver_benchmark", "submodel_validation")
+STUDIES = ("season", "closed_loop", "sensitivity", "solver_benchmark", "submodel_validation", "own_building")
 """Studies ``tescharge study NAME`` runs: each module ``tescharge.studies.NAME`` has ``run(out_dir, quick=...)``."""
 STUDY_MODULES = {"closed_loop": "closed_loop_study"}
 """Studies whose runner module is not named after them (``closed_loop`` is the library the runner uses)."""
@@ -244,6 +244,10 @@ def cmd_study(args) -> int:
         from .studies.closed_loop_study import table_text as cl_text
 
         print(cl_text(doc))
+    elif args.name == "own_building":
+        from .studies.own_building import table_text as ob_text
+
+        print(ob_text(doc))
     wall = doc.get("wall_s") if isinstance(doc, dict) else None
     print(f"\nwrote {out}/" + (f" (wall time {wall:.1f} s)" if isinstance(wall, (int, float)) else ""))
     return 0

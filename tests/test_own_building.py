@@ -242,46 +242,58 @@ def test_bad_forecast_named(forecast_csv, tmp_path, edit, match):
         forecast_day_from_file(path, "2026-07-15")
 
 
-# --- calibrate -> plan, as a user runs it ---------------------------------------------------------------------
+# --- the 2018 summer as a new user's building: calibrate -> plan -> judged by the truth ------------------------
 @pytest.fixture(scope="module")
-def user_models(season_bas, tmp_path_factory):
-    """The emulated season written as a user's CSV (no façades, no truths), calibrated through the CLI."""
+def study(tmp_path_factory):
+    """``tescharge study own_building --quick``: the emulated June-July 2018 (with a commissioning test) written
+    as a user's CSV without truths or façades, calibrated, three August days planned from a forecast file and
+    judged in closed loop."""
     from tescharge.cli import main
 
-    d = tmp_path_factory.mktemp("own")
-    f = season_bas.drop(columns=FACADES).reset_index()
-    f["time"] = _iso(pd.DatetimeIndex(f["time"]))
-    f.to_csv(d / "bas.csv", index=False)
-    assert main(["calibrate", "--bas", str(d / "bas.csv"), "--weather", "seoul-tmyx", "--out", str(d / "models")]) == 0
-    return d
+    out = tmp_path_factory.mktemp("own")
+    assert main(["study", "own_building", "--quick", "--out", str(out)]) == 0
+    return out, json.loads((out / "summary.json").read_text())
 
 
-def test_models_folder_written(user_models):
-    meta = json.loads((user_models / "models" / "meta.json").read_text())
-    assert meta["source"]["sha256"] and meta["splits"]["tes"]["test"] == ["2025-08-12", "2025-09-30"]
-    assert meta["checks"]["warnings"] and meta["nameplate"]["volume_m3"] == 273.0
-    assert meta["backoffs"]["values"]["outlet_k"] >= 0
+def test_study_calibrates_from_the_users_csv(study):
+    out, doc = study
+    bas = pd.read_csv(out / "bas.csv", nrows=5)
+    assert not any(c.startswith("true_") for c in bas.columns) and "poa_n_wm2" not in bas.columns
+    assert doc["checks"]["operating_days"] >= 21 and not doc["checks"]["warnings"]  # the commissioning test varies
+    assert any("ghi_wm2" in n for n in doc["checks"]["notes"])
+    meta = json.loads((out / "models" / "meta.json").read_text())
+    assert meta["source"]["sha256"] and meta["splits"]["tes"]["train"][0] == "2018-06-01"
+    assert meta["nameplate"]["volume_m3"] == 273.0 and meta["backoffs"]["values"]["outlet_k"] >= 0
 
 
-def test_plan_from_models_and_forecast(user_models, forecast_csv, capsys):
+def test_study_judges_the_plans_in_closed_loop(study):
+    _, doc = study
+    cl = doc["closed_loop"]
+    for s in ("conventional", "fixed", "robust"):
+        assert cl[f"days_{s}"] == 3 and cl[f"exceed_minutes_{s}"] >= 0
+        assert 0 <= cl[f"days_no_worse_{s}"] <= 3
+    assert doc["plans"]["fixed"]["optimal"] + doc["plans"]["fixed"]["infeasible"] == 3
+
+
+def test_plan_from_models_and_forecast(study, capsys):
     from tescharge.cli import main
 
-    out = user_models / "plan"
-    code = main(["plan", "--models", str(user_models / "models"), "--forecast", str(forecast_csv),
-                 "--date", "2026-07-15", "--out", str(out)])
+    out, _ = study
+    code = main(["plan", "--models", str(out / "models"), "--forecast", str(out / "forecast.csv"),
+                 "--date", "2018-08-22", "--out", str(out / "plan")])
     text = capsys.readouterr().out
-    assert code == 0 and "charge tonight to" in text
-    plan = json.loads((out / "plan.json").read_text())
-    assert plan["status"] == "optimal" and 5.0 <= plan["t0_c"] <= 13.0
-    assert (out / "plan.png").stat().st_size > 10_000 and (out / "setpoint.csv").is_file()
+    assert code == 0 and "2018-08-22" in text
+    plan = json.loads((out / "plan" / "plan.json").read_text())
+    assert plan["status"] in ("optimal", "infeasible") and plan["building"]
+    assert (out / "plan" / "plan.png").stat().st_size > 10_000 and (out / "plan" / "setpoint.csv").is_file()
 
 
-def test_overlapping_periods_refused(user_models):
+def test_overlapping_periods_refused(study):
     from tescharge.planning.own_building import calibrate
 
+    out, _ = study
     with pytest.raises(BASError, match="overlap"):
-        calibrate(user_models / "bas.csv", "seoul-tmyx", train=("2025-07-01", "2025-08-15"),
-                  test=("2025-08-01", "2025-09-30"))
+        calibrate(out / "bas.csv", train=("2018-06-01", "2018-06-30"), test=("2018-06-20", "2018-07-10"))
 
 
 def test_missing_models_folder_named(tmp_path):

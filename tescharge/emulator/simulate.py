@@ -681,9 +681,9 @@ def emulate(
     schedule = _charge_schedule(charge_setpoint_c, days, spinup_days, cfg)
     bar = None
     if progress:
-        from tqdm import tqdm
+        from ..progress import bar as progress_bar
 
-        bar = tqdm(total=len(building.boundaries) - 1, unit="day", desc="emulating", mininterval=0.5)
+        bar = progress_bar(len(building.boundaries) - 1, "emulating")
     state = building.initial_state(schedule[days[0]])
     traces, bases = [], []
     while not building.done(state):

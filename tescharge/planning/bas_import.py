@@ -19,8 +19,9 @@ file, column and rows. Every repair it makes is documented in its return value (
 * **stuck sensors**: an analog point that does not change for more than :data:`STUCK_HOURS` while the fans run
   becomes a gap over that run.
 * **gaps**: missing steps are added; gaps of a required point up to :data:`MAX_FILL_MIN` are interpolated
-  (status points held); a day with a longer gap in a required point is left out of the fit (named); optional
-  points keep their gaps.
+  (status points held); a day with a longer gap in a required point (or in the irradiance, when given) is left
+  out of the fit (named); the outdoor pressure is interpolated over any gap, the occupied mode falls back to
+  the fan status, other optional points keep their gaps.
 * **enough data**: at least :data:`MIN_OPERATING_DAYS` operating days remain, or the file is refused.
 * **charge variation**: the nightly charge (the tank outlet at the first discharge of each day) spanning less
   than :data:`MIN_CHARGE_SPAN_K` gives a warning: warm charges are then extrapolated by the outlet model.
@@ -106,7 +107,11 @@ MIN_OPERATING_DAYS = 21
 test week at the smallest)."""
 MIN_CHARGE_SPAN_K = 2.0
 """A nightly charge spanning less than this is "no charge variation" [K]."""
-_STUCK_EXEMPT = {"t_set_c", "m_tes_kgs", "valve_pct", "q_hp_kw", "p_hp_kw", "ghi_wm2"} | set(FACADE_COLUMNS)
+_STUCK_EXEMPT = {"t_set_c", "m_tes_kgs", "valve_pct", "q_hp_kw", "p_hp_kw", "ghi_wm2", "p_oa_pa"} | set(FACADE_COLUMNS)
+"""Points that may hold one value for hours without being stuck (setpoints, flows and outputs that rest at zero,
+irradiance at night, a pressure that many weather feeds give as a constant)."""
+USED_OPTIONAL = ("ghi_wm2",) + FACADE_COLUMNS
+"""Optional points the models read when present: their gaps are treated as a required point's."""
 
 
 def schema_text() -> str:
@@ -303,12 +308,16 @@ def _gaps(frame: pd.DataFrame, notes: list) -> tuple[pd.DataFrame, list]:
     if added > 0:
         notes.append(f"{added} missing {STEP_MIN}-min steps added as gaps")
     limit = MAX_FILL_MIN // STEP_MIN
-    required = [c for c in frame.columns if POINTS[c].required]
+    required = [c for c in frame.columns if POINTS[c].required or c in USED_OPTIONAL]
     long_gap = pd.Series(False, index=frame.index)
+    if "p_oa_pa" in frame.columns:  # slow and secondary: any gap is interpolated, the ends held
+        frame["p_oa_pa"] = frame["p_oa_pa"].interpolate(limit_area="inside").ffill().bfill()
+    if "occupied_on" in frame.columns and "fan_on" in frame.columns:
+        frame["occupied_on"] = frame["occupied_on"].ffill(limit=limit).fillna(frame["fan_on"])
     for c in frame.columns:
         s = frame[c]
-        if not POINTS[c].required:
-            continue  # optional points keep their gaps (the heat pump's supply is empty while it is off)
+        if c not in required:
+            continue  # other optional points keep their gaps (the heat pump's supply is empty while it is off)
         if c in STATUS_COLUMNS:
             frame[c] = s.ffill(limit=limit)
         else:

@@ -116,6 +116,9 @@ def fit_submodels(frame: pd.DataFrame, splits: dict | None = None, *, tes=None) 
     bas = bas_view(frame)
     splits = splits or splits_for(*frame_period(bas))
     models, seconds = {}, {}
+    from ..progress import stage
+
+    stage("fitting the submodels: humidity, zone load, TES outlet, coil limit, tank load, plate exchanger")
     for name, make in (("humidity", hum_mod.IndoorHumidityModel), ("zone_load", zone_mod.ZoneLoadModel),
                        ("tes", lambda: tes if tes is not None else tes_mod.TESModel())):
         t = time.perf_counter()
@@ -459,6 +462,10 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
             log.info("calibrated submodels loaded from cache %s in %.2f s", folder.name, time.perf_counter() - t)
             _MEMO[key] = models
             return models
+    from ..progress import stage
+
+    stage("calibrating the submodels on the emulated %s summer (%s)", weather,
+          "not cached yet: a few minutes, once" if use_cache else "cache off")
     log.info("calibrating the submodels on %s (%s)", weather, "cache miss" if use_cache else "cache off")
     t_all = time.perf_counter()
     season = summer_period(weather)

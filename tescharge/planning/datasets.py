@@ -118,6 +118,11 @@ def emulated_season(start: str = "2025-07-01", end: str = "2025-09-30", *, weath
         except Exception as exc:  # noqa: BLE001 - a truncated or corrupted file of any kind: rebuild it
             log.warning("cached emulation %s is unreadable (%s: %s): emulating again", path.name,
                         type(exc).__name__, exc)
+    from ..progress import stage
+
+    stage("emulating %s..%s on %s%s (not cached yet: about %d s)", start, end, weather,
+          " with the commissioning test" if commissioning else "", max(5, round(0.45 * (
+              (pd.Timestamp(end) - pd.Timestamp(start)).days + 1 + int(spinup_days)))))
     log.info("emulating %s..%s on %s (cache miss)", start, end, weather)
     charges = charge_setpoint_c
     if commissioning:

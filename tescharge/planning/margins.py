@@ -217,6 +217,9 @@ def conformal_backoffs(models: Submodels, weather: str, *, coverage: float = COV
             if operating_mask(forecast_day_frame(d.date(), weather)).any()]
     if not days:
         raise ValueError(f"conformal_backoffs: no operating day in {first}..{last}")
+    from ..progress import stage
+
+    stage("robust margin: planning %d days of %s..%s and running them on the plant", len(days), first, last)
     charges, profiles = plan_charges(models, weather, days, cfg)
     table = {d.date(): CONVENTIONAL_C for d in pd.date_range(pd.Timestamp(first) - pd.Timedelta(days=spinup_days),
                                                              last)}

@@ -139,6 +139,9 @@ def calibrate(frame, weather=None, *, building=None, train=None, test=None, out=
                   if path.is_file() else None}
         frame = read_bas(path)
     plate = building if isinstance(building, Nameplate) else load_nameplate(building)
+    from ..progress import stage
+
+    stage("checking the BAS data (%d rows)", len(frame))
     import pvlib
 
     bas, report = check_bas(frame, p_oa_pa=float(pvlib.atmosphere.alt2pres(plate.altitude_m)))

@@ -248,9 +248,9 @@ def _plan_parallel(weather, days, cfg, store, strategies, workers, progress) -> 
     total = len(days) * len(strategies)
     bar = None
     if progress:
-        from tqdm import tqdm
+        from ..progress import bar as progress_bar
 
-        bar = tqdm(total=len(days), unit="day", desc=f"season {weather} ({len(chunks)} workers)")
+        bar = progress_bar(len(days), f"season {weather} ({len(chunks)} workers)")
     counts = {"computed": 0, "skipped": 0, "failed": 0, "profile_s": 0.0, "solve_s": 0.0}
     from .workers import pool_kwargs, stop_pool
 
@@ -310,9 +310,9 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
     counts = {"computed": 0, "skipped": 0, "failed": 0, "profile_s": 0.0, "solve_s": 0.0}
     bar = None
     if progress:
-        from tqdm import tqdm
+        from ..progress import bar as progress_bar
 
-        bar = tqdm(total=len(days), unit="day", desc=f"season {weather}")
+        bar = progress_bar(len(days), f"season {weather}")
     try:
         for d in days:
             todo = [s for s in strategies if not store.has(s, d)]

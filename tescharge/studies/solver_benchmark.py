@@ -326,7 +326,7 @@ def season_run(profiles: dict, days: list[str], *, mode: str, warm: bool, method
     except Exception as exc:  # noqa: BLE001
         log.warning("season %s/%s: the build solve raised %s", mode, method, exc)
     rows, prev = [], None
-    for d in tqdm(days, desc=f"season {mode} {'warm' if warm else 'cold'}", disable=not progress, leave=False):
+    for d in tqdm(days, desc=f"season {mode} {'warm' if warm else 'cold'}", disable=None if progress else True, leave=False):
         t = time.perf_counter()
         try:
             res = solve(profiles[d], mode=mode, method=method, warm_start=prev if warm else None)
@@ -363,7 +363,7 @@ def scaling_study(profiles, n_values=N_VALUES, *, modes=("fixed", "shaping"), re
 
     rows = []
     for mode in modes:
-        for n in tqdm(n_values, desc=f"N sweep {mode}", disable=not progress, leave=False):
+        for n in tqdm(n_values, desc=f"N sweep {mode}", disable=None if progress else True, leave=False):
             q = profiles.resample(n)
             t = time.perf_counter()
             prob = problem_for(mode, q.n_steps, q.step_s, q.models, n_scenarios=1, solver="ipopt",
@@ -406,7 +406,7 @@ def speed_study(models, frame, *, quick: bool = False, progress: bool = True) ->
     profs = profiles_for(models, frame, need)
 
     rows = []
-    for day in tqdm(days, desc="speed days", disable=not progress):
+    for day in tqdm(days, desc="speed days", disable=None if progress else True):
         prev = previous_day(day, all_days)
         warm = {m: solve(profs[prev], mode=m, method="ipopt") for m in ("fixed", "shaping")}
         for label, mode, method, use_warm, kind in SPEED_VARIANTS:
@@ -678,7 +678,7 @@ def benchmark_runs(profiles: dict, days: list[str], *, repeats: int, slow_repeat
     rows = []
     capped_done: dict = {}
     warmed: set = set()
-    for day, mode, method in tqdm(jobs, desc="benchmark", disable=not progress):
+    for day, mode, method in tqdm(jobs, desc="benchmark", disable=None if progress else True):
         t_job = time.perf_counter()
         if (mode, method) in CAPPED:
             k = capped_done.get((mode, method), 0)
