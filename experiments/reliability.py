@@ -46,6 +46,8 @@ import numpy as np
 import pandas as pd
 
 TOL = 1e-9
+SEASON_STRATEGIES = ("conventional", "fixed", "shaping", "robust")
+"""The season's strategies (:data:`tescharge.studies.season.STRATEGIES`): a day is saved when it has all four."""
 SIGNALS = ("SIGINT-group", "SIGTERM", "SIGKILL")
 ORPHAN_WAIT_S = 2.0
 EXIT_WAIT_S = 120.0
@@ -59,6 +61,10 @@ TARGETS = {
 
 _SKIP_KEY = re.compile(r"(_s$|_s_|^timings|^saved_utc$|_computed$|_reused$|^records_dir$|^store$|^wall$)")
 """Fields that are timings or run bookkeeping, not results."""
+_PATH_KEY = re.compile(r"(^|_)iterations(_|$)|^warm_start$")
+"""Fields that tell how the solver got its answer, not the answer: Ipopt's iteration count and whether it was
+warm-started from the previous day's Result. The warm start is kept in memory only, so the first day a resumed
+run plans starts cold; these fields are compared and reported apart (``solver_path``)."""
 _DATE_JSON = re.compile(r"^\d{4}-\d{2}-\d{2}\.json$")
 _DATE_NPZ = re.compile(r"^\d{4}-\d{2}-\d{2}\.npz$")
 
@@ -216,18 +222,16 @@ def scan(folder: Path) -> dict:
     return {"stores": stores, "temps": temps, "tables": tables, "summaries": summaries}
 
 
-def count_complete(folder: Path, store_prefix: str = "records") -> int:
-    """Days with a record of every strategy in the (only) store under ``folder/store_prefix``."""
+def count_complete(folder: Path, strategies, store_prefix: str = "records") -> int:
+    """Days with a record of every one of ``strategies`` in the (only) store under ``folder/store_prefix``."""
     base = Path(folder) / store_prefix
     if not base.is_dir():
         return 0
     best = 0
     for store in base.iterdir():
-        strategies = [d for d in store.iterdir() if d.is_dir()] if store.is_dir() else []
-        if not strategies:
-            continue
-        sets = [{p.stem for p in s.glob("*.json")} for s in strategies]
-        best = max(best, len(set.intersection(*sets)))
+        if store.is_dir():
+            sets = [{p.stem for p in (store / s).glob("*.json")} for s in strategies]
+            best = max(best, len(set.intersection(*sets)))
     return best
 
 
@@ -235,11 +239,17 @@ def count_complete(folder: Path, store_prefix: str = "records") -> int:
 # comparing
 # ---------------------------------------------------------------------------------------------
 class Diff:
-    def __init__(self):
+    """Max abs difference and non-numeric mismatches; ``path`` collects the solver-path fields apart."""
+
+    def __init__(self, path: bool = True):
         self.max_abs = 0.0
         self.n_numeric = 0
         self.mismatches: list[str] = []
         self.worst = ""
+        self.path = Diff(path=False) if path else None
+
+    def route(self, key) -> Diff:
+        return self.path if self.path is not None and _PATH_KEY.search(str(key)) else self
 
     def num(self, where: str, a, b):
         a, b = float(a), float(b)
@@ -255,8 +265,13 @@ class Diff:
             self.mismatches.append(f"{where}: {str(a)[:80]!r} vs {str(b)[:80]!r}")
 
     def as_dict(self) -> dict:
-        return {"max_abs_diff": self.max_abs, "numeric_fields": self.n_numeric, "worst": self.worst,
-                "non_numeric_mismatches": len(self.mismatches), "mismatch_examples": self.mismatches[:8]}
+        out = {"max_abs_diff": self.max_abs, "numeric_fields": self.n_numeric, "worst": self.worst,
+               "non_numeric_mismatches": len(self.mismatches), "mismatch_examples": self.mismatches[:8]}
+        if self.path is not None:
+            p = self.path
+            out["solver_path"] = {"differs": bool(p.max_abs > 0 or p.mismatches), "max_abs_diff": p.max_abs,
+                                  "worst": p.worst, "mismatches": len(p.mismatches), "examples": p.mismatches[:4]}
+        return out
 
 
 def _is_num(v) -> bool:
@@ -271,7 +286,7 @@ def compare_json(diff: Diff, where: str, a, b, roots: tuple[str, str]):
             if k not in a or k not in b:
                 diff.other(f"{where}.{k}", "present" if k in a else "absent", "present" if k in b else "absent")
                 continue
-            compare_json(diff, f"{where}.{k}", a[k], b[k], roots)
+            compare_json(diff.route(k), f"{where}.{k}", a[k], b[k], roots)
     elif isinstance(a, list) and isinstance(b, list):
         if len(a) != len(b):
             diff.other(f"{where}[len]", len(a), len(b))
@@ -313,15 +328,16 @@ def compare_table(diff: Diff, where: str, a: pd.DataFrame, b: pd.DataFrame) -> i
     for c in a.columns:
         if c not in b.columns or _SKIP_KEY.search(str(c)):
             continue
+        col_diff = diff.route(c)
         x, y = a[c], b[c]
         xn, yn = pd.to_numeric(x, errors="coerce"), pd.to_numeric(y, errors="coerce")
         numeric = (xn.notna() | x.isna()).all() and (yn.notna() | y.isna()).all() and x.dtype != bool
         if numeric:
             for i, (u, v) in enumerate(zip(xn.to_numpy(float), yn.to_numpy(float))):
-                diff.num(f"{where}:{c}[{a.index[i]}]", u, v)
+                col_diff.num(f"{where}:{c}[{a.index[i]}]", u, v)
         else:
             for i, (u, v) in enumerate(zip(_texts(x), _texts(y))):
-                diff.other(f"{where}:{c}[{a.index[i]}]", u, v)
+                col_diff.other(f"{where}:{c}[{a.index[i]}]", u, v)
     return dup
 
 
@@ -402,7 +418,7 @@ def run_target(name: str, work: Path, *, kills: int, seed: int, budget_s: float 
         how = SIGNALS[i % len(SIGNALS)]
         out = work / f"kill{i:02d}"
         row = {"point": i, **kill_run(args, out, delay, how, work / f"kill{i:02d}")}
-        row["saved_at_kill"] = count_complete(out) if name.startswith("season") else None
+        row["saved_at_kill"] = count_complete(out, SEASON_STRATEGIES) if name.startswith("season") else None
         st = scan(out)
         row["records_at_kill"] = sum(sum(v["keys"].values()) for v in st["stores"].values())
         row["message_ok"] = _message_ok(row, row["saved_at_kill"])
@@ -446,31 +462,36 @@ def by_signal(rows: list[dict]) -> list[dict]:
                     "stray_temp_files": sum(r.get("stray_temp_files") or 0 for r in g),
                     "corrupt_records": sum(r.get("corrupt_records") or 0 for r in g),
                     "message_ok": f"{sum(msgs)}/{len(msgs)}" if msgs else "-", "messages_wrong": len(msgs) - sum(msgs),
+                    "solver_path_differs": sum(bool((r.get("solver_path") or {}).get("differs")) for r in g),
                     "exit_codes": sorted({r["rc"] for r in g})})
     return out
 
 
 def table_text(results: list[dict]) -> str:
     head = (f"{'command':<34}{'signal':<14}{'runs':>5}{'killed':>7}{'lost':>6}{'dup':>5}{'max |diff|':>12}"
-            f"{'equal':>7}{'tb':>4}{'tb@start':>9}{'orphans':>8}{'message':>9}{'exit':>10}")
+            f"{'equal':>7}{'tb':>4}{'tb@start':>9}{'orphans':>8}{'message':>9}{'path':>6}{'exit':>10}")
     lines = [head, "-" * len(head)]
     for res in results:
         cmd = res["command"].replace("tescharge ", "").replace(" --out DIR", "").replace(" --no-progress", "")
         b = res["baseline"]
         lines.append(f"{cmd:<34}{'(2nd run)':<14}{1:>5}{'-':>7}{b['days_lost']:>6}{b['duplicated']:>5}"
-                     f"{b['max_abs_diff']:>12.3g}{'yes' if b['equal'] else 'NO':>7}")
+                     f"{b['max_abs_diff']:>12.3g}{'yes' if b['equal'] else 'NO':>7}{'':>34}"
+                     f"{int(b['solver_path']['differs']):>6}")
         for r in res["by_signal"]:
             md = "n/a" if r["max_abs_diff"] is None else f"{r['max_abs_diff']:.3g}"
             lines.append(f"{'':<34}{r['signal']:<14}{r['runs']:>5}{r['interrupted']:>7}"
                          f"{'n/a' if r['days_lost'] is None else r['days_lost']:>6}{r['duplicated']:>5}{md:>12}"
                          f"{'yes' if r['all_equal'] else 'NO':>7}{r['tracebacks']:>4}{r['startup_tracebacks']:>9}"
-                         f"{r['orphans']:>8}{r['message_ok']:>9}{','.join(map(str, r['exit_codes'])):>10}")
+                         f"{r['orphans']:>8}{r['message_ok']:>9}{r['solver_path_differs']:>6}"
+                         f"{','.join(map(str, r['exit_codes'])):>10}")
     lines += ["", "killed: runs the signal reached before the command finished; lost: days in the reference's stores "
               "missing after the resume; dup: (strategy, day) records or table keys seen twice; max |diff|: over "
               "every numeric field of summary.json, the stored records and the tables (timings excluded); tb: "
               "tracebacks printed by the interrupted run or its resumes after main() started; tb@start: raised "
               "while Python was importing, before main(); orphans: processes of the killed group alive 2 s after "
-              "it exited; message: last line says what was saved (true count) and how to resume (SIGINT/SIGTERM)"]
+              "it exited; message: last line says what was saved (true count) and how to resume (SIGINT/SIGTERM); "
+              "path: runs whose solver path (Ipopt iterations, warm_start) differs from the reference's, apart "
+              "from the results: the first day planned after a resume starts cold"]
     return "\n".join(lines)
 
 
