@@ -129,7 +129,7 @@ def test_trajectory_satisfies_every_constraint(solved, profiles, day):
 @pytest.mark.parametrize("day", CHECKED)
 def test_binding_step_has_no_slack(solved, day):
     r = solved[day]["ipopt"]
-    if r.binding in ("coil", "floor"):
+    if r.binding in ("coil", "start"):
         assert abs(r.trajectory["slack_k"].iloc[r.binding_step]) < 1e-6
         assert r.binding_time == r.trajectory["time"].iloc[r.binding_step]
     elif r.binding == "upper bound":
@@ -176,7 +176,7 @@ def test_infeasible_day_is_reported_not_raised(problem, profiles, case):
         r = solve(p, problem, method=m)
         assert r.status == "infeasible" and not r.success, (m, r.message)
         assert math.isnan(r.t0_c)
-        assert r.shortfall_k > 0 and r.binding in ("coil", "floor", "end")
+        assert r.shortfall_k > 0 and r.binding in ("coil", "start", "end")
         if r.binding != "end":
             assert r.binding_step is not None and r.binding_time is not None
             row = r.trajectory.iloc[r.binding_step]
@@ -252,7 +252,7 @@ def test_eq13_form_keeps_its_floor_and_eq14(models, frame):
     assert eq13.tes.start_floor
     p = _pull_down(day_profiles(eq13, select_days(frame, "2025-08-22", "2025-08-22")), 1.3)
     r = {m: solve(p, method=m) for m in ("closed-form", "bisection", "ipopt")}
-    assert r["closed-form"].binding == "floor" and r["closed-form"].binding_step < 6  # inside the pull-down
+    assert r["closed-form"].binding == "start" and r["closed-form"].binding_step < 6  # inside the pull-down
     assert abs(r["ipopt"].t0_c - r["closed-form"].t0_c) <= IPOPT_VS_CLOSED_K
 
     low = day_profiles(eq13, select_days(frame, "2025-09-03", "2025-09-03"))

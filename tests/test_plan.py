@@ -99,8 +99,8 @@ def test_cli_refuses_bad_keys_and_dates(tmp_path, capsys):
         main(["plan", "--date", DAY, "--set", "tes.volume=3", "--out", str(tmp_path)])
     assert e.value.code == 2 and "unknown key 'tes.volume'" in capsys.readouterr().err
     with pytest.raises(SystemExit) as e:
-        main(["plan", "--date", "2031-08-01", "--out", str(tmp_path)])
-    assert e.value.code == 2 and "2031-08-01" in capsys.readouterr().err
+        main(["plan", "--date", "2019-08-01", "--weather", "seoul-2018", "--out", str(tmp_path)])
+    assert e.value.code == 2 and "own period only" in capsys.readouterr().err
 
 
 def test_infeasible_plan_is_written_not_raised(tmp_path, models):

@@ -48,7 +48,7 @@ def results(submodels):
     out = {k: tescharge.plan(day, models=submodels, **kw) for k, (day, kw) in CASES.items()}
     # the eq. 13 form's start-temperature check binds where the charge itself meets the limit: the same day
     # with the binding relabelled words the same way as a real one
-    out["floor"] = dataclasses.replace(out["coil"], binding="floor")
+    out["start"] = dataclasses.replace(out["coil"], binding="start")
     out["failed"] = Result(math.nan, "failed", "ipopt: Maximum_Iterations_Exceeded (last iterate T0 = 7.1 °C, "
                            "not presented as optimal)", "fixed", "ipopt", stats={"plan": out["coil"].stats["plan"]})
     out["failed, with trajectory"] = Result(math.nan, "failed", "the forward simulation violates a check",
@@ -146,7 +146,7 @@ def test_charge_window_follows_the_constants():
 @pytest.mark.parametrize("case, words", [
     ("coil", "binding: coil limit at 17:55"),
     ("shaping", "binding: coil limit at 17:50 (the outlet at the limit over 09:10-17:55)"),
-    ("floor", "binding: start-temperature check at 17:55"),
+    ("start", "binding: start-temperature check at 17:55"),
     ("end", f"binding: end-of-day outlet limit ({T_END_MAX_C:g} °C)"),
     ("upper bound", f"binding: the warmest charge allowed, {T0_MAX_C:g} °C (every check has slack)"),
     ("infeasible", f"INFEASIBLE: even a {T0_MIN_C:g} °C charge misses the coil limit at 17:55 by 25.16 K"),

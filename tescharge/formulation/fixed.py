@@ -129,7 +129,7 @@ def closed_form_t0(profiles: DayProfiles, t0_max_c: float = T0_MAX_C, settings: 
     Returns
     -------
     (t0_c, binding, step)
-        ``binding`` in {"upper bound", "coil", "floor", "end"}; ``step`` the binding coil
+        ``binding`` in {"upper bound", "coil", "start", "end"}; ``step`` the binding coil
         step (or None). ``t0_c < 5`` (or ``-inf``) means the day is infeasible.
     """
     d = derived or profiles.derived(settings, backoffs)
@@ -139,8 +139,8 @@ def closed_form_t0(profiles: DayProfiles, t0_max_c: float = T0_MAX_C, settings: 
     coil = np.asarray(tes.largest_start_c(lim, rise), float)
     cands = [(float(t0_max_c), "upper bound", None), (float(coil.min()), "coil", int(np.argmin(coil)))]
     if tes.start_floor:
-        cands.append((float(lim.min()), "floor", int(np.argmin(lim))))
-        cands.append((T_END_MAX_C, "floor", None))
+        cands.append((float(lim.min()), "start", int(np.argmin(lim))))
+        cands.append((T_END_MAX_C, "start", None))
     r_n = float(rise[-1])
     lr = float(np.mean(d.q_tes_kw))
     t_end_max = T_END_MAX_C - d.outlet_backoff_k

@@ -479,7 +479,9 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
     t = time.perf_counter()
     submodel_backoffs, info = measure_backoffs(models, frame, quantile)
     info = {"submodel_backoffs": submodel_backoffs.as_dict(), **info}
-    models.backoffs, info["conformal"] = conformal_backoffs(models, weather, period=margin_period_for(*season))
+    models.backoffs, info["conformal"] = conformal_backoffs(
+        models, weather, period=margin_period_for(*season),
+        not_before=pd.Timestamp(splits_for(*season)["tes"]["train"][1]) + pd.Timedelta(days=1))
     seconds["backoffs"] = time.perf_counter() - t
     seconds["total"] = time.perf_counter() - t_all
     log.info("calibrated in %.1f s; back-offs %s", seconds["total"], models.backoffs)

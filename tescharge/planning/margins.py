@@ -181,7 +181,7 @@ def _factor_score(models: Submodels, t0_c: float, rise_k, q_kw, measured_c, hi: 
 
 def conformal_backoffs(models: Submodels, weather: str, *, coverage: float = COVERAGE, period=None,
                        forecast: str = "realistic", forecast_seed: int = 0, spinup_days: int = 7, seed: int = 0,
-                       near_k: float = NEAR_BINDING_K) -> tuple[Backoffs, dict]:
+                       near_k: float = NEAR_BINDING_K, not_before=None) -> tuple[Backoffs, dict]:
     """The robust mode's margin from a closed-loop run of the calibration period's last weeks.
 
     Parameters
@@ -194,7 +194,12 @@ def conformal_backoffs(models: Submodels, weather: str, *, coverage: float = COV
     coverage : float
         Per-day coverage [-].
     period : (str, str), optional
-        First and last day; default ``MARGIN_PERIOD``.
+        First and last day; default ``MARGIN_PERIOD``. When it holds fewer operating days than the coverage
+        needs (:func:`conformal_quantile`: 19 for 95 %; a month with a long holiday may hold 17), its first day
+        moves earlier until it does, never before ``not_before`` (the day after the submodels' training days),
+        and the evidence says so.
+    not_before : date-like, optional
+        The earliest day the period may be extended to (default: no extension).
     forecast : {"realistic", "perfect"}
         The plans' forecast (:mod:`tescharge.planning.forecast`), with ``forecast_seed``.
     spinup_days, seed : int
@@ -213,8 +218,20 @@ def conformal_backoffs(models: Submodels, weather: str, *, coverage: float = COV
     cfg = load_config(overrides={"forecast.error": forecast, "forecast.seed": int(forecast_seed)})
     from .forecast import forecast_day_frame
 
-    days = [d.date() for d in pd.date_range(first, last)
-            if operating_mask(forecast_day_frame(d.date(), weather)).any()]
+    def _operating(d) -> bool:
+        return bool(operating_mask(forecast_day_frame(d, weather)).any())
+
+    days = [d.date() for d in pd.date_range(first, last) if _operating(d.date())]
+    need = math.ceil(coverage / (1.0 - coverage))
+    requested = (str(first), str(last))
+    if not_before is not None:
+        lo = pd.Timestamp(not_before).date()
+        d = pd.Timestamp(first).date() - pd.Timedelta(days=1)
+        while len(days) < need and d >= lo:
+            if _operating(d):
+                days.insert(0, d)
+            first = str(d)
+            d -= pd.Timedelta(days=1)
     if not days:
         raise ValueError(f"conformal_backoffs: no operating day in {first}..{last}")
     from ..progress import stage
@@ -237,7 +254,8 @@ def conformal_backoffs(models: Submodels, weather: str, *, coverage: float = COV
         t0 = [closed_form_t0(pr, backoffs=b)[0] for pr in profiles.values()]
         cost[name] = float(np.mean([min(max(t, T0_MIN_C), T0_MAX_C) if np.isfinite(t) else T0_MIN_C for t in t0]))
     shape = max(cost, key=cost.get)
-    info = {"period": [str(first), str(last)], "n_days": int(len(scores)), "coverage": float(coverage),
+    info = {"period": [str(first), str(last)], "requested_period": list(requested), "n_days": int(len(scores)),
+            "coverage": float(coverage),
             "forecast": forecast, "forecast_seed": int(forecast_seed),
             "near_binding_k": float(near_k), "outlet_k": q, "load_factor": f, "shape": shape,
             "mean_robust_t0_c": cost,

@@ -86,8 +86,12 @@ def plan_profiles(date, weather: str = "seoul-tmyx", config: PlanConfig | None =
                   forecast=None):
     """The day's :class:`~tescharge.formulation.DayProfiles` at the configured step (and the models)."""
     cfg = config or load_config()
-    models = resolve_models(models, weather)
-    frame = day_frame(date, weather, cfg, forecast=forecast, plate=getattr(models, "nameplate", None))
+    if models is None:  # the day first (a date outside the weather is refused before a calibration)
+        frame = day_frame(date, weather, cfg, forecast=forecast)
+        models = resolve_models(models, weather)
+    else:
+        models = resolve_models(models, weather)
+        frame = day_frame(date, weather, cfg, forecast=forecast, plate=getattr(models, "nameplate", None))
     return _profiles_of(models, frame, midnight_room_c(models, date, weather, cfg, forecast=forecast), cfg), models
 
 

@@ -37,7 +37,7 @@ SETPOINT_COLUMNS = ("charge_start", "charge_end", "charge_setpoint_c", "date", "
 (empty unless ``status`` is ``optimal``), the planned day, the mode, the status, the binding limit and, for an
 infeasible day, the shortfall at the coldest charge [K]."""
 
-BINDING_KINDS = ("coil", "floor", "end", "upper bound")
+BINDING_KINDS = ("coil", "start", "end", "upper bound")
 """Every value :attr:`Result.binding` takes (None: no verified answer); :func:`binding_text` words each."""
 
 SETPOINT_RESOLUTION_K = 1e-6
@@ -78,7 +78,7 @@ def binding_parts(result: Result) -> tuple[str, str]:
 
     ``"coil"``: the tank outlet meets the coil limit (less the plate exchanger's approach) at the binding step,
     ``"coil limit at 14:35"``; noted: the other steps with the outlet at the limit, and in shaping mode the room at
-    an edge of its comfort band then. ``"floor"``: the start-temperature check of the eq. 13 outlet form (no water
+    an edge of its comfort band then. ``"start"``: the start-temperature check of the eq. 13 outlet form (no water
     in the tank is colder than its charge, so the charge itself must meet the limit),
     ``"start-temperature check at 14:35"``. ``"end"``: the end-of-day outlet against its limit
     (:data:`~tescharge.formulation.problem.T_END_MAX_C`). ``"upper bound"``: the warmest charge allowed
@@ -98,7 +98,7 @@ def binding_parts(result: Result) -> tuple[str, str]:
             elif float(row["t_room_c"]) <= float(row["t_room_lo_c"]) + COMFORT_TOL_K:
                 notes.append(f"the room at its comfort band's lower limit, {float(row['t_room_lo_c']):.1f} °C")
         return f"coil limit{when}", "; ".join(notes)
-    if b == "floor":
+    if b == "start":
         return (f"start-temperature check{when or ' at the end of the day'}",
                 "the coldest water the tank holds is its charge, so the charge itself must meet the coil limit")
     if b == "end":

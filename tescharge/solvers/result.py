@@ -38,7 +38,7 @@ class Result:
     build_s, solve_s : float
         Time to build the problem (0 when it was already built) and to solve [s].
     binding : str or None
-        Which limit binds (optimal) or is missed (infeasible): ``"coil"``, ``"floor"`` (``T0 <= T_lim``),
+        Which limit binds (optimal) or is missed (infeasible): ``"coil"``, ``"start"`` (the start-temperature check ``T0 <= T_lim`` of the eq. 13 form),
         ``"end"`` (eq. 14 <= 17 °C) or ``"upper bound"`` (13 °C).
     binding_step : int or None
         Index of the coil check (trajectory row) with the least slack; None when ``binding`` is

@@ -56,7 +56,7 @@ def binding_of(traj: pd.DataFrame, end_slack_k: float, t0_c: float, floor: bool,
     cands = [(float(slack[k]), "coil", k), (float(end_slack_k), "end", None), (t0_max_c - t0_c, "upper bound", None)]
     _, what, step = min(cands, key=lambda c: c[0])
     if what == "coil" and floor and traj["t_out_model_c"].iloc[k] < t0_c:
-        what = "floor"
+        what = "start"
     return what, step, (traj["time"].iloc[step] if step is not None else None)
 
 
@@ -99,7 +99,7 @@ def infeasible_numeric(profiles, *, mode, method, settings, backoffs, t0_min_c=T
     if -slack[k] >= -end_slack:
         what, step, when = "coil", k, traj["time"].iloc[k]
         if floor and traj["t_out_model_c"].iloc[k] < t0_min_c:
-            what = "floor"
+            what = "start"
     else:
         what, step, when = "end", None, None
     return infeasible_result(traj, what, step, when, viol, t0_min_c, msg, mode, method,
@@ -110,5 +110,5 @@ def infeasible_result(traj, what, step, when, shortfall, t0_min_c, msg, mode, me
     where = f"step {step} ({when})" if step is not None else "the end of operation"
     where += envelope_note(traj, step)
     return Result(np.nan, "infeasible", f"{msg + '; ' if msg else ''}infeasible: at T0 = {t0_min_c} °C the "
-                  f"{what} limit is missed by {shortfall:.4f} K at {where}", mode, method, binding=what,
+                  f"{'start-temperature' if what == 'start' else what} limit is missed by {shortfall:.4f} K at {where}", mode, method, binding=what,
                   binding_step=step, binding_time=when, shortfall_k=float(shortfall), trajectory=traj, **kw)
