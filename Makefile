@@ -31,7 +31,7 @@ study: $(STAMP)
 ## Lint (the rule set is in pyproject.toml), then the test suite (quick path; the slow marker
 ## holds the season-long checks).
 test: $(STAMP)
-	$(BIN)/python -m ruff check tescharge tests experiments benchmarks
+	$(BIN)/python -m ruff check tescharge tests experiments benchmarks examples
 	$(BIN)/python -m pytest -q
 	$(MAKE) --no-print-directory docs
 

@@ -30,4 +30,12 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
     return _plan(date, mode=mode, method=method, weather=weather, overrides=overrides, **kwargs)
 
 
-__all__ = ["TIMEZONE", "TeschargeError", "__version__", "plan"]
+def calibrate(frame, weather=None, **kwargs):
+    """Calibrate the submodels from a building's BAS data: see :func:`tescharge.planning.own_building.calibrate`
+    (imported on first use)."""
+    from .planning.own_building import calibrate as _calibrate
+
+    return _calibrate(frame, weather, **kwargs)
+
+
+__all__ = ["TIMEZONE", "TeschargeError", "__version__", "calibrate", "plan"]
