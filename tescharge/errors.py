@@ -10,3 +10,15 @@ from __future__ import annotations
 
 class TeschargeError(Exception):
     """An error tescharge raises on purpose (bad input, file, setting, argument or state)."""
+
+
+class InputError(TeschargeError, ValueError):
+    """A bad value, frame, date, option or argument; the message names it and what was expected."""
+
+
+class InputTypeError(TeschargeError, TypeError):
+    """An argument of the wrong kind; the message names it and the kind expected."""
+
+
+class MissingFileError(TeschargeError, FileNotFoundError):
+    """A file or data folder that is not there; the message names where it was looked for."""

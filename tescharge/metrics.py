@@ -14,15 +14,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import InputError
+
 
 def _pairs(measured, predicted):
     y = np.asarray(measured, float).ravel()
     f = np.asarray(predicted, float).ravel()
     if y.shape != f.shape:
-        raise ValueError(f"measured ({y.size}) and predicted ({f.size}) differ in length")
+        raise InputError(f"measured ({y.size}) and predicted ({f.size}) differ in length")
     ok = np.isfinite(y) & np.isfinite(f)
     if ok.sum() < 2:
-        raise ValueError("fewer than two finite measured/predicted pairs")
+        raise InputError("fewer than two finite measured/predicted pairs")
     return y[ok], f[ok]
 
 

@@ -166,6 +166,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .errors import InputError, MissingFileError
+
 ENV_VAR = "TESCHARGE_TES_PLANT_DIR"
 """Environment variable naming the folder that holds the two trend files."""
 
@@ -214,14 +216,14 @@ def _folder(folder) -> Path:
     if folder is not None:
         path = Path(folder).expanduser()
         if not (path / TES_FILE).is_file():
-            raise FileNotFoundError(f"real tank data: no {TES_FILE} in {path}")
+            raise MissingFileError(f"real tank data: no {TES_FILE} in {path}")
         return path
     found = tes_plant_dir()
     if found is None:
         env = os.environ.get(ENV_VAR)
         where = (f"${ENV_VAR}={env}" if env else
                  f"<repository root>/../shared/data/tes_plant (set ${ENV_VAR} to point elsewhere)")
-        raise FileNotFoundError(f"real tank data not found: no {TES_FILE} in {where}")
+        raise MissingFileError(f"real tank data not found: no {TES_FILE} in {where}")
     return found
 
 
@@ -251,7 +253,7 @@ def read_modelica_table(path, columns) -> np.ndarray:
     with open(path, encoding="ascii", errors="replace") as fh:
         lines = fh.read().splitlines()
     if not lines or lines[0].strip() != "#1":
-        raise ValueError(f"{name}: line 1 must be '#1' (Modelica text table), found {lines[0][:40]!r}"
+        raise InputError(f"{name}: line 1 must be '#1' (Modelica text table), found {lines[0][:40]!r}"
                          if lines else f"{name}: empty file")
     header = lines[1].strip() if len(lines) > 1 else ""
     try:
@@ -260,9 +262,9 @@ def read_modelica_table(path, columns) -> np.ndarray:
             raise ValueError
         n_rows, n_cols = (int(v) for v in shape[:-1].split(","))
     except ValueError:
-        raise ValueError(f"{name}: line 2 must read 'float tab1(rows,cols)', found {header[:60]!r}") from None
+        raise InputError(f"{name}: line 2 must read 'float tab1(rows,cols)', found {header[:60]!r}") from None
     if n_cols != len(columns):
-        raise ValueError(f"{name}: header declares {n_cols} columns, expected {len(columns)}")
+        raise InputError(f"{name}: header declares {n_cols} columns, expected {len(columns)}")
     data = np.empty((n_rows, n_cols))
     row = 0
     for lineno, line in enumerate(lines[2:], start=3):
@@ -270,24 +272,24 @@ def read_modelica_table(path, columns) -> np.ndarray:
         if not text or text.startswith("#"):
             continue
         if row >= n_rows:
-            raise ValueError(f"{name}: line {lineno}: more data rows than the {n_rows} the header declares")
+            raise InputError(f"{name}: line {lineno}: more data rows than the {n_rows} the header declares")
         fields = text.split()
         if len(fields) != n_cols:
-            raise ValueError(f"{name}: line {lineno} (data row {row + 1}): {len(fields)} values, "
+            raise InputError(f"{name}: line {lineno} (data row {row + 1}): {len(fields)} values, "
                              f"expected {n_cols}")
         for j, field in enumerate(fields):
             try:
                 value = float(field)
             except ValueError:
-                raise ValueError(f"{name}: line {lineno} (data row {row + 1}), column {j} "
+                raise InputError(f"{name}: line {lineno} (data row {row + 1}), column {j} "
                                  f"({columns[j]}): {field!r} is not a number") from None
             if not np.isfinite(value):
-                raise ValueError(f"{name}: line {lineno} (data row {row + 1}), column {j} "
+                raise InputError(f"{name}: line {lineno} (data row {row + 1}), column {j} "
                                  f"({columns[j]}): {field!r} is not a finite number")
             data[row, j] = value
         row += 1
     if row != n_rows:
-        raise ValueError(f"{name}: {row} data rows, the header declares {n_rows}")
+        raise InputError(f"{name}: {row} data rows, the header declares {n_rows}")
     return data
 
 
@@ -296,17 +298,17 @@ def _check_time_and_ranges(data: np.ndarray, columns, name: str, ranges: dict) -
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         i = int(bad[0]) + 1
-        raise ValueError(f"{name}: line {i + 3} (data row {i + 1}), column 0 (time_s): time {t[i]:g} s "
+        raise InputError(f"{name}: line {i + 3} (data row {i + 1}), column 0 (time_s): time {t[i]:g} s "
                          f"does not increase (previous {t[i - 1]:g} s)")
     if t[0] < 0 or t[-1] > 366 * 86400:
         i = 0 if t[0] < 0 else len(t) - 1
-        raise ValueError(f"{name}: line {i + 3} (data row {i + 1}), column 0 (time_s): {t[i]:g} s is "
+        raise InputError(f"{name}: line {i + 3} (data row {i + 1}), column 0 (time_s): {t[i]:g} s is "
                          "not a time of the year")
     for j, (lo, hi) in ranges.items():
         out = np.flatnonzero((data[:, j] < lo) | (data[:, j] > hi))
         if out.size:
             i = int(out[0])
-            raise ValueError(f"{name}: line {i + 3} (data row {i + 1}), column {j} ({columns[j]}): "
+            raise InputError(f"{name}: line {i + 3} (data row {i + 1}), column {j} ({columns[j]}): "
                              f"{data[i, j]:g} outside the plausible {lo:g} ... {hi:g}")
 
 
@@ -375,7 +377,7 @@ def read_real_plant(folder=None, *, year: int = ASSUMED_YEAR) -> pd.DataFrame:
     """
     path = _folder(folder) / CHILLER_FILE
     if not path.is_file():
-        raise FileNotFoundError(f"real plant data: no {CHILLER_FILE} in {path.parent}")
+        raise MissingFileError(f"real plant data: no {CHILLER_FILE} in {path.parent}")
     data = read_modelica_table(path, CHILLER_COLUMNS)
     _check_time_and_ranges(data, CHILLER_COLUMNS, path.name, {1: _T_RANGE_C, 3: _T_RANGE_C, 9: _T_RANGE_C,
                                                              7: (0.0, 1000.0)})
@@ -383,7 +385,7 @@ def read_real_plant(folder=None, *, year: int = ASSUMED_YEAR) -> pd.DataFrame:
     bad = np.flatnonzero(~np.isin(code, list(PLANT_MODES)))
     if bad.size:
         i = int(bad[0])
-        raise ValueError(f"{path.name}: line {i + 3} (data row {i + 1}), column 10 (plant_mode_code): "
+        raise InputError(f"{path.name}: line {i + 3} (data row {i + 1}), column 10 (plant_mode_code): "
                          f"{code[i]:g} is not one of 0, 1, 2, 3")
     frame = pd.DataFrame(index=_index(data[:, 0], year))
     frame["plant_mode_code"] = code.astype(int)
@@ -573,7 +575,7 @@ def mixing_outlet_metrics(df: pd.DataFrame | None = None, *, exclude_flow_gaps: 
     targets = all_dates if held_out is None else [pd.Timestamp(x).date() for x in held_out]
     missing = [str(x) for x in targets if x not in all_dates]
     if missing:
-        raise ValueError(f"mixing_outlet_metrics: {missing} are not discharge days of the data")
+        raise InputError(f"mixing_outlet_metrics: {missing} are not discharge days of the data")
     keys = ("peak_m", "all_m") + tuple(f"{k}_{f}" for f in MIXING_FORMS
                                        for k in ("peak_f", "peak_s", "all_f", "all_s"))
     acc = {k: [] for k in keys}

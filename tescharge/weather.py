@@ -68,7 +68,7 @@ import numpy as np
 import pandas as pd
 import pvlib
 
-from .errors import TeschargeError
+from .errors import InputError, MissingFileError, TeschargeError
 
 __all__ = [
     "COLUMNS",
@@ -154,6 +154,10 @@ class WeatherError(TeschargeError, ValueError):
     The message names the file, the column, the rows (timestamps, in the
     file's local standard time) and the values concerned.
     """
+
+
+class WeatherPeriodError(WeatherError):
+    """A request outside the period a weather file covers (the message names both)."""
 
 
 # ---------------------------------------------------------------------------
@@ -665,7 +669,7 @@ _EPW_FIELD_NAMES = {"t_oa_c": "Dry Bulb Temperature", "rh_oa_pct": "Relative Hum
 
 def _check_interval(irradiance_interval, allowed):
     if irradiance_interval not in allowed:
-        raise ValueError(f"irradiance_interval must be one of {allowed}, not {irradiance_interval!r}")
+        raise InputError(f"irradiance_interval must be one of {allowed}, not {irradiance_interval!r}")
 
 
 EPW_FIELDS = 35
@@ -1079,7 +1083,7 @@ def facade_irradiance(times, ghi, dni, dhi, latitude, longitude, altitude, *,
     elif model == "isotropic":
         kwargs = {"model": "isotropic"}
     else:
-        raise ValueError(f"model must be 'perez' or 'isotropic', not {model!r}")
+        raise InputError(f"model must be 'perez' or 'isotropic', not {model!r}")
     out = {}
     with np.errstate(invalid="ignore", divide="ignore"):
         for column, surface_azimuth in FACADE_AZIMUTHS.items():
@@ -1187,9 +1191,9 @@ def _check_step(step_min) -> int:
     try:
         s = int(step_min)
     except (TypeError, ValueError):
-        raise ValueError(f"step_min must be a divisor of 60 [min], not {step_min!r}") from None
+        raise InputError(f"step_min must be a divisor of 60 [min], not {step_min!r}") from None
     if s != step_min or s < 1 or 60 % s:
-        raise ValueError(f"step_min must be a divisor of 60 [min] (1, 2, 3, 4, 5, 6, 10, 12, 15, "
+        raise InputError(f"step_min must be a divisor of 60 [min] (1, 2, 3, 4, 5, 6, 10, 12, 15, "
                          f"20, 30, 60), not {step_min!r}")
     return s
 
@@ -1201,10 +1205,10 @@ def _resample_rows(fr: _FileRows, step_min: int, start, end):
     t0, t1 = fr.period
     start, end = pd.Timestamp(start), pd.Timestamp(end)
     if start < t0 or end > t1 or start >= end:
-        raise WeatherError(f"{fr.meta.get('file')}: requested {_fmt_t(start)} to {_fmt_t(end)} is "
+        raise WeatherPeriodError(f"{fr.meta.get('file')}: requested {_fmt_t(start)} to {_fmt_t(end)} is "
                            f"outside the available period {_fmt_t(t0)} to {_fmt_t(t1)}")
     if (start - t0) % _HOUR or (end - t0) % _HOUR:
-        raise ValueError("start and end must be whole hours")
+        raise InputError("start and end must be whole hours")
     lat, lon, alt = fr.meta["latitude"], fr.meta["longitude"], fr.meta["altitude_m"]
     step = pd.Timedelta(minutes=step_min)
     index = pd.date_range(start, end, freq=step, inclusive="left")
@@ -1366,7 +1370,7 @@ def _source_rows(source, tmy_year) -> _FileRows:
         return _named_rows(source.lower(), tmy_year)
     if isinstance(source, (str, Path)) and str(source).lower().endswith(".epw"):
         if not Path(source).exists():
-            raise FileNotFoundError(f"EPW file not found: {source}")
+            raise MissingFileError(f"EPW file not found: {source}")
         return _epw_rows(source, tmy_year=tmy_year)
     raise WeatherError(f"unknown weather source {source!r}: use one of {SOURCES}, a pvlib climate "
                      f"{tuple(PVLIB_CLIMATES)}, or the path of an .epw file")
@@ -1376,9 +1380,9 @@ def _wallclock(value, name) -> pd.Timestamp:
     try:
         ts = pd.Timestamp(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} is not a date or timestamp: {value!r}") from None
+        raise InputError(f"{name} is not a date or timestamp: {value!r}") from None
     if ts is pd.NaT:
-        raise ValueError(f"{name} is not a date or timestamp: {value!r}")
+        raise InputError(f"{name} is not a date or timestamp: {value!r}")
     if ts.tzinfo is not None:
         ts = ts.tz_convert(TIMEZONE).tz_localize(None)
     return ts
@@ -1488,7 +1492,7 @@ def load_weather(source="seoul-tmyx", *, step_min: int = 5, start=None, end=None
     if s < p0 or s >= p1 or e > p1:
         note = (f"; a typical year is mapped to tmy_year={tmy_year}" if fr.meta.get("typical_year")
                 else "; an actual-year file serves its own period only")
-        raise WeatherError(
+        raise WeatherPeriodError(
             f"{source}: requested {_fmt_t(s)} to {_fmt_t(e)} (end exclusive) is outside the available "
             f"period {_fmt_t(p0)} to {_fmt_t(p1)} (file {Path(str(fr.meta.get('file'))).name}{note})")
     if s >= e:

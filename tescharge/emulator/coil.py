@@ -41,6 +41,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .. import psychrometrics as psy
+from ..errors import InputError
 from .config import CoilConfig
 
 CP_W = psy.CP_WATER_KJ_PER_KGK
@@ -222,7 +223,7 @@ def rated_coil(cfg: CoilConfig, m_air_kgs: float, *, clean: bool = False) -> Coi
         for name in ("air_side_fouling_derate", "water_side_fouling_derate"):
             v = getattr(cfg, name)
             if not 0.0 <= v < 1.0:
-                raise ValueError(f"CoilConfig.{name}={v!r} must lie in [0, 1)")
+                raise InputError(f"CoilConfig.{name}={v!r} must lie in [0, 1)")
         ua_a *= 1.0 - cfg.air_side_fouling_derate
         ua_w *= 1.0 - cfg.water_side_fouling_derate
     return Coil(ua_a, ua_w, m_w, cfg.water_ua_exponent)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import isotonic_regression
 
+from ..errors import InputError
 from .config import WATER_DENSITY_KG_M3, TankConfig
 
 CP_WATER_J_KGK = 4186.0
@@ -103,7 +104,7 @@ class StratifiedTank:
         mass = self.layer_mass_kg
         courant = (m_down_kgs + m_up_kgs) * dt_s / mass
         if courant > 1.0:
-            raise ValueError(
+            raise InputError(
                 f"tank step: Courant number {courant:.2f} > 1 (flow {m_down_kgs + m_up_kgs:.1f} kg/s, "
                 f"layer mass {mass:.0f} kg, step {dt_s:.0f} s); use more time resolution or fewer layers"
             )

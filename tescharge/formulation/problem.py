@@ -62,6 +62,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..errors import InputError
 from .profiles import PROFILE_FIELDS, Submodels, backoff_values, profile_expressions
 from .settings import Backoffs, Settings
 
@@ -150,13 +151,13 @@ class DayAheadProblem:
         import casadi as ca
 
         if mode not in MODES:
-            raise ValueError(f"DayAheadProblem: mode must be one of {MODES}, got {mode!r}")
+            raise InputError(f"DayAheadProblem: mode must be one of {MODES}, got {mode!r}")
         if solver not in NLP_SOLVERS:
-            raise ValueError(f"DayAheadProblem: solver must be one of {NLP_SOLVERS}, got {solver!r}")
+            raise InputError(f"DayAheadProblem: solver must be one of {NLP_SOLVERS}, got {solver!r}")
         if n_scenarios < 1 or (n_scenarios > 1 and mode != "robust"):
-            raise ValueError("DayAheadProblem: several scenarios are the robust mode's")
+            raise InputError("DayAheadProblem: several scenarios are the robust mode's")
         if feasibility and mode != "shaping":
-            raise ValueError("DayAheadProblem: the feasibility problem is the shaping mode's (bisection)")
+            raise InputError("DayAheadProblem: the feasibility problem is the shaping mode's (bisection)")
         t_start = time.perf_counter()
         self.mode, self.step_s, self.models = mode, float(step_s), models
         self.n_steps = n = int(n_steps)
@@ -170,7 +171,7 @@ class DayAheadProblem:
         # fixed, robust: condensed — the tank states are the explicit T0 + rise_k, so T0 is the only variable
         self.condensed = (mode != "shaping") if condensed is None else bool(condensed)
         if self.condensed and mode == "shaping":
-            raise ValueError("DayAheadProblem: the shaping mode keeps its states (they carry the duty decisions)")
+            raise InputError("DayAheadProblem: the shaping mode keeps its states (they carry the duty decisions)")
         x_parts = [("t0", 1)] + ([] if self.condensed else [(f"t_tank_{s}", n) for s in range(s_n)])
         if mode == "shaping":
             x_parts += [("dx", 2 * n), ("dq", n)]
@@ -316,7 +317,7 @@ class DayAheadProblem:
             sol = ca.nlpsol(f"{self.mode}_mode_sqp", "sqpmethod", self.solver_nlp,
                             {**opts, "print_time": False, "expand": self.expand})
         else:  # pragma: no cover - guarded in __init__
-            raise ValueError(self.solver_name)
+            raise InputError(self.solver_name)
         self._solvers[key] = sol
         return sol
 
@@ -330,13 +331,13 @@ class DayAheadProblem:
         """The parameter vector of one day (``profiles``: one DayProfiles, or one per scenario)."""
         scen = list(profiles) if isinstance(profiles, (list, tuple)) else [profiles]
         if len(scen) != self.n_scenarios:
-            raise ValueError(f"DayAheadProblem: built for {self.n_scenarios} scenario(s), got {len(scen)}")
+            raise InputError(f"DayAheadProblem: built for {self.n_scenarios} scenario(s), got {len(scen)}")
         for pr in scen:
             if pr.n_steps != self.n_steps or abs(pr.step_s - self.step_s) > 1e-9:
-                raise ValueError(f"DayAheadProblem: built for N={self.n_steps}, Δt={self.step_s} s; the day has "
+                raise InputError(f"DayAheadProblem: built for N={self.n_steps}, Δt={self.step_s} s; the day has "
                                  f"N={pr.n_steps}, Δt={pr.step_s} s")
             if pr.models is not self.models:
-                raise ValueError("DayAheadProblem: the profiles come from other submodels than the problem's")
+                raise InputError("DayAheadProblem: the profiles come from other submodels than the problem's")
         settings = settings or Settings()
         return np.concatenate([pr.vector() for pr in scen] + [settings.vector(), backoff_values(backoffs)])
 

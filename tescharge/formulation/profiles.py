@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from .. import psychrometrics as psy
+from ..errors import InputError
 from ..surrogates.data import SUPPLY_AIR_KGS, operating_mask
 from ..surrogates.tank_load import oa_latent_kw, tank_load_kw
 from ..surrogates.zone_load import BUILDING_SCALE
@@ -264,14 +265,14 @@ class DayProfiles:
         self.times = pd.DatetimeIndex(self.times)
         n = len(self.times)
         if n == 0:
-            raise ValueError("DayProfiles: no operating step")
+            raise InputError("DayProfiles: no operating step")
         for name in PROFILE_FIELDS:
             a = np.asarray(getattr(self, name), float).ravel().copy()
             if a.size != n:
-                raise ValueError(f"DayProfiles: {name} has {a.size} values for {n} steps")
+                raise InputError(f"DayProfiles: {name} has {a.size} values for {n} steps")
             if not np.isfinite(a).all():
                 k = int(np.flatnonzero(~np.isfinite(a))[0])
-                raise ValueError(f"DayProfiles: {name} is not finite at step {k} ({self.times[k]})")
+                raise InputError(f"DayProfiles: {name} is not finite at step {k} ({self.times[k]})")
             setattr(self, name, a)
 
     @property
@@ -324,7 +325,7 @@ class DayProfiles:
         kw = {f: getattr(self, f) for f in PROFILE_FIELDS}
         unknown = sorted(set(arrays) - set(kw))
         if unknown:
-            raise ValueError(f"DayProfiles.with_: unknown profile(s) {unknown}")
+            raise InputError(f"DayProfiles.with_: unknown profile(s) {unknown}")
         kw.update(arrays)
         return DayProfiles(self.times, self.step_s, models=self.models, **kw)
 
@@ -337,12 +338,12 @@ class DayProfiles:
         profile (loads keep their energy), times at each block's start."""
         k = float(step_s) / self.step_s
         if k < 1 or abs(k - round(k)) > 1e-9:
-            raise ValueError(f"DayProfiles.coarsen: {step_s:g} s is not a whole multiple of the {self.step_s:g} s step")
+            raise InputError(f"DayProfiles.coarsen: {step_s:g} s is not a whole multiple of the {self.step_s:g} s step")
         k = int(round(k))
         if k == 1:
             return self
         if self.n_steps % k:
-            raise ValueError(f"DayProfiles.coarsen: {self.n_steps} steps of {self.step_s:g} s do not divide into "
+            raise InputError(f"DayProfiles.coarsen: {self.n_steps} steps of {self.step_s:g} s do not divide into "
                              f"{step_s:g} s steps")
         kw = {f: getattr(self, f).reshape(-1, k).mean(axis=1) for f in PROFILE_FIELDS}
         return DayProfiles(self.times[::k], float(step_s), models=self.models, **kw)
@@ -352,7 +353,7 @@ class DayProfiles:
         at the new step midpoints). For solve time against N."""
         n_steps = int(n_steps)
         if n_steps < 2:
-            raise ValueError(f"DayProfiles.resample: n_steps must be >= 2, got {n_steps}")
+            raise InputError(f"DayProfiles.resample: n_steps must be >= 2, got {n_steps}")
         window = self.n_steps * self.step_s
         step = window / n_steps
         old_mid = (np.arange(self.n_steps) + 0.5) * self.step_s
@@ -498,13 +499,13 @@ def day_profiles(models: Submodels, day_frame: pd.DataFrame, t_room0_c: float | 
         run before occupancy (an optimal start); the plan covers the occupied period.
     """
     if not isinstance(day_frame, pd.DataFrame) or "fan_on" not in day_frame.columns:
-        raise ValueError("day_profiles: day_frame must be a DataFrame with a fan_on column")
+        raise InputError("day_profiles: day_frame must be a DataFrame with a fan_on column")
     on = operating_mask(day_frame)
     if not on.any():
-        raise ValueError(f"day_profiles: {day_frame.index[0].date()} has no operating step")
+        raise InputError(f"day_profiles: {day_frame.index[0].date()} has no operating step")
     idx = np.flatnonzero(on)
     if np.any(np.diff(idx) != 1):
-        raise ValueError(f"day_profiles: the operating steps of {day_frame.index[0].date()} are not consecutive")
+        raise InputError(f"day_profiles: the operating steps of {day_frame.index[0].date()} are not consecutive")
     zone = models.zone_load.predict(day_frame, t_room0=t_room0_c)
     biased = day_frame.copy()
     biased["t_oa_c"] = biased["t_oa_c"] + OA_BIAS_PROBE_K

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields, replace
 
+from ..errors import InputError
 from ..surrogates.data import SHR
 from ..surrogates.tes import VOLUME_M3
 
@@ -60,10 +61,10 @@ class Settings:
         for f in fields(self):
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"Settings.{f.name} must be a finite number, got {v!r}")
+                raise InputError(f"Settings.{f.name} must be a finite number, got {v!r}")
             lo, hi, unit = self.RANGES[f.name]
             if not lo <= v <= hi:
-                raise ValueError(f"Settings.{f.name} must lie in [{lo:g}, {hi:g}] {unit}, got {v!r}")
+                raise InputError(f"Settings.{f.name} must lie in [{lo:g}, {hi:g}] {unit}, got {v!r}")
 
     NAMES = ("load_scale", "volume_m3", "ua_scale", "shr", "comfort_lower_k", "comfort_upper_k", "oa_bias_k")
 
@@ -120,13 +121,13 @@ class Backoffs:
         for name in ("load_factor", "limit_k", "outlet_k", "quantile"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"Backoffs.{name} must be a finite number, got {v!r}")
+                raise InputError(f"Backoffs.{name} must be a finite number, got {v!r}")
         if self.load_factor < 1.0:
-            raise ValueError(f"Backoffs.load_factor must be >= 1, got {self.load_factor}")
+            raise InputError(f"Backoffs.load_factor must be >= 1, got {self.load_factor}")
         if min(self.limit_k, self.outlet_k) < 0:
-            raise ValueError("Backoffs: limit_k and outlet_k must be >= 0 (a margin never helps)")
+            raise InputError("Backoffs: limit_k and outlet_k must be >= 0 (a margin never helps)")
         if not 0.5 <= self.quantile < 1.0:
-            raise ValueError(f"Backoffs.quantile must lie in [0.5, 1), got {self.quantile}")
+            raise InputError(f"Backoffs.quantile must lie in [0.5, 1), got {self.quantile}")
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -141,7 +142,7 @@ class Backoffs:
             A negative or non-finite ``scale``.
         """
         if not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale < 0:
-            raise ValueError(f"Backoffs.scaled: scale must be a finite number >= 0, got {scale!r}")
+            raise InputError(f"Backoffs.scaled: scale must be a finite number >= 0, got {scale!r}")
         if scale == 1:
             return self
         return replace(self, load_factor=1.0 + scale * (self.load_factor - 1.0), limit_k=scale * self.limit_k,
@@ -152,5 +153,5 @@ class Backoffs:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - known)
         if unknown:
-            raise ValueError(f"Backoffs: unknown field(s) {unknown}")
+            raise InputError(f"Backoffs: unknown field(s) {unknown}")
         return cls(**d)

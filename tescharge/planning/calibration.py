@@ -42,6 +42,7 @@ import numpy as np
 import pandas as pd
 
 from .. import psychrometrics as psy
+from ..errors import InputError
 from ..formulation.profiles import PROFILE_FIELDS, Submodels, day_profiles, derive, in_envelope, profile_expressions
 from ..formulation.settings import Backoffs, Settings
 from ..surrogates import humidity as hum_mod
@@ -178,7 +179,7 @@ def fit_building_scale(models: Submodels, frame: pd.DataFrame, split_name: str =
             e_tank, e_coil = e_tank + et, e_coil + ec
             ratios.append(et / ec)
     if not ratios or e_coil <= 0:
-        raise ValueError(f"fit_building_scale: no operating day with a positive planned coil duty in the "
+        raise InputError(f"fit_building_scale: no operating day with a positive planned coil duty in the "
                          f"{split_name} training split")
     scale = e_tank / e_coil
     return scale, {"building_scale": scale, "n_days": len(ratios), "tank_kwh": e_tank, "ref_coil_kwh": e_coil,
@@ -255,7 +256,7 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
         whose forecast or measured coil inputs lie outside the smooth limit's envelope.
     """
     if not 0.5 <= quantile < 1.0:
-        raise ValueError(f"measure_backoffs: quantile must lie in [0.5, 1), got {quantile}")
+        raise InputError(f"measure_backoffs: quantile must lie in [0.5, 1), got {quantile}")
     bas = bas_view(frame)
     splits = splits or splits_for(*frame_period(bas))
     step_h = float(models.zone_load.step_s) / 3600.0
@@ -272,7 +273,7 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
         if e_pred > 0:
             ratios.append(e_meas / e_pred)
     if not ratios:
-        raise ValueError("measure_backoffs: no operating day with a positive planned tank energy in the "
+        raise InputError("measure_backoffs: no operating day with a positive planned tank energy in the "
                          "tank-load test split")
     q_load = float(np.quantile(ratios, quantile))
     info["load_factor"] = {"raw": q_load, "n_days": len(ratios), "mean_ratio": float(np.mean(ratios)),
@@ -291,7 +292,7 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
         outside += int((~(plan.coil_in_envelope & inside_meas)).sum())
         n_days += 1
     if not diffs:
-        raise ValueError("measure_backoffs: no operating day in the coil test split")
+        raise InputError("measure_backoffs: no operating day in the coil test split")
     diffs = np.concatenate(diffs)
     q_lim = float(np.quantile(diffs, quantile))
     info["limit_k"] = {"raw": q_lim, "n_days": n_days, "n_steps": int(diffs.size),
@@ -306,7 +307,7 @@ def measure_backoffs(models: Submodels, frame: pd.DataFrame, quantile: float = 0
         v = d["valid"]
         res.append(d["t_out_c"][v] - models.tes.operating_outlet_c(d["t0_c"], d["t_avg_c"][v]))
     if not res:
-        raise ValueError("measure_backoffs: no usable operating day in the TES test split")
+        raise InputError("measure_backoffs: no usable operating day in the TES test split")
     res = np.concatenate(res)
     q_out = float(np.quantile(res, quantile))
     info["outlet_k"] = {"raw": q_out, "n_days": len(tes_days), "n_steps": int(res.size),
@@ -349,9 +350,9 @@ def calibration_key(weather: str = "seoul-tmyx", *, coil_form: str = "bspline",
 
 def _check_args(coil_form, quantile):
     if coil_form not in COIL_FORMS:
-        raise ValueError(f"coil_form must be one of {COIL_FORMS}, got {coil_form!r}")
+        raise InputError(f"coil_form must be one of {COIL_FORMS}, got {coil_form!r}")
     if not isinstance(quantile, (int, float)) or not 0.5 <= float(quantile) < 1.0:
-        raise ValueError(f"quantile must be a number in [0.5, 1), got {quantile!r}")
+        raise InputError(f"quantile must be a number in [0.5, 1), got {quantile!r}")
 
 
 def _complete(folder: Path) -> bool:
@@ -369,10 +370,10 @@ def _load(folder: Path, coil_form: str, key: str) -> Submodels | None:
     try:
         meta = json.loads((folder / "meta.json").read_text())
         if meta.get("key") != key:
-            raise ValueError(f"meta.json names key {meta.get('key')!r}")
+            raise InputError(f"meta.json names key {meta.get('key')!r}")
         models = Submodels.load(folder, coil_form)
         if models.backoffs is None:
-            raise ValueError("no back-offs")
+            raise InputError("no back-offs")
     except Exception as exc:  # noqa: BLE001 - any unreadable file means: rebuild
         log.warning("cache folder %s is unreadable (%s: %s): rebuilding it", folder.name, type(exc).__name__, exc)
         return None

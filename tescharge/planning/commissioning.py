@@ -21,6 +21,8 @@ from datetime import date, timedelta
 
 import numpy as np
 
+from ..errors import InputError
+
 COMMISSIONING = {"lead_days": 14, "weeks": 3, "low_c": 5.0, "high_c": 12.0, "seed": 2025}
 """The test's design (:func:`commissioning_charges`): lead [d], length [weeks], setpoint range [°C]."""
 
@@ -57,15 +59,15 @@ def commissioning_charges(first: date, last: date, *, conventional_c: float = 6.
         An empty season, a range with ``low_c > high_c``, or a test that does not fit in the season.
     """
     if last < first:
-        raise ValueError(f"commissioning_charges: the season {first}..{last} is empty")
+        raise InputError(f"commissioning_charges: the season {first}..{last} is empty")
     if not low_c <= high_c:
-        raise ValueError(f"commissioning_charges: low_c={low_c} is above high_c={high_c}")
+        raise InputError(f"commissioning_charges: low_c={low_c} is above high_c={high_c}")
     works = working_day or (lambda d: d.weekday() < 5)
     start = first + timedelta(days=int(lead_days))
     start += timedelta(days=(7 - start.weekday()) % 7)
     end = start + timedelta(days=7 * int(weeks) - 1)
     if end > last:
-        raise ValueError(f"commissioning_charges: a {weeks}-week test from {start} ends after the season's "
+        raise InputError(f"commissioning_charges: a {weeks}-week test from {start} ends after the season's "
                          f"last day {last}")
     days = [first + timedelta(days=i) for i in range((last - first).days + 1)]
     test = [d for d in days if start <= d <= end and works(d)]

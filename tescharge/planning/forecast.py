@@ -63,7 +63,7 @@ import pandas as pd
 
 from .. import TIMEZONE
 from .. import psychrometrics as psy
-from ..errors import TeschargeError
+from ..errors import InputError, TeschargeError
 
 FORECAST_ERRORS = ("perfect", "realistic")
 """The forecast error models of :func:`forecast_day_frame`."""
@@ -110,13 +110,13 @@ def _parse_date(date) -> _dt.date:
     if isinstance(date, _dt.date) and not isinstance(date, _dt.datetime):
         return date
     if date is None or isinstance(date, bool) or not isinstance(date, (str, _dt.datetime, np.datetime64)):
-        raise ValueError(f"forecast_day_frame: date {date!r} is not a date (give e.g. '2025-07-15')")
+        raise InputError(f"forecast_day_frame: date {date!r} is not a date (give e.g. '2025-07-15')")
     try:
         ts = pd.Timestamp(date)
     except (ValueError, TypeError) as exc:
-        raise ValueError(f"forecast_day_frame: date {date!r} cannot be parsed as a date ({exc})") from None
+        raise InputError(f"forecast_day_frame: date {date!r} cannot be parsed as a date ({exc})") from None
     if ts is pd.NaT:
-        raise ValueError(f"forecast_day_frame: date {date!r} cannot be parsed as a date")
+        raise InputError(f"forecast_day_frame: date {date!r} cannot be parsed as a date")
     if ts.tzinfo is not None:
         ts = ts.tz_convert(TIMEZONE)
     return ts.date()
@@ -141,7 +141,7 @@ def ar1_hourly(rng: np.random.Generator, n_hours: int, sd: float, rho: float) ->
         :math:`e_0 \sim N(0, \sigma^2)`, :math:`e_{h+1} = \rho e_h + \sqrt{1-\rho^2}\,\sigma\,\varepsilon_h`.
     """
     if not 0.0 <= rho < 1.0 or sd < 0:
-        raise ValueError(f"ar1_hourly: need sd >= 0 and 0 <= rho < 1, got sd={sd}, rho={rho}")
+        raise InputError(f"ar1_hourly: need sd >= 0 and 0 <= rho < 1, got sd={sd}, rho={rho}")
     z = rng.standard_normal(n_hours + 1)
     e = np.empty(n_hours + 1)
     e[0] = sd * z[0]
@@ -155,15 +155,15 @@ def _perfect(day: _dt.date, weather: str) -> pd.DataFrame:
     from ..emulator.bas import block_mean, majority_vote
     from ..emulator.config import BuildingConfig
     from ..emulator.schedule import ahu_on, working_days
-    from ..weather import WeatherError, load_weather
+    from ..weather import WeatherPeriodError, load_weather
 
     cfg = BuildingConfig()
     step_min = cfg.step_s / 60.0
     block = round(cfg.bas.output_step_min * 60 / cfg.step_s)
     try:
         w = load_weather(weather, step_min=int(step_min), start=str(day), end=str(day))
-    except WeatherError as exc:
-        raise ValueError(f"forecast_day_frame: date {day.isoformat()} is outside the weather {weather!r}: "
+    except WeatherPeriodError as exc:
+        raise InputError(f"forecast_day_frame: date {day.isoformat()} is outside the weather {weather!r}: "
                          f"{exc}") from None
     idx = w.index
     fan = ahu_on(idx, working_days(idx), cfg.control.start_hour, cfg.control.stop_hour)
@@ -219,7 +219,7 @@ def perturbed_frame(frame: pd.DataFrame, seed: int) -> pd.DataFrame:
         A non-negative integer.
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"perturbed_frame: seed must be a non-negative integer, got {seed!r}")
+        raise InputError(f"perturbed_frame: seed must be a non-negative integer, got {seed!r}")
     day = pd.Timestamp(frame.index[0]).date()
     out = _realistic(frame, day, int(seed))
     out.attrs.update(frame.attrs)
@@ -268,9 +268,9 @@ def forecast_day_frame(date, weather: str = "seoul-tmyx", *, error: str = "perfe
         period (the message names the date and the available period); a bad ``seed``.
     """
     if error not in FORECAST_ERRORS:
-        raise ValueError(f"forecast_day_frame: unknown error {error!r}; choose one of {FORECAST_ERRORS}")
+        raise InputError(f"forecast_day_frame: unknown error {error!r}; choose one of {FORECAST_ERRORS}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"forecast_day_frame: seed must be a non-negative integer, got {seed!r}")
+        raise InputError(f"forecast_day_frame: seed must be a non-negative integer, got {seed!r}")
     day = _parse_date(date)
     frame = _perfect(day, weather)
     if plate is not None:

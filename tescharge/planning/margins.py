@@ -40,6 +40,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from ..errors import InputError
 from ..formulation.fixed import closed_form_t0, evaluate
 from ..formulation.problem import T0_MAX_C, T0_MIN_C
 from ..formulation.profiles import Submodels
@@ -75,13 +76,13 @@ def conformal_quantile(scores, coverage: float) -> float:
     """
     s = np.sort(np.asarray(scores, float).ravel())
     if not 0.0 < coverage < 1.0:
-        raise ValueError(f"conformal_quantile: coverage must lie in (0, 1), got {coverage}")
+        raise InputError(f"conformal_quantile: coverage must lie in (0, 1), got {coverage}")
     if s.size == 0 or not np.isfinite(s).all():
-        raise ValueError(f"conformal_quantile: need finite scores, got {s.size} with "
+        raise InputError(f"conformal_quantile: need finite scores, got {s.size} with "
                          f"{int((~np.isfinite(s)).sum())} non-finite")
     k = math.ceil((s.size + 1) * coverage)
     if k > s.size:
-        raise ValueError(f"conformal_quantile: {s.size} scores cannot give {coverage:.0%} coverage "
+        raise InputError(f"conformal_quantile: {s.size} scores cannot give {coverage:.0%} coverage "
                          f"(need at least {math.ceil(coverage / (1 - coverage))})")
     return float(s[k - 1])
 
@@ -151,7 +152,7 @@ def day_scores(models: Submodels, profiles: dict, charges: dict, plant: pd.DataF
                      "all_steps_max_k": float(excess.max()),
                      "t0_measured_c": float(day[layers].iloc[max(i0 - 1, 0)].mean()), "n_near": int(near.sum())})
     if not rows:
-        raise ValueError("day_scores: no day the plant and the plans agree on")
+        raise InputError("day_scores: no day the plant and the plans agree on")
     return pd.DataFrame(rows).set_index("date")
 
 
@@ -233,7 +234,7 @@ def conformal_backoffs(models: Submodels, weather: str, *, coverage: float = COV
             first = str(d)
             d -= pd.Timedelta(days=1)
     if not days:
-        raise ValueError(f"conformal_backoffs: no operating day in {first}..{last}")
+        raise InputError(f"conformal_backoffs: no operating day in {first}..{last}")
     from ..progress import stage
 
     stage("robust margin: planning %d days of %s..%s and running them on the plant", len(days), first, last)

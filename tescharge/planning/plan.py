@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..errors import InputError
 from ..formulation import MODES, day_profiles
 from ..reporting import json_ready
 from ..solvers import METHODS, Result, solve
@@ -144,9 +145,9 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
         applied ``backoffs``).
     """
     if mode not in MODES:
-        raise ValueError(f"plan: mode must be one of {MODES}, got {mode!r}")
+        raise InputError(f"plan: mode must be one of {MODES}, got {mode!r}")
     if method not in METHODS:
-        raise ValueError(f"plan: method must be one of {METHODS}, got {method!r}")
+        raise InputError(f"plan: method must be one of {METHODS}, got {method!r}")
     cfg = load_config(config, overrides)
     prof, models = plan_profiles(date, weather, cfg, models, forecast=forecast)
     if mode == "robust" and cfg["robust.scenarios"] > 1:

@@ -27,6 +27,7 @@ from matplotlib.dates import AutoDateLocator, DateFormatter, HourLocator
 from matplotlib.figure import Figure
 
 from ..emulator.config import HeatPumpConfig
+from ..errors import InputError
 from ..formulation.problem import T0_MAX_C, T0_MIN_C, T_END_MAX_C
 from ..solvers import Result
 from ..weather import TIMEZONE
@@ -190,7 +191,7 @@ def plan_date(result: Result) -> pd.Timestamp:
     if len(result.trajectory):
         t = pd.Timestamp(result.trajectory["time"].iloc[0])
         return t.tz_localize(None).normalize() if t.tzinfo is not None else t.normalize()
-    raise ValueError("plan_output: the result names no planned day (no stats['plan']['date'], no trajectory)")
+    raise InputError("plan_output: the result names no planned day (no stats['plan']['date'], no trajectory)")
 
 
 def plan_timezone(result: Result):

@@ -23,6 +23,7 @@ exception; a failed solve says so and, with ``fallback="bisection"``, is answere
 """
 from __future__ import annotations
 
+from ..errors import InputError, InputTypeError
 from ..formulation.problem import MODES, DayAheadProblem
 from ..formulation.profiles import DayProfiles
 from ..formulation.settings import Backoffs, Settings
@@ -62,16 +63,16 @@ def solve(profiles, problem: DayAheadProblem | None = None, *, mode: str = "fixe
         ``bisection``: ``tol`` [K], ``max_iter``; ``sca``: see :func:`tescharge.solvers.sca.solve_sca`.
     """
     if mode not in MODES:
-        raise ValueError(f"solve: mode must be one of {MODES}, got {mode!r}")
+        raise InputError(f"solve: mode must be one of {MODES}, got {mode!r}")
     if fallback not in (None, "bisection"):
-        raise ValueError(f"solve: fallback must be None or 'bisection', got {fallback!r}")
+        raise InputError(f"solve: fallback must be None or 'bisection', got {fallback!r}")
     if method not in METHODS:
-        raise ValueError(f"solve: method must be one of {METHODS}, got {method!r}")
+        raise InputError(f"solve: method must be one of {METHODS}, got {method!r}")
     scen = scenarios_of(profiles)
     if not scen or not all(isinstance(p, DayProfiles) for p in scen):
-        raise TypeError("solve: profiles must be a DayProfiles or a list of them")
+        raise InputTypeError("solve: profiles must be a DayProfiles or a list of them")
     if len(scen) > 1 and mode != "robust":
-        raise ValueError(f"solve: {len(scen)} forecast scenarios need mode='robust'")
+        raise InputError(f"solve: {len(scen)} forecast scenarios need mode='robust'")
     if mode == "shaping" and len(scen) == 1:
         profiles = scen[0]
     settings = settings or Settings()

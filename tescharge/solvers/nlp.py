@@ -7,6 +7,7 @@ import time
 import numpy as np
 import pandas as pd
 
+from ..errors import InputError
 from ..formulation.fixed import closed_form_t0
 from ..formulation.problem import (
     T0_MAX_C,
@@ -148,7 +149,7 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
                               solver_options=options.pop("solver_options", None))
         build_s = problem.build_s if problem.built_now else 0.0
     elif problem.mode != mode or problem.solver_name != method:
-        raise ValueError(f"solve: the problem is built for mode {problem.mode!r} and solver {problem.solver_name!r}, "
+        raise InputError(f"solve: the problem is built for mode {problem.mode!r} and solver {problem.solver_name!r}, "
                          f"not {mode!r} / {method!r}")
     bo = backoffs if mode == "robust" else None
     p = problem.parameters(profiles, settings, bo)
@@ -287,17 +288,17 @@ def sensitivities(result: Result, profiles, settings: Settings | None = None, ba
     import casadi as ca
 
     if result.status != "optimal" or "lam_g" not in result.solution:
-        raise ValueError("sensitivities: need an optimal Result of an NLP method (with its multipliers)")
+        raise InputError("sensitivities: need an optimal Result of an NLP method (with its multipliers)")
     unknown = [n for n in names if n not in Settings.NAMES]
     if unknown:
-        raise ValueError(f"sensitivities: unknown setting(s) {unknown}; known {Settings.NAMES}")
+        raise InputError(f"sensitivities: unknown setting(s) {unknown}; known {Settings.NAMES}")
     settings = settings or Settings()
     scen = scenarios_of(profiles)
     problem = problem or problem_for(result.mode, scen[0].n_steps, scen[0].step_s, scen[0].models,
                                      n_scenarios=len(scen))
     p_val = result.solution["p"]
     if p_val.size != problem.nlp["p"].numel():
-        raise ValueError("sensitivities: the result was not solved on this problem")
+        raise InputError("sensitivities: the result was not solved on this problem")
     sl = problem.p_blocks["settings"]
     jac = problem.jacobian_g_p_fn()
     dg = jac(result.solution["x"], p_val)[:, sl]

@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 
+from ..errors import InputError
 from ..formulation.fixed import closed_form_t0, evaluate
 from ..formulation.problem import T0_MAX_C, T0_MIN_C, problem_for
 from .result import Result
@@ -15,7 +16,7 @@ from .verify import FEASIBILITY_TOL_K, finish_numeric, infeasible_numeric, scena
 def solve_closed_form(profiles, *, mode, settings, backoffs, **options) -> Result:
     """``T0* = min_k T0_k`` (each step's largest charge) and the other limits (fixed, robust: min over scenarios)."""
     if mode == "shaping":
-        raise ValueError("solve: the closed form exists for the fixed and robust modes only (shaping's duty "
+        raise InputError("solve: the closed form exists for the fixed and robust modes only (shaping's duty "
                          "schedule is a decision); use method='ipopt' or 'bisection'")
     t_start = time.perf_counter()
     t0 = min(closed_form_t0(pr, settings=settings, backoffs=backoffs)[0] for pr in scenarios_of(profiles))
@@ -125,7 +126,7 @@ def paper_style_bisection(profiles, settings=None, *, tol: float = 1e-4, max_ite
 
     models = profiles.models
     if models.coil is None:
-        raise ValueError("paper_style_bisection: the submodels carry no hybrid coil model (Submodels.coil)")
+        raise InputError("paper_style_bisection: the submodels carry no hybrid coil model (Submodels.coil)")
     base = profiles.derived(settings)
     tes = models.tes
     rise = np.cumsum(base.q_tes_kw) * profiles.step_s / base.capacity_kj_k

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 
 import pandas as pd
 
+from ..errors import InputError
+
 STATUSES = ("optimal", "infeasible", "failed")
 
 
@@ -86,14 +88,14 @@ class Result:
 
     def __post_init__(self):
         if self.status not in STATUSES:
-            raise ValueError(f"Result: status must be one of {STATUSES}, got {self.status!r}")
+            raise InputError(f"Result: status must be one of {STATUSES}, got {self.status!r}")
         if self.status == "optimal":
             if not math.isfinite(self.t0_c):
-                raise ValueError("Result: an optimal result needs a finite t0_c")
+                raise InputError("Result: an optimal result needs a finite t0_c")
         else:
             self.t0_c = math.nan
         if self.status == "infeasible" and not (self.shortfall_k is not None and self.shortfall_k > 0):
-            raise ValueError("Result: an infeasible result needs shortfall_k > 0")
+            raise InputError("Result: an infeasible result needs shortfall_k > 0")
 
     @property
     def success(self) -> bool:

@@ -65,6 +65,7 @@ import warnings
 
 import numpy as np
 
+from ..errors import InputError, InputTypeError
 from ..formulation.problem import T0_MIN_C, DayAheadProblem, problem_for, scale_t, unscale_t
 from ..formulation.settings import Settings
 from .result import Result
@@ -384,7 +385,7 @@ def solve_sca(profiles, *, mode: str, settings: Settings, backoffs, problem: Day
 
     unknown = set(options) - set(DEFAULT_OPTIONS) - {"clarabel"}
     if unknown:
-        raise TypeError(f"solve_sca: unknown option(s) {sorted(unknown)}")
+        raise InputTypeError(f"solve_sca: unknown option(s) {sorted(unknown)}")
     opts = {**DEFAULT_OPTIONS, **options}
     scen = scenarios_of(profiles)
     first = scen[0]
@@ -393,7 +394,7 @@ def solve_sca(profiles, *, mode: str, settings: Settings, backoffs, problem: Day
         problem = problem_for(mode, first.n_steps, first.step_s, first.models, n_scenarios=len(scen))
         build_s += problem.build_s if problem.built_now else 0.0
     elif problem.mode != mode or problem.feasibility:
-        raise ValueError(f"solve_sca: the problem is built for mode {problem.mode!r}"
+        raise InputError(f"solve_sca: the problem is built for mode {problem.mode!r}"
                          f"{' (feasibility)' if problem.feasibility else ''}, not {mode!r}")
     model = sca_model(problem)
     build_s += model.setup_s if model.built_now else 0.0

@@ -60,6 +60,7 @@ import numpy as np
 import pandas as pd
 
 from ..emulator.config import CONVENTIONAL_CHARGE_C
+from ..errors import InputError
 from ..planning.datasets import files_digest
 from ..reporting import json_ready
 from .store import DayStore, run_days
@@ -114,9 +115,9 @@ def season_days(weather: str = "seoul-tmyx", *, quick: bool = False, start=None,
     try:
         s, e = pd.Timestamp(start).date(), pd.Timestamp(end).date()
     except (ValueError, TypeError) as exc:
-        raise ValueError(f"season: bad date {start!r}..{end!r} ({exc})") from None
+        raise InputError(f"season: bad date {start!r}..{end!r} ({exc})") from None
     if e < s:
-        raise ValueError(f"season: end {e} is before start {s}")
+        raise InputError(f"season: end {e} is before start {s}")
     return [s + timedelta(days=i) for i in range((e - s).days + 1)]
 
 

@@ -61,6 +61,7 @@ import numpy as np
 import pandas as pd
 
 from ..emulator.config import CONVENTIONAL_CHARGE_C
+from ..errors import InputError
 from ..formulation.problem import T0_MAX_C, T0_MIN_C
 from ..formulation.settings import Settings
 from ..reporting import json_ready
@@ -258,9 +259,9 @@ class Executor:
         self.scheduler, self.workers = scheduler, workers
         self.client = self.cluster = None
         if scheduler and workers:
-            raise ValueError("Executor: give scheduler or workers, not both")
+            raise InputError("Executor: give scheduler or workers, not both")
         if workers is not None and int(workers) < 1:
-            raise ValueError(f"Executor: workers must be >= 1, got {workers}")
+            raise InputError(f"Executor: workers must be >= 1, got {workers}")
 
     @property
     def name(self) -> str:

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..errors import InputError
 from ..formulation.problem import MODES, problem_for
 from ..formulation.profiles import Submodels, day_profiles
 from ..planning.datasets import emulated_season
@@ -318,7 +319,7 @@ def season_run(profiles: dict, days: list[str], *, mode: str, warm: bool, method
     ``day, mode, warm, warm_from, status, t0_c, iterations, solve_s, wall_s, message``.
     """
     if warm_from not in ("previous", "last-optimal"):
-        raise ValueError(f"season_run: warm_from must be 'previous' or 'last-optimal', got {warm_from!r}")
+        raise InputError(f"season_run: warm_from must be 'previous' or 'last-optimal', got {warm_from!r}")
     from tqdm.auto import tqdm
 
     try:

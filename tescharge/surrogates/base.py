@@ -18,7 +18,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..errors import TeschargeError
+from ..errors import InputError, TeschargeError
 
 FORMAT_VERSION = 1
 
@@ -93,9 +93,9 @@ class Surrogate:
         path = Path(path)
         doc = json.loads(path.read_text())
         if doc.get("model") != cls.__name__:
-            raise ValueError(f"{path}: holds a {doc.get('model')!r} model, not {cls.__name__}")
+            raise InputError(f"{path}: holds a {doc.get('model')!r} model, not {cls.__name__}")
         if doc.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"{path}: format version {doc.get('format_version')} is not {FORMAT_VERSION}")
+            raise InputError(f"{path}: format version {doc.get('format_version')} is not {FORMAT_VERSION}")
         obj = cls(**_from_jsonable(doc["params"]))
         for name, value in doc["fitted"].items():
             value = _from_jsonable(value)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..errors import InputError
 from .base import Surrogate
 from .data import require_columns
 
@@ -57,7 +58,7 @@ class ChargingModel(Surrogate):
         e = pd.Series(np.nan_to_num(q) * step_h).groupby(night).sum()
         e = e[e > 0]
         if len(e) < 3:
-            raise ValueError(f"ChargingModel.fit: {len(e)} night(s) with heat-pump output (need at least 3)")
+            raise InputError(f"ChargingModel.fit: {len(e)} night(s) with heat-pump output (need at least 3)")
         self.night_kwh_max_ = float(e.max())
         self.capacity_kw_ = float(np.nanmax(q))
         self.fit_info_ = {"n_nights": int(len(e)), "median_night_kwh": float(e.median())}

@@ -188,6 +188,7 @@ import numpy as np
 import pandas as pd
 
 from .. import psychrometrics as psy
+from ..errors import InputError
 from ..metrics import guideline14
 from .base import Surrogate, bounds_of
 from .data import AIR_DENSITY_KG_M3, SHR, SUPPLY_AIR_KGS, SUPPLY_AIR_M3H, iso_weeks, require_columns
@@ -339,7 +340,7 @@ def regime_specific_heat_kj_per_kgk(t_air_c, rh_air_pct, t_water_c, regimes="bot
     if regimes == "wet":
         return c_pm
     if regimes != "both":
-        raise ValueError(f"regimes must be 'both' or 'wet', not {regimes!r}")
+        raise InputError(f"regimes must be 'both' or 'wet', not {regimes!r}")
     c_air = air_specific_heat_kj_per_kgk(w)
     beta = float(switch_width_kj_per_kgk)
     if beta <= 0.0:
@@ -561,9 +562,9 @@ class HybridCoilModel(Surrogate):
 
         require_columns(frame, FIT_COLUMNS, "HybridCoilModel.fit")
         if self.regimes not in ("both", "wet"):
-            raise ValueError(f"regimes must be 'both' or 'wet', not {self.regimes!r}")
+            raise InputError(f"regimes must be 'both' or 'wet', not {self.regimes!r}")
         if not 0.0 < float(self.shr) <= 1.0:
-            raise ValueError(f"shr must lie in (0, 1], not {self.shr}")
+            raise InputError(f"shr must lie in (0, 1], not {self.shr}")
         rated = rated_mask(frame, self.rated_valve_pct)
         r = frame.loc[rated]
         t_a, rh, t_w, t_sa = (r[c].to_numpy(float) for c in ("t_ra_c", "rh_ra_pct", "t_chws_c", "t_sa_c"))
@@ -573,7 +574,7 @@ class HybridCoilModel(Surrogate):
         # the wet-only form has no potential above the wet bulb: eq. 7 undefined there
         ok = np.isfinite(q_est) & (q_max > 1.0)
         if ok.sum() < 20:
-            raise ValueError(f"HybridCoilModel.fit: only {int(ok.sum())} rated rows (fan on, valve >= "
+            raise InputError(f"HybridCoilModel.fit: only {int(ok.sum())} rated rows (fan on, valve >= "
                              f"{self.rated_valve_pct} %, T_w < T_SA < T_RA); need at least 20")
         t_a, rh, t_w, q_est, c, q_max = (a[ok] for a in (t_a, rh, t_w, q_est, c, q_max))
         eps_mea = q_est / q_max
@@ -667,7 +668,7 @@ class HybridCoilModel(Surrogate):
         lo, hi = T_W_GRID_RANGE_C
         t = np.asarray(t, float)
         if np.any(t[np.isfinite(t)] < lo) or np.any(t[np.isfinite(t)] > hi):
-            raise ValueError(f"{what} must lie in {T_W_GRID_RANGE_C} °C (the capacity grid)")
+            raise InputError(f"{what} must lie in {T_W_GRID_RANGE_C} °C (the capacity grid)")
 
     def capacity_kw(self, t_w_in_c, t_ra_c, rh_ra_pct):
         r"""Cooling capacity with the valve open (vectorised, broadcast).
@@ -731,7 +732,7 @@ class HybridCoilModel(Surrogate):
         else:
             x = np.atleast_2d(np.asarray(frame, float))
             if x.shape[1] != len(INPUT_COLUMNS):
-                raise ValueError(f"HybridCoilModel.predict: need columns {INPUT_COLUMNS}, got {x.shape[1]}")
+                raise InputError(f"HybridCoilModel.predict: need columns {INPUT_COLUMNS}, got {x.shape[1]}")
         return self.capacity_kw(x[:, 0], x[:, 1], x[:, 2])
 
     def predict_supply_air_c(self, frame):
@@ -781,7 +782,7 @@ class HybridCoilModel(Surrogate):
         self._check_fitted()
         t_lo, t_hi = (float(v) for v in t_range)
         if not t_lo < t_hi:
-            raise ValueError(f"t_range must be increasing, got {t_range}")
+            raise InputError(f"t_range must be increasing, got {t_range}")
         self._check_t([t_lo, t_hi], "t_range")
         q, t_a, rh = np.broadcast_arrays(*(np.asarray(v, float) for v in (q_req_kw, t_ra_c, rh_ra_pct)))
         shape = q.shape
@@ -1099,11 +1100,11 @@ class SmoothCoilLimit(Surrogate):
         self._ca_function = None
         if isinstance(frame, HybridCoilModel):
             if coil is not None:
-                raise ValueError("SmoothCoilLimit.fit: two coil models given")
+                raise InputError("SmoothCoilLimit.fit: two coil models given")
             frame, coil = None, frame
         if coil is None:
             if frame is None:
-                raise ValueError("SmoothCoilLimit.fit: give a training frame or a fitted HybridCoilModel")
+                raise InputError("SmoothCoilLimit.fit: give a training frame or a fitted HybridCoilModel")
             coil = HybridCoilModel(**(self.coil_params or {})).fit(frame)
         coil._check_fitted()
         if self.envelope is not None:
@@ -1112,9 +1113,9 @@ class SmoothCoilLimit(Surrogate):
             env = {k: tuple(float(v) for v in coil.input_bounds_[k]) for k in SMOOTH_INPUTS}
             env["q_req_kw"] = (min(env["q_req_kw"][0], float(self.q_floor_kw)), env["q_req_kw"][1])
         if not all(np.isfinite(v).all() and v[1] > v[0] for v in map(np.asarray, env.values())):
-            raise ValueError(f"SmoothCoilLimit.fit: degenerate envelope {env}")
+            raise InputError(f"SmoothCoilLimit.fit: degenerate envelope {env}")
         if env["q_req_kw"][0] <= 0.0:
-            raise ValueError("SmoothCoilLimit.fit: the load range must stay above 0 kW (the limit is the air "
+            raise InputError("SmoothCoilLimit.fit: the load range must stay above 0 kW (the limit is the air "
                              "temperature itself at zero load, outside any inlet bracket)")
         ppi = max(int(self.points_per_interval), 2)
         # 1. where the limit lies: the tree model's limit on a coarse grid of the envelope
@@ -1123,7 +1124,7 @@ class SmoothCoilLimit(Surrogate):
         lo_grid = T_W_GRID_RANGE_C[0]
         probe = coil.limit_temperature_c(cq, ct, crh, t_range=(lo_grid, T_W_GRID_RANGE_C[1]))
         if not probe.met.all():
-            raise ValueError("SmoothCoilLimit.fit: the hybrid cannot meet the largest load of the envelope with "
+            raise InputError("SmoothCoilLimit.fit: the hybrid cannot meet the largest load of the envelope with "
                              f"any inlet above {lo_grid} °C; narrow the envelope")
         t_w_lo = max(float(np.min(probe.t_lim_c)) - 2.0, lo_grid)
         box = {"t_ra_c": env["t_ra_c"], "rh_ra_pct": env["rh_ra_pct"],
@@ -1146,7 +1147,7 @@ class SmoothCoilLimit(Surrogate):
         gq, gt, grh = np.meshgrid(*axes, indexing="ij")
         lim = self._smooth_limit(coil, gq, gt, grh)
         if not lim.met.all() or lim.above_range.any():
-            raise ValueError("SmoothCoilLimit.fit: the smooth hybrid's limit leaves the inlet range on the "
+            raise InputError("SmoothCoilLimit.fit: the smooth hybrid's limit leaves the inlet range on the "
                              "envelope grid; narrow the envelope")
         self.input_bounds_ = env
         self.limit_range_ = (float(np.min(lim.t_lim_c)), float(np.max(lim.t_lim_c)))
@@ -1197,7 +1198,7 @@ class SmoothCoilLimit(Surrogate):
             require_columns(q_req_kw, SMOOTH_INPUTS, "SmoothCoilLimit.predict")
             q_req_kw, t_ra_c, rh_ra_pct = (q_req_kw[c].to_numpy(float) for c in SMOOTH_INPUTS)
         if t_ra_c is None or rh_ra_pct is None:
-            raise ValueError("SmoothCoilLimit.predict: give q_req_kw, t_ra_c and rh_ra_pct")
+            raise InputError("SmoothCoilLimit.predict: give q_req_kw, t_ra_c and rh_ra_pct")
         q, t, rh = np.broadcast_arrays(*(np.asarray(v, float) for v in (q_req_kw, t_ra_c, rh_ra_pct)))
         x = np.column_stack([q.ravel(), t.ravel(), rh.ravel()])
         lo, hi = (np.array([self.input_bounds_[k][i] for k in SMOOTH_INPUTS], float) for i in (0, 1))
@@ -1253,7 +1254,7 @@ class SmoothCoilLimit(Surrogate):
         """
         self._check_fitted()
         if form not in ("sx", "bspline"):
-            raise ValueError(f"form must be 'sx' or 'bspline', not {form!r}")
+            raise InputError(f"form must be 'sx' or 'bspline', not {form!r}")
         cache = getattr(self, "_ca_function", None)
         if not isinstance(cache, dict):
             cache = {}

@@ -52,6 +52,7 @@ import numpy as np
 import pandas as pd
 
 from .. import psychrometrics as psy
+from ..errors import InputError
 from .base import Surrogate, bounds_of
 from .data import SHR, SUPPLY_AIR_KGS, require_columns
 
@@ -122,7 +123,7 @@ def fit_outdoor_air_fraction(frame: pd.DataFrame, min_dt_k: float = OA_MIN_DT_K)
         sel = on & np.isfinite(d) & np.isfinite(y) & (np.abs(d) >= float(min_dt_k))
     n = int(sel.sum())
     if n < 10:
-        raise ValueError(f"fit_outdoor_air_fraction: only {n} fan-on rows with |T_OA - T_RA| >= {min_dt_k} K; "
+        raise InputError(f"fit_outdoor_air_fraction: only {n} fan-on rows with |T_OA - T_RA| >= {min_dt_k} K; "
                          "need at least 10")
     d, y = d[sel], y[sel]
     x = float(np.sum(d * y) / np.sum(d * d))
@@ -209,7 +210,7 @@ def coil_limit_inputs(q_req_kw, t_room_c, w_room, t_oa_c, w_oa, p_pa, *, oa_frac
     if air == "return":
         return q_req_kw / shr, t_room_c, psy.relative_humidity_pct(t_room_c, w_room, p_pa)
     if air != "mixed":
-        raise ValueError(f"air must be one of {AIR_MODES}, not {air!r}")
+        raise InputError(f"air must be one of {AIR_MODES}, not {air!r}")
     if not _ca_or_np(q_req_kw, t_room_c, w_room, t_oa_c, w_oa, p_pa):
         q_req_kw, t_room_c, w_room, t_oa_c, w_oa, p_pa = (np.asarray(v, float) for v in
                                                           (q_req_kw, t_room_c, w_room, t_oa_c, w_oa, p_pa))
@@ -298,13 +299,13 @@ class CoilLimitInputs(Surrogate):
     def fit(self, frame: pd.DataFrame | None = None):
         """Fit the outdoor-air fraction on a BAS frame (:data:`OA_FIT_COLUMNS`); returns ``self``."""
         if self.air not in AIR_MODES:
-            raise ValueError(f"air must be one of {AIR_MODES}, not {self.air!r}")
+            raise InputError(f"air must be one of {AIR_MODES}, not {self.air!r}")
         if self.oa_fraction is not None:
             self.oa_fraction_, self.oa_fit_ = float(self.oa_fraction), {}
             self.input_bounds_ = {}
             return self
         if frame is None:
-            raise ValueError("CoilLimitInputs.fit: give a BAS frame or a known oa_fraction")
+            raise InputError("CoilLimitInputs.fit: give a BAS frame or a known oa_fraction")
         fit = fit_outdoor_air_fraction(frame, self.min_dt_k)
         self.oa_fraction_ = fit.pop("oa_fraction")
         self.oa_fit_ = fit

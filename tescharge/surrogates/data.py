@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..errors import InputError
+
 TRUTH_PREFIX = "true_"
 
 # What the modeller knows of the plant: its nameplate (paper Table 1, §4.1).
@@ -31,10 +33,10 @@ def require_columns(frame: pd.DataFrame, columns, what: str) -> None:
     """Refuse a frame that lacks any of ``columns`` or offers a hidden truth as input."""
     leaked = [c for c in columns if c.startswith(TRUTH_PREFIX)]
     if leaked:
-        raise ValueError(f"{what}: hidden truth column(s) {leaked} cannot be a model input")
+        raise InputError(f"{what}: hidden truth column(s) {leaked} cannot be a model input")
     missing = [c for c in columns if c not in frame.columns]
     if missing:
-        raise ValueError(f"{what}: frame lacks column(s) {missing}")
+        raise InputError(f"{what}: frame lacks column(s) {missing}")
 
 
 def operating_mask(frame: pd.DataFrame) -> np.ndarray:
@@ -81,7 +83,7 @@ fitted."""
 def _period_days(first, last) -> pd.DatetimeIndex:
     days = pd.date_range(pd.Timestamp(first).normalize(), pd.Timestamp(last).normalize(), freq="D")
     if len(days) < 2:
-        raise ValueError(f"a calibration period needs at least two days, got {first}..{last}")
+        raise InputError(f"a calibration period needs at least two days, got {first}..{last}")
     return days
 
 
@@ -106,7 +108,7 @@ def margin_period_for(first, last) -> tuple[str, str]:
 def frame_period(frame: pd.DataFrame) -> tuple[str, str]:
     """The first and last calendar day of a frame's index."""
     if not len(frame):
-        raise ValueError("the frame has no rows")
+        raise InputError("the frame has no rows")
     return str(frame.index[0].date()), str(frame.index[-1].date())
 
 

@@ -97,6 +97,7 @@ import numpy as np
 import pandas as pd
 
 from .. import psychrometrics as psy
+from ..errors import InputError
 from ..metrics import guideline14
 from .base import Surrogate, bounds_of
 from .data import SUPPLY_AIR_M3H, TRUTH_PREFIX, iso_weeks, require_columns
@@ -432,17 +433,17 @@ class IndoorHumidityModel(Surrogate):
         what = f"{type(self).__name__}.fit"
         leaked = [c for c in frame.columns if str(c).startswith(TRUTH_PREFIX)]
         if leaked:
-            raise ValueError(f"{what}: frame holds hidden truth column(s) {leaked}: fit on bas_view(frame)")
+            raise InputError(f"{what}: frame holds hidden truth column(s) {leaked}: fit on bas_view(frame)")
         require_columns(frame, INPUT_COLUMNS + (TARGET,), what)
         if not isinstance(frame.index, pd.DatetimeIndex) or not frame.index.is_monotonic_increasing:
-            raise ValueError(f"{what}: frame needs an increasing DatetimeIndex (the lags and days are "
+            raise InputError(f"{what}: frame needs an increasing DatetimeIndex (the lags and days are "
                              "counted in it)")
         if any(lag < 1 for lag in self.lags):
-            raise ValueError(f"{what}: lags must be >= 1 step, got {self.lags}")
+            raise InputError(f"{what}: lags must be >= 1 step, got {self.lags}")
         self.step_s_ = _step_seconds(frame.index)
         xa, lagged, y, rows, periods = self._training_arrays(frame)
         if len(periods) < 2:
-            raise ValueError(f"{what}: frame has {len(periods)} operating day(s); need at least 2")
+            raise InputError(f"{what}: frame has {len(periods)} operating day(s); need at least 2")
         self.feature_names_a_ = list(FEATURES_A)
         self.feature_names_b_ = self.feature_names_a_ + [f"rh_lag{lag}" for lag in self.lags]
         xb = np.column_stack([xa, lagged])
@@ -452,7 +453,7 @@ class IndoorHumidityModel(Surrogate):
         first_val = last_day - pd.Timedelta(days=int(self.validation_days) - 1)
         val = frame.index[rows].normalize() >= first_val
         if val.all() or not val.any():
-            raise ValueError(f"{what}: the last {self.validation_days} days leave no training or no "
+            raise InputError(f"{what}: the last {self.validation_days} days leave no training or no "
                              "validation day")
         self.booster_a_ = self._train_booster(xa[~val], y[~val], self.feature_names_a_)
         self.booster_b_ = self._train_booster(xb[~val], y[~val], self.feature_names_b_)
@@ -543,12 +544,12 @@ class IndoorHumidityModel(Surrogate):
             return frame[t_room_c].to_numpy(float)
         if isinstance(t_room_c, pd.Series):
             if str(t_room_c.name).startswith(TRUTH_PREFIX):
-                raise ValueError(f"{what}: hidden truth {t_room_c.name!r} cannot be a model input")
+                raise InputError(f"{what}: hidden truth {t_room_c.name!r} cannot be a model input")
             if isinstance(t_room_c.index, pd.DatetimeIndex) and isinstance(frame.index, pd.DatetimeIndex):
                 on = frame["fan_on"].to_numpy(float) > 0.5
                 t = t_room_c.reindex(frame.index).to_numpy(float)
                 if not np.isfinite(t[on]).all():
-                    raise ValueError(f"{what}: t_room_c does not cover every operating step of the frame")
+                    raise InputError(f"{what}: t_room_c does not cover every operating step of the frame")
                 return t
             t_room_c = t_room_c.to_numpy(float)
         t = np.asarray(t_room_c, float).ravel()
@@ -559,7 +560,7 @@ class IndoorHumidityModel(Surrogate):
             full = np.full(len(frame), np.nan)
             full[on] = t
             return full
-        raise ValueError(f"{what}: t_room_c has {t.size} values; the frame has {len(frame)} rows "
+        raise InputError(f"{what}: t_room_c has {t.size} values; the frame has {len(frame)} rows "
                          f"and {int(on.sum())} operating steps")
 
     def _check_frame(self, frame, what, t_room_c):
@@ -567,7 +568,7 @@ class IndoorHumidityModel(Surrogate):
         cols = [c for c in INPUT_COLUMNS if c != "t_ra_c"]
         require_columns(frame, cols, what)
         if isinstance(frame.index, pd.DatetimeIndex) and not frame.index.is_monotonic_increasing:
-            raise ValueError(f"{what}: the frame's time index is not increasing")
+            raise InputError(f"{what}: the frame's time index is not increasing")
         if isinstance(frame.index, pd.DatetimeIndex) and len(frame) > 1:
             on = frame["fan_on"].to_numpy(float) > 0.5
             periods = _periods(frame.index, on)
@@ -575,7 +576,7 @@ class IndoorHumidityModel(Surrogate):
                 if p.size > 1:
                     step = _step_seconds(frame.index[p])
                     if abs(step - self.step_s_) > 1e-6:
-                        raise ValueError(f"{what}: operating steps of {step:g} s; the lags were fitted at "
+                        raise InputError(f"{what}: operating steps of {step:g} s; the lags were fitted at "
                                          f"{self.step_s_:g} s")
         return self._room_temperature(frame, t_room_c, what)
 
@@ -609,7 +610,7 @@ class IndoorHumidityModel(Surrogate):
         t_room = self._check_frame(day_frame, what, t_room_c)
         w = float(self.weight_ if weight is None else weight)
         if not 0.0 <= w <= 1.0:
-            raise ValueError(f"{what}: weight must lie in [0, 1], got {w}")
+            raise InputError(f"{what}: weight must lie in [0, 1], got {w}")
         rh, rh_a = self._recursive(day_frame, t_room, w)
         on = day_frame["fan_on"].to_numpy(float) > 0.5
         p = day_frame["p_oa_pa"].to_numpy(float)
@@ -640,7 +641,7 @@ class IndoorHumidityModel(Surrogate):
         if not isinstance(frame, pd.DataFrame):
             x = np.asarray(frame, float)
             if x.ndim != 2 or x.shape[1] != len(INPUT_COLUMNS):
-                raise ValueError(f"{type(self).__name__}.predict: a numpy input needs the "
+                raise InputError(f"{type(self).__name__}.predict: a numpy input needs the "
                                  f"{len(INPUT_COLUMNS)} columns {list(INPUT_COLUMNS)}, got shape {x.shape}")
             frame = pd.DataFrame(x, columns=list(INPUT_COLUMNS))
         fc = self.forecast(frame, t_room_c, weight=weight)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..errors import InputError
 from .base import Surrogate
 from .data import operating_mask, require_columns
 from .tank_load import measured_tank_kw
@@ -53,7 +54,7 @@ class PlateHXModel(Surrogate):
         app = (frame["t_chws_c"].to_numpy(float) - frame["t_tes_sup_c"].to_numpy(float))[use]
         ok = np.isfinite(q) & np.isfinite(app)
         if ok.sum() < 50:
-            raise ValueError(f"PlateHXModel.fit: {int(ok.sum())} operating steps with flow through the tank "
+            raise InputError(f"PlateHXModel.fit: {int(ok.sum())} operating steps with flow through the tank "
                              "(need at least 50)")
         x = np.column_stack([np.ones(int(ok.sum())), q[ok]])
         coef, *_ = np.linalg.lstsq(x, app[ok], rcond=None)

@@ -47,6 +47,7 @@ import numpy as np
 import pandas as pd
 
 from .. import psychrometrics as psy
+from ..errors import InputError
 from .base import Surrogate
 from .data import SUPPLY_AIR_KGS, operating_days, operating_mask, require_columns, select_days
 
@@ -151,7 +152,7 @@ class TankLoadModel(Surrogate):
                 "t_room_c": zone["t_room_c"].to_numpy(float)[on], "t_oa_c": op["t_oa_c"].to_numpy(float),
                 "w_oa": w_oa, "p_pa": op["p_oa_pa"].to_numpy(float), "date": d}, index=op.index))
         if not parts:
-            raise ValueError("TankLoadModel: the frame has no operating step")
+            raise InputError("TankLoadModel: the frame has no operating step")
         return pd.concat(parts)
 
     def saturated_minutes(self, frame: pd.DataFrame) -> dict:
@@ -177,7 +178,7 @@ class TankLoadModel(Surrogate):
         from scipy.optimize import lsq_linear
 
         if zone_load is None:
-            raise ValueError("TankLoadModel.fit: needs the fitted zone-load model (zone_load=...)")
+            raise InputError("TankLoadModel.fit: needs the fitted zone-load model (zone_load=...)")
         t_start = time.perf_counter()
         require_columns(frame, FIT_COLUMNS, "TankLoadModel.fit")
         fan = frame["fan_on"].to_numpy(float) > 0.5
@@ -188,7 +189,7 @@ class TankLoadModel(Surrogate):
         reg = reg[~reg["date"].isin(starved)]
         n_days = reg["date"].nunique()
         if n_days < 5:
-            raise ValueError(f"TankLoadModel.fit: {n_days} operating day(s) the plant kept up with (need at least 5; "
+            raise InputError(f"TankLoadModel.fit: {n_days} operating day(s) the plant kept up with (need at least 5; "
                              f"{len(starved)} left out with the coil valve fully open for more than "
                              f"{self.max_saturated_min:g} min)")
         x = self._design(reg)

@@ -133,6 +133,7 @@ import time
 import numpy as np
 import pandas as pd
 
+from ..errors import InputError, InputTypeError
 from ..metrics import guideline14
 from .base import Surrogate
 from .data import iso_weeks, operating_mask, require_columns
@@ -416,7 +417,7 @@ def fit_mixing_outlet(t0_c, t_avg_c, t_out_c, t0_ref_c: float = MIXING_T0_REF_C,
     t0, ta, y = (np.asarray(a, float).ravel() for a in (t0_c, t_avg_c, t_out_c))
     tc = t0 if t_cold_c is None else np.asarray(t_cold_c, float).ravel()
     if not (t0.size == ta.size == y.size == tc.size) or t0.size < 8:
-        raise ValueError(f"fit_mixing_outlet: need at least 8 points of equal length, got "
+        raise InputError(f"fit_mixing_outlet: need at least 8 points of equal length, got "
                          f"{t0.size}, {ta.size}, {y.size}, {tc.size}")
     x0 = np.array([float(np.clip(np.median(ta - t0), 1.0, 20.0)), -0.5, 0.0, 0.0])
     lo, hi = (np.asarray(b, float) for b in MIXING_BOUNDS)
@@ -503,7 +504,7 @@ def fit_monotone_cubic(x, y, lo: float | None = None, hi: float | None = None,
     lo = float(np.min(x)) if lo is None else float(lo)
     hi = float(np.max(x)) if hi is None else float(hi)
     if not hi > lo:
-        raise ValueError(f"fit_monotone_cubic: empty interval [{lo}, {hi}]")
+        raise InputError(f"fit_monotone_cubic: empty interval [{lo}, {hi}]")
     mu, s = 0.5 * (lo + hi), 0.5 * (hi - lo)
     z = (x - mu) / s
     a_mat = np.vander(z, 4)
@@ -542,16 +543,16 @@ def min_slope_on(coef, lo: float, hi: float) -> float:
 # ---------------------------------------------------------------------------------------------
 def _step_s(index: pd.DatetimeIndex, what: str) -> float:
     if not isinstance(index, pd.DatetimeIndex):
-        raise TypeError(f"{what}: the frame needs a DatetimeIndex, got {type(index).__name__}")
+        raise InputTypeError(f"{what}: the frame needs a DatetimeIndex, got {type(index).__name__}")
     if len(index) < 3:
-        raise ValueError(f"{what}: the frame has {len(index)} rows")
+        raise InputError(f"{what}: the frame has {len(index)} rows")
     if not index.is_monotonic_increasing or index.has_duplicates:
-        raise ValueError(f"{what}: the index must increase strictly")
+        raise InputError(f"{what}: the index must increase strictly")
     d = np.asarray((index[1:] - index[:-1]).total_seconds(), float)
     step = float(np.median(d))
     if not np.allclose(d, step, rtol=0, atol=1e-6):
         bad = int(np.flatnonzero(~np.isclose(d, step, rtol=0, atol=1e-6))[0])
-        raise ValueError(f"{what}: irregular time step at {index[bad + 1]} ({d[bad]:g} s, the frame's step is "
+        raise InputError(f"{what}: irregular time step at {index[bad + 1]} ({d[bad]:g} s, the frame's step is "
                          f"{step:g} s); resample first")
     return step
 
@@ -713,7 +714,7 @@ def energy_balance_closure(days: list[dict], capacity_kj_per_k: float) -> dict:
         capacity that fits the days best, rise = E / C through the origin) [kJ/K].
     """
     if not days:
-        raise ValueError("energy_balance_closure: no operating days")
+        raise InputError("energy_balance_closure: no operating days")
     rise = np.array([d["rise_k"] for d in days])
     e = np.array([d["energy_kj"] for d in days])
     pred = e / capacity_kj_per_k
@@ -777,7 +778,7 @@ def fit_end_outlet(t_avg_end, rise_k, load_rate_kw, t_out_end, ridge="loo") -> t
     x = _end_design(t_avg_end, rise_k, load_rate_kw)
     y = np.asarray(t_out_end, float).ravel()
     if len(y) < 8:
-        raise ValueError(f"fit_end_outlet: {len(y)} operating days; eq. 14 has 6 coefficients, need at least 8")
+        raise InputError(f"fit_end_outlet: {len(y)} operating days; eq. 14 has 6 coefficients, need at least 8")
     sd = x.std(axis=0)
     z = (x - x.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
     info = {"condition_number": float(np.linalg.cond(np.column_stack([z, np.ones(len(y))])))}
@@ -930,9 +931,9 @@ class TESModel(Surrogate):
             Missing columns, an irregular index, fewer than 8 usable operating days.
         """
         if self.outlet_form not in OUTLET_FORMS:
-            raise ValueError(f"TESModel: outlet_form must be one of {OUTLET_FORMS}, got {self.outlet_form!r}")
+            raise InputError(f"TESModel: outlet_form must be one of {OUTLET_FORMS}, got {self.outlet_form!r}")
         if self.fit_points not in ("peak", "operating", "auto"):
-            raise ValueError(f"TESModel: fit_points must be 'peak', 'operating' or 'auto', got {self.fit_points!r}")
+            raise InputError(f"TESModel: fit_points must be 'peak', 'operating' or 'auto', got {self.fit_points!r}")
         steps = bas_steps(frame, self.cp_kj_kgk, "TESModel.fit")
         return self._fit_steps(steps)
 
@@ -941,14 +942,14 @@ class TESModel(Surrogate):
         cap = self.capacity_kj_per_k
         days = tes_days(steps, cap, peak_skip_min=self.peak_skip_min, peak_window_min=self.peak_window_min)
         if len(days) < 8:
-            raise ValueError(f"TESModel.fit: {len(days)} usable operating days (need at least 8)")
+            raise InputError(f"TESModel.fit: {len(days)} usable operating days (need at least 8)")
         info = {"n_days": len(days), "n_days_dropped": len(days[0].get("dropped", [])),
                 "n_days_collapsed": int(sum(d["collapsed"] for d in days))}
         mode = self.fit_points
         if mode == "auto":
             k = int(self.auto_holdout_days)
             if len(days) - k < 8:
-                raise ValueError(f"TESModel.fit: fit_points='auto' needs {k} + 8 days, have {len(days)}")
+                raise InputError(f"TESModel.fit: fit_points='auto' needs {k} + 8 days, have {len(days)}")
             scores = {}
             for cand in ("peak", "operating"):
                 coef = self._fit_outlet(days[:-k], cand)[0]
@@ -1002,7 +1003,7 @@ class TESModel(Surrogate):
     def _fit_outlet(self, days, mode):
         use = [d for d in days if not (self.exclude_collapsed and d["collapsed"])]
         if len(use) < 4:
-            raise ValueError(f"TESModel.fit: {len(use)} days left for eq. 13")
+            raise InputError(f"TESModel.fit: {len(use)} days left for eq. 13")
         if mode == "peak":
             x = np.array([d["t_avg_c"][d["peak"]] for d in use])
             y = np.array([d["t_out_c"][d["peak"]] for d in use])
@@ -1044,7 +1045,7 @@ class TESModel(Surrogate):
             y = np.where(t < lo, outlet_poly_c(lo, c) + outlet_slope(lo, c) * (t - lo), y)
             y = np.where(t > hi, outlet_poly_c(hi, c) + outlet_slope(hi, c) * (t - hi), y)
         elif extrapolate != "cubic":
-            raise ValueError(f"outlet_c: extrapolate must be 'cubic' or 'linear', got {extrapolate!r}")
+            raise InputError(f"outlet_c: extrapolate must be 'cubic' or 'linear', got {extrapolate!r}")
         return y if y.ndim else float(y)
 
     def predict(self, t_avg_c):
@@ -1108,7 +1109,7 @@ class TESModel(Surrogate):
         elif out_of_range == "nan":
             x = np.where((y < g_lo) | (y > g_hi), np.nan, x)
         elif out_of_range != "clip":
-            raise ValueError(f"inverse_outlet_c: out_of_range must be 'linear', 'clip' or 'nan', "
+            raise InputError(f"inverse_outlet_c: out_of_range must be 'linear', 'clip' or 'nan', "
                              f"got {out_of_range!r}")
         return x if x.ndim else float(x)
 
@@ -1285,7 +1286,7 @@ def require_columns_truth(frame: pd.DataFrame) -> None:
     """Refuse a judging frame without the TES truths (:data:`TRUTH_COLUMNS`)."""
     missing = [c for c in TRUTH_COLUMNS if c not in frame.columns]
     if missing:
-        raise ValueError(f"TES validation: frame lacks truth column(s) {missing} (pass the frame with truths)")
+        raise InputError(f"TES validation: frame lacks truth column(s) {missing} (pass the frame with truths)")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1396,7 +1397,7 @@ def validation_metrics(model: TESModel, test_frame: pd.DataFrame, *, real_tank: 
     require_columns_truth(test_frame)
     days = model.days(test_frame, truths=True)
     if not days:
-        raise ValueError("validation_metrics: no operating days in the test frame")
+        raise InputError("validation_metrics: no operating days in the test frame")
     t0 = time.perf_counter()
     rows = model.predict_days(days)
     predict_day_s = (time.perf_counter() - t0) / len(days)

@@ -18,6 +18,8 @@ import json
 
 import numpy as np
 
+from ..errors import InputError
+
 
 class TreeEnsemble:
     """Padded node arrays of all trees of a booster (one row per tree)."""
@@ -26,13 +28,13 @@ class TreeEnsemble:
         model = json.loads(bytes(booster.save_raw(raw_format="json")))["learner"]
         gb = model["gradient_booster"]
         if gb.get("name") != "gbtree":
-            raise ValueError(f"only gbtree boosters are supported, not {gb.get('name')!r}")
+            raise InputError(f"only gbtree boosters are supported, not {gb.get('name')!r}")
         param = model["learner_model_param"]
         if int(param.get("num_target", "1")) != 1 or int(param.get("num_class", "0")) > 1:
-            raise ValueError("only single-target regression boosters are supported")
+            raise InputError("only single-target regression boosters are supported")
         trees = gb["model"]["trees"]
         if any(any(t["split_type"]) for t in trees):
-            raise ValueError("categorical splits are not supported")
+            raise InputError("categorical splits are not supported")
         base = param["base_score"].strip("[]")
         self.base_score = np.float32(float(base))
         n_nodes = max(len(t["left_children"]) for t in trees)

@@ -158,6 +158,7 @@ from scipy.linalg import expm
 from scipy.optimize import least_squares
 
 from .. import psychrometrics as psy
+from ..errors import InputError, InputTypeError
 from ..metrics import guideline14
 from .base import Surrogate, bounds_of
 from .data import SHR, SUPPLY_AIR_KGS, iso_weeks, require_columns
@@ -316,7 +317,7 @@ def building_load_kw(q_req_kw, scale: float = BUILDING_SCALE, shr: float = 1.0):
         (0.8) gives the total coil duty of paper eq. 5.
     """
     if scale <= 0 or not (0 < shr <= 1):
-        raise ValueError(f"scale must be > 0 and shr in (0, 1], got scale={scale}, shr={shr}")
+        raise InputError(f"scale must be > 0 and shr in (0, 1], got scale={scale}, shr={shr}")
     return q_req_kw * (scale / shr)
 
 
@@ -363,7 +364,7 @@ def r_ahu_features(terms, index, fan_on, t_oa_c, solar_wm2, gain_fraction, start
     }
     unknown = [t for t in terms if t not in table]
     if unknown:
-        raise ValueError(f"unknown R_AHU regressor(s) {unknown}; choose from {R_AHU_TERMS}")
+        raise InputError(f"unknown R_AHU regressor(s) {unknown}; choose from {R_AHU_TERMS}")
     return np.stack([table[t]() for t in terms], axis=1) if terms else np.zeros((len(tau), 0))
 
 
@@ -461,7 +462,7 @@ def zoh_discretise_2x2(a, b, step_s: float):
     h = float(step_s)
     a11, a12, a21, a22 = a[..., 0, 0], a[..., 0, 1], a[..., 1, 0], a[..., 1, 1]
     if np.any(a12 * a21 <= 0):
-        raise ValueError("zoh_discretise_2x2 needs a positive off-diagonal product (use zoh_discretise)")
+        raise InputError("zoh_discretise_2x2 needs a positive off-diagonal product (use zoh_discretise)")
     mid = 0.5 * (a11 + a22)
     s = np.sqrt((0.5 * (a11 - a22)) ** 2 + a12 * a21)
     lam2 = mid - s                                # the faster (more negative) eigenvalue
@@ -559,24 +560,24 @@ class FixedModeMatrices:
 def _check_frame(frame, columns, what: str, step_s: float):
     """Refuse what the model cannot use: a non-frame, missing/truth columns, NaN, irregular steps."""
     if not isinstance(frame, pd.DataFrame):
-        raise TypeError(f"{what}: expected a pandas DataFrame with a DatetimeIndex, got {type(frame).__name__}")
+        raise InputTypeError(f"{what}: expected a pandas DataFrame with a DatetimeIndex, got {type(frame).__name__}")
     require_columns(frame, columns, what)
     if not isinstance(frame.index, pd.DatetimeIndex):
-        raise ValueError(f"{what}: the frame needs a DatetimeIndex")
+        raise InputError(f"{what}: the frame needs a DatetimeIndex")
     if len(frame) < 2:
-        raise ValueError(f"{what}: need at least two steps, got {len(frame)}")
+        raise InputError(f"{what}: need at least two steps, got {len(frame)}")
     d = np.diff(_seconds(frame.index))
     if not np.allclose(d, step_s, rtol=0, atol=1e-6):
         bad = frame.index[1:][~np.isclose(d, step_s, rtol=0, atol=1e-6)][:3]
-        raise ValueError(f"{what}: index must be regular at {step_s:g} s (consecutive, no gaps); "
+        raise InputError(f"{what}: index must be regular at {step_s:g} s (consecutive, no gaps); "
                          f"first irregular steps at {list(bad)}")
     vals = frame.loc[:, list(columns)].to_numpy(float)
     if not np.isfinite(vals).all():
         cols = [c for c in columns if not np.isfinite(frame[c].to_numpy(float)).all()]
-        raise ValueError(f"{what}: non-finite values in {cols}")
+        raise InputError(f"{what}: non-finite values in {cols}")
     fan = frame["fan_on"].to_numpy(float)
     if not np.isin(fan, (0.0, 1.0)).all():
-        raise ValueError(f"{what}: fan_on must be 0 or 1")
+        raise InputError(f"{what}: fan_on must be 0 or 1")
 
 
 class ZoneLoadModel(Surrogate):
@@ -637,7 +638,7 @@ class ZoneLoadModel(Surrogate):
         self.startup_tau_h = startup_tau_h
         self.max_nfev = max_nfev
         if zoh_method not in ("expm", "closed_form"):
-            raise ValueError(f"zoh_method must be 'expm' or 'closed_form', got {zoh_method!r}")
+            raise InputError(f"zoh_method must be 'expm' or 'closed_form', got {zoh_method!r}")
         self.zoh_method = zoh_method
 
     # -- inputs ---------------------------------------------------------------
@@ -688,7 +689,7 @@ class ZoneLoadModel(Surrogate):
             out = [zoh_discretise(a_u[j], b_u[j], self.step_s) for j in range(len(k_u))]
             ad_u, bd_u, sx_u, sw_u = (np.stack([o[i] for o in out]) for i in range(4))
         else:
-            raise ValueError(f"unknown discretisation method {method!r}: 'expm' or 'closed_form'")
+            raise InputError(f"unknown discretisation method {method!r}: 'expm' or 'closed_form'")
         # Step means: T_room = e1 (sx x + sw w);  Q = k (T_room - T_set).
         e_set = np.zeros((1, 4))
         e_set[0, 0] = 1.0
@@ -761,12 +762,12 @@ class ZoneLoadModel(Surrogate):
         what = f"{type(self).__name__}.fit"
         _check_frame(frame, FIT_COLUMNS, what, self.step_s)
         if len(self.r_ahu_terms) != 3:
-            raise ValueError(f"{what}: r_ahu_terms must name three regressors (b1, b2, c), got {self.r_ahu_terms}")
+            raise InputError(f"{what}: r_ahu_terms must name three regressors (b1, b2, c), got {self.r_ahu_terms}")
         t0 = time.perf_counter()
         inp = self.inputs(frame)
         on = inp["fan_on"].to_numpy() > 0.5
         if on.sum() < 12:
-            raise ValueError(f"{what}: fewer than 12 operating steps to calibrate the load on")
+            raise InputError(f"{what}: fewer than 12 operating steps to calibrate the load on")
         t_meas = frame["t_ra_c"].to_numpy(float)
         q_meas = measured_sensible_load_kw(frame["t_ra_c"], frame["t_sa_c"], frame["rh_ra_pct"],
                                            frame["p_oa_pa"], frame["fan_on"])
@@ -836,7 +837,7 @@ class ZoneLoadModel(Surrogate):
         if frame is None:
             return ol
         if step != float(self.step_s):
-            raise ValueError(f"fixed-mode matrices need the model's step {self.step_s} s, got {step}")
+            raise InputError(f"fixed-mode matrices need the model's step {self.step_s} s, got {step}")
         inp = self.inputs(frame)
         adk, bdk, c_t, d_t, c_q, d_q, r = self._matrices(self.params_, self._coef(), inp, self.zoh_method)
         fixed = FixedModeMatrices(step_s=step, A=adk, B=bdk, C_t=c_t, D_t=d_t, C_q=c_q / 1e3, D_q=d_q / 1e3,
@@ -848,7 +849,7 @@ class ZoneLoadModel(Surrogate):
             return None, np.asarray(x0, float)
         if t_room0 is None:
             if "t_ra_c" not in frame.columns or not np.isfinite(frame["t_ra_c"].iloc[0]):
-                raise ValueError("give t_room0 [C] or x0, or a frame whose first t_ra_c is finite")
+                raise InputError("give t_room0 [C] or x0, or a frame whose first t_ra_c is finite")
             t_room0 = float(frame["t_ra_c"].iloc[0])
         return float(t_room0), None
 
@@ -889,7 +890,7 @@ class ZoneLoadModel(Surrogate):
         """
         if not isinstance(frame, pd.DataFrame):
             if index is None:
-                raise ValueError("predict: a non-DataFrame input needs index= (the sample times)")
+                raise InputError("predict: a non-DataFrame input needs index= (the sample times)")
             if isinstance(frame, np.ndarray) and frame.dtype.names:
                 frame = {n: frame[n] for n in frame.dtype.names}
             frame = pd.DataFrame(dict(frame), index=pd.DatetimeIndex(index))
