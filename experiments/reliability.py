@@ -72,6 +72,33 @@ _DATE_NPZ = re.compile(r"^\d{4}-\d{2}-\d{2}\.npz$")
 # ---------------------------------------------------------------------------------------------
 # running and killing
 # ---------------------------------------------------------------------------------------------
+ENV: dict | None = None
+"""The runs' environment (None: this process's); :func:`snapshot` points ``PYTHONPATH`` at a copy of the package."""
+
+
+def snapshot(dest: Path) -> dict:
+    """Copy the ``tescharge`` package this interpreter imports to ``dest`` and run every command on the copy, so
+    that edits made to the working tree while the runs go on cannot make the runs differ (the caches are keyed
+    on source contents, so the copy finds the same ones)."""
+    global ENV
+    import tescharge
+
+    pkg = Path(tescharge.__file__).resolve().parent
+    shutil.copytree(pkg, dest / "tescharge", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(dest), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    info = {"package": str(pkg), "copy": str(dest / "tescharge")}
+    try:
+        git = ["git", "-C", str(pkg.parent)]
+        info["git_head"] = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True,
+                                          timeout=30).stdout.strip()
+        info["uncommitted_package_files"] = subprocess.run(
+            [*git, "status", "--porcelain", "--", str(pkg)], capture_output=True, text=True, timeout=30).stdout.split("\n")
+        info["uncommitted_package_files"] = [ln for ln in info["uncommitted_package_files"] if ln.strip()]
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return info
+
+
 def tescharge_command() -> list[str]:
     """The console script beside this interpreter, else ``python -m tescharge.cli``."""
     script = Path(sys.executable).with_name("tescharge")
@@ -86,7 +113,7 @@ def _start(args: list[str], out: Path, log_stem: Path) -> tuple[subprocess.Popen
     stdout = open(f"{log_stem}.out", "w")  # noqa: SIM115 - closed by _finish
     stderr = open(f"{log_stem}.err", "w")  # noqa: SIM115
     proc = subprocess.Popen([*tescharge_command(), *args, "--out", str(out)], stdout=stdout, stderr=stderr,
-                            start_new_session=True, preexec_fn=_restore_sigint)
+                            start_new_session=True, preexec_fn=_restore_sigint, env=ENV)
     return proc, stdout, stderr
 
 
@@ -166,6 +193,9 @@ def kill_run(args: list[str], out: Path, delay_s: float, how: str, log_stem: Pat
     row["orphan_cmdlines"] = [o["cmdline"] for o in orphans]
     err = Path(f"{log_stem}.err").read_text(errors="replace")
     row.update(_traceback_kind(err))
+    # the signal came before main() could take it: Python's own KeyboardInterrupt while importing, or SIGTERM's
+    # default action (main() handles SIGTERM from its first line to its last)
+    row["before_main"] = bool(row["startup_traceback"] or (how != "SIGKILL" and rc in (-signal.SIGINT, -signal.SIGTERM)))
     lines = [ln for ln in re.split(r"[\r\n]+", err) if ln.strip()]  # progress bars redraw with \r
     row["last_line"] = lines[-1][:300] if lines else ""
     if row["traceback"] or row["startup_traceback"]:
@@ -381,7 +411,7 @@ def compare_runs(ref: Path, run: Path) -> dict:
 # ---------------------------------------------------------------------------------------------
 def _message_ok(row: dict, saved_at_kill: int | None) -> bool | None:
     """For SIGINT/SIGTERM: the last line says what was saved (and the count is true) and how to resume."""
-    if row["signal"] == "SIGKILL" or row["finished_before_kill"] or row.get("startup_traceback"):
+    if row["signal"] == "SIGKILL" or row["finished_before_kill"] or row.get("before_main"):
         return None
     line = row["last_line"].lower()
     if "saved" not in line or "resume" not in line:
@@ -437,7 +467,7 @@ def run_target(name: str, work: Path, *, kills: int, seed: int, budget_s: float 
             f"{' (finished first)' if row['finished_before_kill'] else ''}, saved {row['saved_at_kill']}, "
             f"records {row['records_at_kill']}, resumed rc {row['resume_rc']}, lost {row['days_lost']}, "
             f"dup {row['duplicated']}, max diff {row['max_abs_diff']}, traceback {row['traceback']}"
-            f"{' (startup)' if row['startup_traceback'] else ''}, orphans {row['orphans']}; {row['last_line'][:120]}")
+            f"{' (before main)' if row['before_main'] else ''}, orphans {row['orphans']}; {row['last_line'][:120]}")
     return {"target": name, "command": "tescharge " + " ".join(args) + " --out DIR", "reference_wall_s": r0["wall_s"],
             "second_run_wall_s": wall, "baseline": baseline, "kills": rows, "by_signal": by_signal(rows)}
 
@@ -458,6 +488,7 @@ def by_signal(rows: list[dict]) -> list[dict]:
                     "all_equal": all(r["equal"] for r in g),
                     "tracebacks": sum(bool(r["traceback"]) for r in g) + sum(bool(r["resume_traceback"]) for r in g),
                     "startup_tracebacks": sum(bool(r["startup_traceback"]) for r in g),
+                    "before_main": sum(bool(r["before_main"]) for r in g),
                     "orphans": sum(r["orphans"] for r in g), "hung": sum(r["hung"] for r in g),
                     "stray_temp_files": sum(r.get("stray_temp_files") or 0 for r in g),
                     "corrupt_records": sum(r.get("corrupt_records") or 0 for r in g),
@@ -469,26 +500,27 @@ def by_signal(rows: list[dict]) -> list[dict]:
 
 def table_text(results: list[dict]) -> str:
     head = (f"{'command':<34}{'signal':<14}{'runs':>5}{'killed':>7}{'lost':>6}{'dup':>5}{'max |diff|':>12}"
-            f"{'equal':>7}{'tb':>4}{'tb@start':>9}{'orphans':>8}{'message':>9}{'path':>6}{'exit':>10}")
+            f"{'equal':>7}{'tb':>4}{'early':>6}{'orphans':>8}{'message':>9}{'path':>6}{'exit':>10}")
     lines = [head, "-" * len(head)]
     for res in results:
         cmd = res["command"].replace("tescharge ", "").replace(" --out DIR", "").replace(" --no-progress", "")
         b = res["baseline"]
         lines.append(f"{cmd:<34}{'(2nd run)':<14}{1:>5}{'-':>7}{b['days_lost']:>6}{b['duplicated']:>5}"
-                     f"{b['max_abs_diff']:>12.3g}{'yes' if b['equal'] else 'NO':>7}{'':>34}"
+                     f"{b['max_abs_diff']:>12.3g}{'yes' if b['equal'] else 'NO':>7}{'':>31}"
                      f"{int(b['solver_path']['differs']):>6}")
         for r in res["by_signal"]:
             md = "n/a" if r["max_abs_diff"] is None else f"{r['max_abs_diff']:.3g}"
             lines.append(f"{'':<34}{r['signal']:<14}{r['runs']:>5}{r['interrupted']:>7}"
                          f"{'n/a' if r['days_lost'] is None else r['days_lost']:>6}{r['duplicated']:>5}{md:>12}"
-                         f"{'yes' if r['all_equal'] else 'NO':>7}{r['tracebacks']:>4}{r['startup_tracebacks']:>9}"
+                         f"{'yes' if r['all_equal'] else 'NO':>7}{r['tracebacks']:>4}{r['before_main']:>6}"
                          f"{r['orphans']:>8}{r['message_ok']:>9}{r['solver_path_differs']:>6}"
                          f"{','.join(map(str, r['exit_codes'])):>10}")
     lines += ["", "killed: runs the signal reached before the command finished; lost: days in the reference's stores "
               "missing after the resume; dup: (strategy, day) records or table keys seen twice; max |diff|: over "
               "every numeric field of summary.json, the stored records and the tables (timings excluded); tb: "
-              "tracebacks printed by the interrupted run or its resumes after main() started; tb@start: raised "
-              "while Python was importing, before main(); orphans: processes of the killed group alive 2 s after "
+              "tracebacks printed by the interrupted run or its resumes after main() started; early: the signal "
+              "came while Python was still importing, before main() (SIGINT: Python's KeyboardInterrupt traceback; "
+              "SIGTERM: its default action, no line); orphans: processes of the killed group alive 2 s after "
               "it exited; message: last line says what was saved (true count) and how to resume (SIGINT/SIGTERM); "
               "path: runs whose solver path (Ipopt iterations, warm_start) differs from the reference's, apart "
               "from the results: the first day planned after a resume starts cold"]
@@ -507,6 +539,8 @@ def main(argv=None) -> int:
                    help="closed_loop: stop adding kill points after this wall time [s] (default 600)")
     p.add_argument("--out", type=Path, default=Path("results/reliability"), help="default results/reliability/")
     p.add_argument("--keep", action="store_true", help="keep the run folders (under OUT/runs_*)")
+    p.add_argument("--no-snapshot", action="store_true",
+                   help="run the package in place (default: on a copy made at the start, see snapshot())")
     a = p.parse_args(argv)
     targets = (a.targets or ("season_quick" if a.quick else "season,closed_loop")).split(",")
     bad = [t for t in targets if t not in TARGETS]
@@ -518,12 +552,15 @@ def main(argv=None) -> int:
     if work.exists():
         shutil.rmtree(work)
     t = time.perf_counter()
+    work.mkdir(parents=True)
+    source = None if a.no_snapshot else snapshot(work / "src")
     results = []
     for name in targets:
         results.append(run_target(name, work / name, kills=kills, seed=a.seed,
                                   budget_s=a.closed_loop_budget_s if name == "closed_loop" else None))
     doc = {"quick": a.quick, "kills_per_target": kills, "seed": a.seed, "tolerance": TOL,
-           "wall_s": time.perf_counter() - t, "tescharge": tescharge_command(), "results": results}
+           "wall_s": time.perf_counter() - t, "tescharge": tescharge_command(), "source": source,
+           "results": results}
     doc["passed"] = all(r["baseline"]["equal"] and all(
         s["days_lost"] == 0 and s["duplicated"] == 0 and s["all_equal"] and s["tracebacks"] == 0
         and s["orphans"] == 0 and s["hung"] == 0 and s["messages_wrong"] == 0 for s in r["by_signal"])

@@ -129,7 +129,9 @@ def test_closed_loop_interrupt_text_counts_what_is_saved(tmp_path):
 @LINUX
 def test_quick_form_loses_nothing_duplicates_nothing_and_changes_nothing(tmp_path):
     """``experiments/reliability.py --quick``: season --quick killed at three seeded points (SIGINT to the group,
-    SIGTERM, SIGKILL) and resumed; every resumed folder equals an uninterrupted run to 1e-9."""
+    SIGTERM, SIGKILL) and resumed; every resumed folder equals an uninterrupted run to 1e-9. (A signal that comes
+    while Python still imports, before ``main()`` runs, is Python's to handle: such a point is only checked for
+    what the resume makes of it.)"""
     spec = importlib.util.spec_from_file_location("reliability_script", ROOT / "experiments" / "reliability.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -144,7 +146,7 @@ def test_quick_form_loses_nothing_duplicates_nothing_and_changes_nothing(tmp_pat
         assert r["equal"] and r["max_abs_diff"] <= 1e-9, r
         assert not r["traceback"] and not r["resume_traceback"], r.get("stderr_tail")
         assert r["orphans"] == 0 and not r["hung"], r
-        if not r["finished_before_kill"] and not r["startup_traceback"]:
+        if not r["finished_before_kill"] and not r["before_main"]:
             assert r["rc"] == {"SIGINT-group": 130, "SIGTERM": 143, "SIGKILL": -signal.SIGKILL}[r["signal"]], r
             if r["signal"] != "SIGKILL":
                 assert r["message_ok"], r["last_line"]
