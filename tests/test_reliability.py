@@ -151,3 +151,34 @@ def test_quick_form_loses_nothing_duplicates_nothing_and_changes_nothing(tmp_pat
             if r["signal"] != "SIGKILL":
                 assert r["message_ok"], r["last_line"]
     assert doc["passed"]
+
+
+def test_each_finished_emulation_is_kept_before_an_interrupt(tmp_path, monkeypatch):
+    """The closed loop's emulated strategy runs are cached as each one finishes: a Ctrl-C during the second run
+    keeps the first (it was written only once all had finished, so an interrupt lost every finished run)."""
+    from datetime import date
+
+    import numpy as np
+    import pandas as pd
+
+    from tescharge.studies import closed_loop_study as cls
+    from tescharge.studies.closed_loop import BOOL_COLUMNS, DAY_COLUMNS
+
+    days = [date(2025, 7, 15), date(2025, 7, 16)]
+    calls = []
+
+    def fake_emulate(weather, start, end, charges, zone, spinup, seed):
+        calls.append(charges)
+        if len(calls) > 1:
+            raise KeyboardInterrupt
+        m = pd.DataFrame({c: (False if c in BOOL_COLUMNS else 1.5) for c in DAY_COLUMNS},
+                         index=pd.Index(days, name="date"))
+        return m
+
+    monkeypatch.setattr(cls, "_emulate_metrics", fake_emulate)
+    runs = {"first": ({d: 9.0 for d in days}, None), "second": ({d: 10.0 for d in days}, None)}
+    with pytest.raises(KeyboardInterrupt):
+        cls._emulate_all(runs, "seoul-tmyx", days, spinup=2, emu_cache=tmp_path, workers=1, label="test")
+    kept = sorted(tmp_path.glob("metrics_*.csv"))
+    assert len(kept) == 1 and not list(tmp_path.glob("*.tmp"))
+    assert np.allclose(cls._read_metrics(kept[0])["hp_kwh"], 1.5)

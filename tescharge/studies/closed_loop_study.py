@@ -67,7 +67,7 @@ import json
 import logging
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from datetime import date
 from pathlib import Path
 
@@ -79,7 +79,7 @@ from ..reporting import json_ready
 from . import closed_loop as closed_loop_mod
 from . import season as season_mod
 from .closed_loop import BOOL_COLUMNS, DAY_COLUMNS, TOLERANCE_MIN, compare, day_metrics, run_strategy
-from .store import DayStore
+from .store import DayStore, write_atomic
 
 log = logging.getLogger("tescharge.studies.closed_loop_study")
 
@@ -257,25 +257,26 @@ def _emulate_all(runs: dict, weather: str, days, *, spinup: int, emu_cache: Path
         else:
             todo[name] = (path, (weather, str(days[0]), str(days[-1]), charges, zone, spinup, SEED))
     log.info("%s: %d emulations to run (%d cached)", label, len(todo), len(metrics))
-    if todo:
-        if workers > 1 and len(todo) > 1:
-            from .workers import pool_kwargs, stop_pool
 
-            with ProcessPoolExecutor(max_workers=min(workers, len(todo)), **pool_kwargs()) as pool:
-                try:
-                    futs = {s: pool.submit(_emulate_metrics, *a) for s, (_, a) in todo.items()}
-                    done = {s: f.result() for s, f in futs.items()}
-                except KeyboardInterrupt:
-                    stop_pool(pool)
-                    raise
-        else:
-            done = {s: _emulate_metrics(*a) for s, (_, a) in todo.items()}
-        for s, m in done.items():
-            path = todo[s][0]
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            m.to_csv(tmp)
-            tmp.replace(path)
-            metrics[s] = _read_metrics(path)
+    def keep(name, m):  # each run is cached the moment it is done: an interrupt loses no finished run
+        path = todo[name][0]
+        write_atomic(path, m.to_csv().encode("utf-8"))
+        metrics[name] = _read_metrics(path)
+
+    if workers > 1 and len(todo) > 1:
+        from .workers import pool_kwargs, stop_pool
+
+        with ProcessPoolExecutor(max_workers=min(workers, len(todo)), **pool_kwargs()) as pool:
+            try:
+                futs = {pool.submit(_emulate_metrics, *a): s for s, (_, a) in todo.items()}
+                for f in as_completed(futs):
+                    keep(futs[f], f.result())
+            except KeyboardInterrupt:
+                stop_pool(pool)
+                raise
+    else:
+        for s, (_, a) in todo.items():
+            keep(s, _emulate_metrics(*a))
     return {name: metrics[name] for name in runs}
 
 
