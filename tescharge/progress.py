@@ -8,6 +8,7 @@ stderr is a terminal, so a redirected output or a CI log gets the stage lines, n
 from __future__ import annotations
 
 import logging
+import sys
 
 log = logging.getLogger("tescharge.progress")
 
@@ -25,12 +26,24 @@ def bar(total: int, desc: str, unit: str = "day"):
     return tqdm(total=total, desc=desc, unit=unit, mininterval=0.5, disable=None)
 
 
+class _Stderr(logging.StreamHandler):
+    """A handler that writes to whatever ``sys.stderr`` is at the time (not the one it was created with)."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value):
+        pass
+
+
 def enable(on: bool = True) -> None:
     """Print the stage lines on stderr (the command line's default), or not."""
     for h in list(log.handlers):
         log.removeHandler(h)
     if on:
-        h = logging.StreamHandler()
+        h = _Stderr()
         h.setFormatter(logging.Formatter("tescharge: %(message)s"))
         log.addHandler(h)
         log.setLevel(logging.INFO)

@@ -361,13 +361,14 @@ def test_spinup_longer_than_the_period_is_refused(week_weather):
 
 def test_emulator_never_imports_a_surrogate():
     """DESIGN.md §1: the emulator depends on psychrometrics and weather only (and on the package's error base
-    class, ``tescharge.errors``, a module that imports nothing)."""
+    class, ``tescharge.errors``, and its progress lines, ``tescharge.progress``: modules that import nothing of
+    the package)."""
     import ast
     from pathlib import Path
 
     import tescharge.emulator as emu
 
-    allowed = {"psychrometrics", "weather", "emulator", "errors"}
+    allowed = {"psychrometrics", "weather", "emulator", "errors", "progress"}
     for path in Path(emu.__file__).parent.glob("*.py"):
         tree = ast.parse(path.read_text())
         for node in ast.walk(tree):

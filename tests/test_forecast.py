@@ -126,8 +126,8 @@ def test_errors_tuple():
 
 @pytest.mark.parametrize("kwargs, words", [
     ({"date": "2025-07-01", "error": "bogus"}, ["bogus", "perfect", "realistic"]),
-    ({"date": "2024-07-01"}, ["2024-07-01", "2025-01-01"]),
-    ({"date": "2026-01-01"}, ["2026-01-01", "available"]),
+    ({"date": "2017-11-30", "weather": "seoul-2018"}, ["2017-11-30", "2017-12-01"]),
+    ({"date": "2018-12-01", "weather": "seoul-2018"}, ["2018-12-01", "available", "own period only"]),
     ({"date": "not-a-date"}, ["not-a-date"]),
     ({"date": "2025-13-45"}, ["2025-13-45"]),
     ({"date": None}, ["None"]),

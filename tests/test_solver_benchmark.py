@@ -145,7 +145,7 @@ def test_a_method_that_raises_is_recorded_not_fatal():
     models, _ = load_models()
     prof = day_profiles(models, select_days(bas_view(emulated_season()), "2025-08-13", "2025-08-13"))
     rec = timed_solve(prof, mode="shaping", method="closed-form", repeats=2)  # no closed form in shaping mode
-    assert rec["status"] == "error" and rec["message"].startswith("ValueError") and rec["result"] is None
+    assert rec["status"] == "error" and rec["message"].startswith("InputError") and rec["result"] is None
     rec = timed_solve(prof, mode="fixed", method="closed-form", repeats=2)
     assert rec["status"] == "optimal" and rec["repeats"] == 2 and rec["wall_s"] >= rec["solve_s"] > 0
 

@@ -101,8 +101,8 @@ class PlanConfig:
         return int(self.values["horizon.step_min"])
 
 
-def load_config(path=None, overrides=None) -> PlanConfig:
-    """Defaults, then the file at ``path`` (TOML), then ``overrides``.
+def load_config(path=None, overrides=None, *, presets=None) -> PlanConfig:
+    """Defaults, then the file at ``path`` (TOML), then ``presets``, then ``overrides``.
 
     Parameters
     ----------
@@ -110,6 +110,9 @@ def load_config(path=None, overrides=None) -> PlanConfig:
         A TOML file with any subset of the default keys.
     overrides : mapping or sequence of "key=value", optional
         Dotted keys (``comfort.upper_k``); sequence items come from ``--set``.
+    presets : mapping, optional
+        Keys a caller sets before the user's overrides (e.g. a quick run's coarser step), which the
+        overrides still win over.
     """
     base = defaults()
     values = dict(base)
@@ -123,9 +126,9 @@ def load_config(path=None, overrides=None) -> PlanConfig:
             raise ConfigError(f"config file {p} is not valid TOML: {exc}") from None
         for key, v in _flatten(tree).items():
             values[key] = _check(key, v, base, f"config file {p}")
-    items = []
+    items = [(k, v, "presets") for k, v in (presets or {}).items()]
     if isinstance(overrides, dict):
-        items = [(k, v, "overrides") for k, v in overrides.items()]
+        items += [(k, v, "overrides") for k, v in overrides.items()]
     elif overrides:
         for text in overrides:
             if "=" not in text:

@@ -150,12 +150,36 @@ def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul
         raise InputError(f"plan: method must be one of {METHODS}, got {method!r}")
     cfg = load_config(config, overrides)
     prof, models = plan_profiles(date, weather, cfg, models, forecast=forecast)
+    return plan_day(models, date, cfg, mode=mode, method=method, weather=weather, forecast=forecast, profiles=prof)
+
+
+def plan_day(models, date, cfg: PlanConfig, *, mode: str = "fixed", method: str = "ipopt",
+             weather: str = "seoul-tmyx", forecast=None, profiles=None, warm_start=None) -> Result:
+    """The one pipeline every plan goes through (:func:`plan`, the season, the closed loop): models, date,
+    configuration (and a warm start) -> verified :class:`~tescharge.solvers.Result`.
+
+    Parameters
+    ----------
+    models : Submodels
+    date : date-like
+    cfg : PlanConfig
+        The configuration (:func:`~tescharge.planning.config.load_config`): settings, forecast, robust
+        back-offs and scenarios, fallback.
+    mode, method, weather, forecast
+        As :func:`plan`.
+    profiles : DayProfiles, optional
+        The day's profiles when the caller has them already (:func:`plan_profiles`); built otherwise.
+    warm_start : Result, optional
+        A previous optimal Result of the same mode (:func:`tescharge.solvers.solve`).
+    """
+    prof = profiles if profiles is not None else plan_profiles(date, weather, cfg, models, forecast=forecast)[0]
     if mode == "robust" and cfg["robust.scenarios"] > 1:
         prof = [prof] + scenario_profiles(date, weather, cfg, models, cfg["robust.scenarios"] - 1,
                                           forecast=forecast)
     fallback = None if cfg["solver.fallback"] == "none" else cfg["solver.fallback"]
     backoffs = cfg.robust_backoffs(models) if mode == "robust" else None
-    res = solve(prof, mode=mode, method=method, settings=cfg.settings(), backoffs=backoffs, fallback=fallback)
+    res = solve(prof, mode=mode, method=method, settings=cfg.settings(), backoffs=backoffs, fallback=fallback,
+                warm_start=warm_start)
     source = str(weather) if forecast is None else f"forecast {getattr(forecast, 'attrs', {}).get('file', forecast)}"
     res.stats["plan"] = {"date": str(pd.Timestamp(date).date()), "weather": source, "config": dict(cfg.values)}
     if getattr(models, "nameplate", None) is not None:

@@ -135,14 +135,7 @@ def run_config(*, quick: bool = False, overrides=None):
     ``horizon.step_min=15`` for ``quick`` (unless overridden)."""
     from ..planning.config import load_config
 
-    items = dict(overrides) if isinstance(overrides, dict) else {
-        t.split("=", 1)[0].strip(): t.split("=", 1)[1] for t in (overrides or []) if "=" in t}
-    bad = [t for t in (overrides or []) if not isinstance(overrides, dict) and "=" not in t]
-    if bad:
-        load_config(None, bad)  # raises the ConfigError naming it
-    if quick:
-        items.setdefault("horizon.step_min", QUICK_STEP_MIN)
-    return load_config(None, items)
+    return load_config(None, overrides, presets={"horizon.step_min": QUICK_STEP_MIN} if quick else None)
 
 
 def _sources_digest() -> str:
@@ -295,8 +288,7 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
     """
     from ..formulation.fixed import end_limit_t0
     from ..planning.calibration import calibrated_submodels
-    from ..planning.plan import plan_profiles
-    from ..solvers import solve
+    from ..planning.plan import plan_day, plan_profiles
 
     todo_days = [d for d in days if any(not store.has(s, d) for s in strategies)]
     if workers > 1 and len(todo_days) >= 2 * workers:
@@ -305,7 +297,6 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
     models = models or calibrated_submodels(mw)
     settings = cfg.settings()
     backoffs = cfg.robust_backoffs(models)  # the calibration's margins times robust.margin_scale
-    fallback = None if cfg["solver.fallback"] == "none" else cfg["solver.fallback"]
     op = operating_days(days)
     last: dict = {}
     counts = {"computed": 0, "skipped": 0, "failed": 0, "profile_s": 0.0, "solve_s": 0.0}
@@ -337,9 +328,8 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
                                 raise err
                             if s == "conventional":
                                 return conventional_record(prof, settings)
-                            ws = last.get(s)
-                            res = solve(prof, mode=s, method="ipopt", settings=settings, warm_start=ws,
-                                        fallback=fallback, backoffs=backoffs if s == "robust" else None)
+                            res = plan_day(models, day, cfg, mode=s, method="ipopt", weather=weather, profiles=prof,
+                                           warm_start=last.get(s))
                             if res.status == "optimal" and res.method == "ipopt":
                                 last[s] = res
                             rec = solved_record(res, prof)
