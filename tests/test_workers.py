@@ -167,3 +167,44 @@ def test_stopped_forked_workers_end_even_if_their_parent_handles_sigterm(tmp_pat
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
+
+
+STOP_SCRIPT = textwrap.dedent("""
+    import multiprocessing as mp
+    import os
+    import sys
+    import time
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tescharge.studies.workers import pool_kwargs, stop_pool
+
+
+    def task(folder):
+        open(os.path.join(folder, str(os.getpid())), "w").close()
+        time.sleep(120)
+
+
+    if __name__ == "__main__":
+        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn"), **pool_kwargs()) as pool:
+            futs = [pool.submit(task, sys.argv[1]) for _ in range(2)]
+            while len(os.listdir(sys.argv[1])) < 2:
+                time.sleep(0.05)
+            manager = pool._executor_manager_thread
+            stop_pool(pool)
+            print("manager alive:", manager.is_alive(), flush=True)
+""")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals and /proc as on Linux")
+def test_a_stopped_pool_is_wound_down_before_the_interpreter_exits(tmp_path):
+    """stop_pool returns once the pool's manager thread has ended: left running, it closed its wake-up pipe while
+    the interpreter's exit hook wrote to it, and the interrupted season printed 'Exception ignored ... OSError:
+    [Errno 9] Bad file descriptor' with a traceback after its interrupt line."""
+    script = tmp_path / "stop_pool.py"
+    script.write_text(STOP_SCRIPT)
+    marks = tmp_path / "pids"
+    marks.mkdir()
+    proc = subprocess.run([sys.executable, str(script), str(marks)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "manager alive: False" in proc.stdout
+    assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr, proc.stderr

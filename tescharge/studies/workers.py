@@ -42,10 +42,16 @@ def pool_kwargs() -> dict:
     return {"initializer": init_worker, "initargs": (os.getpid(),)}
 
 
-def stop_pool(pool) -> None:
-    """Cancel what has not started and end the running workers now (on an interrupt of the main process)."""
+def stop_pool(pool, timeout_s: float = 10.0) -> None:
+    """Cancel what has not started, end the running workers now (on an interrupt of the main process) and wait
+    (at most ``timeout_s``) for the pool's manager thread to wind down: left running, it closes its wake-up pipe
+    while the interpreter's exit hook writes to it (``OSError: [Errno 9] Bad file descriptor``, printed with a
+    traceback after the interrupt line)."""
     procs = list((getattr(pool, "_processes", None) or {}).values())  # before shutdown forgets them
+    manager = getattr(pool, "_executor_manager_thread", None)
     for proc in procs:
         if proc.is_alive():
             proc.terminate()
     pool.shutdown(wait=False, cancel_futures=True)
+    if manager is not None and manager.is_alive():
+        manager.join(timeout_s)
