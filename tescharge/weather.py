@@ -1512,5 +1512,47 @@ def load_weather(source="seoul-tmyx", *, step_min: int = 5, start=None, end=None
         "utc_offset_h": fr.meta.get("utc_offset_h"), "typical_year": fr.meta.get("typical_year"),
         "irradiance_interval": fr.meta.get("irradiance_interval"),
         "repairs": list(fr.meta.get("repairs", [])),
+        "flags": site_flags(frame, alt, name=Path(str(fr.meta.get("file") or source)).name),
     }
     return frame
+
+
+SITE_GHI_EXCESS_WM2 = 10.0
+"""An hour whose mean GHI exceeds the site's extraterrestrial horizontal irradiance by more than this is flagged
+[W/m^2]."""
+SITE_PRESSURE_BAND_PA = 10000.0
+"""A pressure farther than this from the standard atmosphere at the site's altitude is flagged [Pa]."""
+
+
+def site_flags(frame: pd.DataFrame, altitude_m: float, *, name: str = "weather") -> list[str]:
+    """Values physically impossible *for the site*, flagged (logged as warnings, kept in ``attrs["flags"]``).
+
+    The global ranges of :func:`validate_hourly` refuse what no site can have; these depend on where the file
+    says it is: an hour's mean GHI above the extraterrestrial irradiance on a horizontal plane at the site
+    (:func:`pvlib.irradiance.get_extra_radiation` times the cosine of the file's solar zenith, by
+    :data:`SITE_GHI_EXCESS_WM2`: sunshine at night, a shifted time zone or wrong coordinates), and a pressure
+    more than :data:`SITE_PRESSURE_BAND_PA` from the standard atmosphere at the site's altitude
+    (:func:`pvlib.atmosphere.alt2pres`: a file of another altitude or in other units). The values are kept.
+    """
+    import pvlib
+
+    flags = []
+    step = pd.Timedelta(frame.index.freq) if frame.index.freq is not None else pd.Timedelta(minutes=5)
+    cosz = np.maximum(np.cos(np.radians(frame["solar_zenith_deg"].to_numpy(float))), 0.0)
+    etr = pvlib.irradiance.get_extra_radiation(frame.index + step / 2).to_numpy(float) * cosz
+    h = pd.DataFrame({"ghi": frame["ghi_wm2"].to_numpy(float), "etr": etr}, index=frame.index).resample("1h").mean()
+    bad = (h["ghi"] > h["etr"] + SITE_GHI_EXCESS_WM2).to_numpy()
+    if bad.any():
+        flags.append(f"{name}: {int(bad.sum())} hour(s) with GHI above the site's extraterrestrial irradiance "
+                     f"(e.g. {_examples(h.index[bad])}; largest excess {float((h['ghi'] - h['etr'])[bad].max()):.0f} "
+                     f"W/m^2): sunshine at night, a shifted time zone or wrong site coordinates?")
+    p_std = float(pvlib.atmosphere.alt2pres(float(altitude_m)))
+    p = frame["p_oa_pa"].to_numpy(float)
+    off = np.abs(p - p_std) > SITE_PRESSURE_BAND_PA
+    if off.any():
+        flags.append(f"{name}: {int(off.sum())} step(s) with a pressure more than {SITE_PRESSURE_BAND_PA / 1000:g} "
+                     f"kPa from the standard atmosphere at the site's {altitude_m:g} m ({p_std / 1000:.1f} kPa), e.g. "
+                     f"{_examples(frame.index[off], p[off])} Pa")
+    for f in flags:
+        logger.warning(f)
+    return flags

@@ -750,3 +750,23 @@ def test_validate_hourly_on_a_frame():
         validate_hourly(bad, file="frame")
     with pytest.raises(WeatherError, match="no time zone"):
         validate_hourly(df.tz_localize(None), file="frame")
+
+
+def test_site_flags_sunshine_at_night_and_a_foreign_pressure(tmp_path):
+    """Values possible somewhere but not at the file's site are flagged (kept, warned, in attrs["flags"])."""
+    lines = Path(EPW).read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line[:4].isdigit())
+    out = []
+    for i, line in enumerate(lines):
+        f = line.split(",")
+        if i >= first and f[1] == "7" and f[2] == "15" and f[3] in ("2", "3"):  # 01-03 h of 15 July
+            f[13] = "400"  # global horizontal radiation at night
+        if i >= first and f[1] == "7" and f[2] == "16":
+            f[9] = "88000"  # the pressure of a site 1.1 km up, at a site of 87 m
+        out.append(",".join(f))
+    path = tmp_path / "site.epw"
+    path.write_text("\n".join(out) + "\n")
+    w = load_weather(path, start="2025-07-14", end="2025-07-17")
+    flags = " ".join(w.attrs["flags"])
+    assert "extraterrestrial" in flags and "2025-07-15 0" in flags and "standard atmosphere" in flags
+    assert not load_weather("seoul-tmyx", start="2025-07-14", end="2025-07-17").attrs["flags"]
