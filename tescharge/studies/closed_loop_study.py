@@ -393,7 +393,7 @@ def figure_case(per_day: pd.DataFrame, metrics: dict, case: dict, path) -> Path:
     axes[2].set_ylabel("tank mean at start of occupancy [°C]")
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, ncol=5, loc="upper left")
+        ax.legend(fontsize=8, ncol=5, loc="lower left", bbox_to_anchor=(0.0, 1.0), frameon=False)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -536,7 +536,7 @@ def figure_frontier(front: pd.DataFrame, case: dict, path) -> Path:
                 ax.plot(p[col], p["hp_saving_pct"], marker, ms=10 if marker == "*" else 7, color=_color(s), label=s)
         ax.set_xlabel(label)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     axes[0].set_ylabel("heat-pump electricity saving vs conventional [%]")
     fig.suptitle(f"Safety-saving frontier: {case['name']} ({case['weather']})")
     path.parent.mkdir(parents=True, exist_ok=True)

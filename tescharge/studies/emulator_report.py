@@ -310,7 +310,7 @@ def _plot_layers(ax, frame, cols, shade_mask, shade_label, title):
     ax.grid(alpha=0.3)
     ax.set_title(title, fontsize=9)
     if shade_label:
-        ax.legend(loc="upper left", fontsize=8)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, frameon=False)
 
 
 def plot_tank_layers(result, out_dir, *, real: pd.DataFrame | None = None, days: ShownDays | None = None,
@@ -353,7 +353,7 @@ def plot_tank_layers(result, out_dir, *, real: pd.DataFrame | None = None, days:
             if on.size:
                 h_end = (g.index[on[-1]] - g.index[0].normalize()).total_seconds() / 3600
                 ax.axvline(h_end, color="k", lw=0.8, ls=":", label="end of operation")
-                ax.legend(loc="upper left", fontsize=8)
+                ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, frameon=False)
         else:
             g = _day_slice(real, [day])
             _plot_layers(ax, g, list(real_tank.LAYER_COLUMNS), g["mode"].to_numpy() == "discharge",
@@ -437,7 +437,7 @@ def plot_potential(result, out_dir) -> Path:
     ax.axvline(0.0, color="k", lw=0.6)
     ax.set_xlabel("potential $T_{lim} - t_{chws}$ [K]  (negative: the inlet is too warm for the load)")
     ax.set_ylabel("share of steps [%]")
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.005, 1.0), frameon=False)
     ax.grid(alpha=0.3)
     neg = float((p < 0).mean() * 100) if p.size else float("nan")
     ax.set_title(f"Potential for raising the chilled-water supply, reference floor "

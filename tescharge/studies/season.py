@@ -565,6 +565,10 @@ def figure_season(long: pd.DataFrame, path) -> Path:
         if bad.any():
             axes[0].plot(x[bad], np.full(bad.sum(), 5.0), "x", color=COLORS[s], ms=7,
                          label=f"{s}: infeasible (5 °C)")
+        failed = g["status"].eq("failed").to_numpy()
+        if failed.any():  # no answer: marked on the upper edge, conventional charging applies
+            axes[0].plot(x[failed], np.full(failed.sum(), 13.0), "v", mfc="none", color=COLORS[s], ms=8,
+                         label=f"{s}: failed (no plan)")
         axes[1].plot(x[ok], g["t_tank_end_c"][ok], "o-", ms=3, lw=0.9, color=COLORS[s], label=s)
     conv = op[op["strategy"] == "conventional"]
     axes[2].bar(pd.to_datetime(conv["date"].astype(str)), conv["load_kwh"], width=0.8, color="tab:blue", alpha=0.7,
@@ -602,7 +606,7 @@ def figure_potential(planned_steps: np.ndarray, truth: np.ndarray, path) -> Path
     ax.set_xlabel("potential under conventional 6 °C charging [K]")
     ax.set_ylabel("density [1/K]")
     ax.set_title("Potential per operating step (Fig. 15 analogue)")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(alpha=0.3)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
