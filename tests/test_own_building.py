@@ -158,6 +158,29 @@ def test_bad_status_refused(bas):
         check_bas(f)
 
 
+def test_missing_layers_interpolated_in_height(bas):
+    from tescharge.surrogates.tes import LAYER_COLUMNS
+
+    ref = bas[list(LAYER_COLUMNS)].mean(axis=1).to_numpy()
+    keep = [LAYER_COLUMNS[i] for i in (0, 5, 10, 15)]
+    out, rep = check_bas(bas.drop(columns=[c for c in LAYER_COLUMNS if c not in keep]))
+    err = out[list(LAYER_COLUMNS)].mean(axis=1).to_numpy() - ref
+    assert np.sqrt(np.mean(err ** 2)) < 0.5 and any("interpolated in height" in n for n in rep["notes"])
+    out, rep = check_bas(bas.drop(columns=list(LAYER_COLUMNS)))  # the top and bottom sensors stand in
+    assert any("stands in for t_tes_l01_c" in n for n in rep["notes"]) and not rep["warnings"][1:]
+
+
+def test_no_layer_sensors_energy_balance_said(bas):
+    from tescharge.surrogates.tes import LAYER_COLUMNS
+
+    out, rep = check_bas(bas.drop(columns=list(LAYER_COLUMNS) + ["t_tes_top_c", "t_tes_bot_c"]))
+    assert any("energy balance" in w for w in rep["warnings"])
+    on = (out["fan_on"].to_numpy() > 0.5) & (out.index.date > out.index[0].date())  # the first day: no anchor yet
+    t = out.loc[on, "t_tes_l08_c"].to_numpy()
+    assert np.isfinite(t).all() and (t > 0).all() and (t < 40).all()
+    np.testing.assert_array_equal(out["t_tes_l01_c"].to_numpy(), out["t_tes_l16_c"].to_numpy())
+
+
 # --- the nameplate --------------------------------------------------------------------------------------------
 def test_example_nameplate_is_the_virtual_building():
     from tescharge.emulator.config import BuildingConfig

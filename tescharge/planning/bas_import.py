@@ -23,6 +23,13 @@ file, column and rows. Every repair it makes is documented in its return value (
   out of the fit (named); the outdoor pressure is interpolated over any gap, the occupied mode falls back to
   the fan status, other optional points keep their gaps.
 * **enough data**: at least :data:`MIN_OPERATING_DAYS` operating days remain, or the file is refused.
+* **tank layers**: the 16 layer sensors give the tank average and the stratification. Missing ones are
+  interpolated in height between the sensors there are (the top and bottom sensors standing in for layers 1
+  and 16); with none at all the tank average is reconstructed
+  from the energy balance (:func:`energy_balance_average_c`: the discharge ``m c_p (T_ret - T_sup)`` less the
+  heat pump's ``q_hp_kw`` over the tank's capacity, anchored every day at the outlet of its first discharge step,
+  when a charged tank is uniform) and written to every layer, and a warning says that the outlet model is then
+  fitted on a reconstructed state.
 * **charge variation**: the nightly charge (the tank outlet at the first discharge of each day) spanning less
   than :data:`MIN_CHARGE_SPAN_K` gives a warning: warm charges are then extrapolated by the outlet model.
 """
@@ -78,7 +85,8 @@ SCHEMA: tuple[Point, ...] = (
                                                 "(to the building), negative while it charges"),
     Point("t_tes_sup_c", "°C", True, 0, 30, "tank outlet to the plate exchanger (bottom diffuser)"),
     Point("t_tes_ret_c", "°C", True, 0, 40, "water returned to the tank (top diffuser)"),
-    *(Point(c, "°C", True, 0, 40, f"tank layer sensor {i} (1 = top, 16 = bottom)")
+    *(Point(c, "°C", False, 0, 40, f"tank layer sensor {i} (1 = top, 16 = bottom; missing ones are interpolated "
+                                  f"in height, none at all: the energy balance)")
       for i, c in enumerate(_LAYERS, start=1)),
     Point("t_tes_top_c", "°C", False, 0, 40, "tank top sensor"),
     Point("t_tes_bot_c", "°C", False, 0, 40, "tank bottom sensor"),
@@ -110,7 +118,7 @@ MIN_CHARGE_SPAN_K = 2.0
 _STUCK_EXEMPT = {"t_set_c", "m_tes_kgs", "valve_pct", "q_hp_kw", "p_hp_kw", "ghi_wm2", "p_oa_pa"} | set(FACADE_COLUMNS)
 """Points that may hold one value for hours without being stuck (setpoints, flows and outputs that rest at zero,
 irradiance at night, a pressure that many weather feeds give as a constant)."""
-USED_OPTIONAL = ("ghi_wm2",) + FACADE_COLUMNS
+USED_OPTIONAL = ("ghi_wm2",) + FACADE_COLUMNS + _LAYERS
 """Optional points the models read when present: their gaps are treated as a required point's."""
 
 
@@ -333,6 +341,73 @@ def _gaps(frame: pd.DataFrame, notes: list) -> tuple[pd.DataFrame, list]:
     return frame, [str(d) for d in bad_days]
 
 
+def energy_balance_average_c(frame: pd.DataFrame, capacity_kj_per_k: float) -> np.ndarray:
+    """The tank average [°C] from the BAS energy flows, without layer sensors (module docstring).
+
+    ``dT/dt = (m c_p (T_ret - T_sup) [discharge] - q_hp) / C`` integrated step by step, reset each day to the
+    tank outlet at its first discharge step; NaN before the first anchor.
+    """
+    from ..surrogates.tes import CP_KJ_KGK
+
+    dt_s = STEP_MIN * 60.0
+    m = frame["m_tes_kgs"].fillna(0.0).to_numpy(float)
+    q_dis = np.where(m > 0, m * CP_KJ_KGK * (frame["t_tes_ret_c"].to_numpy(float)
+                                             - frame["t_tes_sup_c"].to_numpy(float)), 0.0)
+    q_hp = frame["q_hp_kw"].fillna(0.0).to_numpy(float)
+    rate = np.nan_to_num(q_dis - q_hp) * dt_s / float(capacity_kj_per_k)
+    dates = np.asarray(frame.index.date)
+    anchor = np.zeros(len(frame), bool)
+    dis = m > 0
+    for d in sorted(set(dates[dis])):
+        anchor[np.flatnonzero(dis & (dates == d))[0]] = True
+    out = np.full(len(frame), np.nan)
+    t = np.nan
+    sup = frame["t_tes_sup_c"].to_numpy(float)
+    for i in range(len(frame)):
+        if anchor[i] and np.isfinite(sup[i]):
+            t = sup[i]
+        out[i] = t
+        t = t + rate[i]
+    return out
+
+
+def _layers(frame: pd.DataFrame, capacity_kj_per_k: float, notes: list, warnings: list) -> pd.DataFrame:
+    have = [c for c in _LAYERS if c in frame.columns]
+    if len(have) == len(_LAYERS):
+        return frame
+    for layer, stand_in in ((_LAYERS[0], "t_tes_top_c"), (_LAYERS[-1], "t_tes_bot_c")):
+        if layer not in frame.columns and stand_in in frame.columns:  # the top and bottom sensors are layers 1, 16
+            frame[layer] = frame[stand_in]
+            have = [c for c in _LAYERS if c in frame.columns]
+            notes.append(f"{stand_in} stands in for {layer}")
+    if len(have) == len(_LAYERS):
+        return frame
+    if not have:
+        t_avg = energy_balance_average_c(frame, capacity_kj_per_k)
+        for c in _LAYERS:
+            frame[c] = t_avg
+        warnings.append("no tank layer sensors: the tank average is reconstructed from the energy balance (discharge "
+                        "less the heat pump's output, anchored at each day's first outlet) and the outlet model is "
+                        "fitted on that reconstruction, not on a measured state")
+        return frame
+    pos = np.array([_LAYERS.index(c) for c in have], float)
+    vals = frame[have].to_numpy(float)
+    for i, c in enumerate(_LAYERS):
+        if c in frame.columns:
+            continue
+        j = int(np.searchsorted(pos, i))
+        if j == 0:
+            frame[c] = vals[:, 0]
+        elif j == len(pos):
+            frame[c] = vals[:, -1]
+        else:
+            w = (i - pos[j - 1]) / (pos[j] - pos[j - 1])
+            frame[c] = (1 - w) * vals[:, j - 1] + w * vals[:, j]
+    notes.append(f"tank layers {[c for c in _LAYERS if c not in have]} interpolated in height between the "
+                 f"{len(have)} layer sensors there are")
+    return frame
+
+
 def nightly_charges_c(frame: pd.DataFrame) -> pd.Series:
     """Each operating day's charge as the BAS sees it [°C]: the tank outlet at the day's first discharge step."""
     dis = frame["m_tes_kgs"].to_numpy(float) > 0
@@ -341,7 +416,8 @@ def nightly_charges_c(frame: pd.DataFrame) -> pd.Series:
     return first.rename("charge_c")
 
 
-def check_bas(frame: pd.DataFrame, *, file: str | None = None, p_oa_pa: float | None = None) -> tuple[pd.DataFrame, dict]:
+def check_bas(frame: pd.DataFrame, *, file: str | None = None, p_oa_pa: float | None = None,
+              tank_capacity_kj_per_k: float | None = None) -> tuple[pd.DataFrame, dict]:
     """Check and repair a BAS frame (module docstring) into the calibration's 5-min frame.
 
     Parameters
@@ -352,6 +428,9 @@ def check_bas(frame: pd.DataFrame, *, file: str | None = None, p_oa_pa: float | 
         The name the messages give (default ``frame.attrs["file"]`` or ``"<frame>"``).
     p_oa_pa : float, optional
         Outdoor pressure for a frame without ``p_oa_pa`` [Pa] (default the standard atmosphere at sea level).
+    tank_capacity_kj_per_k : float, optional
+        The tank's ``rho V c_p`` [kJ/K] for the energy balance of a BAS without layer sensors (default the
+        virtual building's tank).
 
     Returns
     -------
@@ -391,6 +470,11 @@ def check_bas(frame: pd.DataFrame, *, file: str | None = None, p_oa_pa: float | 
         notes.append(f"no p_oa_pa: {frame['p_oa_pa'].iloc[0]:.0f} Pa assumed")
     if "occupied_on" not in frame.columns:
         notes.append("no occupied_on: the operating steps are the fan-on steps")
+    if tank_capacity_kj_per_k is None:
+        from ..surrogates.tes import CP_KJ_KGK, DENSITY_KG_M3, VOLUME_M3
+
+        tank_capacity_kj_per_k = VOLUME_M3 * DENSITY_KG_M3 * CP_KJ_KGK
+    frame = _layers(frame, tank_capacity_kj_per_k, notes, warnings)
     fan = frame["fan_on"].fillna(0).to_numpy(float) > 0.5
     n_days = len(set(frame.index[fan].date))
     if n_days < MIN_OPERATING_DAYS:
