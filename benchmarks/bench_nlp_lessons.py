@@ -28,6 +28,7 @@ from tescharge.formulation import problem as problem_mod
 from tescharge.planning.calibration import calibrated_submodels
 from tescharge.planning.datasets import emulated_season
 from tescharge.solvers import solve
+from tescharge.solvers.build import IPOPT_OPTIONS, nlp_solver
 from tescharge.surrogates.data import bas_view, operating_days, select_days
 
 
@@ -72,7 +73,7 @@ def opti_fixed(prof, models):
         opti.subject_to(t[0] <= lim)
     opti.subject_to(tes.end_check_c(t[0], t[n], ca.sum1(q) / n) <= T_END_MAX_C)
     opti.subject_to(opti.bounded(-1.0, z[0], 0.6))
-    opti.solver("ipopt", {"print_time": False}, {**problem_mod.DEFAULT_IPOPT})
+    opti.solver("ipopt", {"print_time": False}, {**IPOPT_OPTIONS})
 
     def run(d, x0):
         opti.set_value(q, d.q_tes_kw)
@@ -146,15 +147,16 @@ def main(argv=None):
     run = opti_fixed(profs[0], models)
     prob = problem_mod.problem_for("fixed", profs[0].n_steps, profs[0].step_s, models)
     raw = prob.nlpsol()
+    form = nlp_solver(prob).form
     raw_t, opti_t, diffs = [], [], []
     for p in profs:
         d = p.derived()
         t0_guess = min(max(closed_form_t0(p)[0], 5.0), 13.0)
         x0 = problem_mod.scale_t(t0_guess + np.concatenate([[0.0], np.cumsum(d.q_tes_kw) * p.step_s / d.capacity_kj_k]))
-        sp = prob.solver_parameters(prob.parameters(p))
-        xr = prob.initial_guess(p, t0_guess)
-        sol, t = _timed(lambda sp=sp, xr=xr: raw(x0=xr, p=sp, lbx=prob.lbx, ubx=prob.ubx, lbg=prob.lbg,
-                                                    ubg=prob.ubg), args.repeats)
+        sp = form.parameters(prob.parameters(p))
+        bounds = dict(zip(("lbx", "ubx", "lbg", "ubg"), form.bounds(prob.parameters(p))))
+        xr = form.to_solver(prob.initial_guess(p, t0_guess))
+        sol, t = _timed(lambda sp=sp, xr=xr, b=bounds: raw(x0=xr, p=sp, **b), args.repeats)
         if not raw.stats()["success"]:  # an infeasible day: Opti raises there
             continue
         (t0, _), to = _timed(lambda d=d, x0=x0: run(d, x0), args.repeats)
@@ -191,12 +193,13 @@ def main(argv=None):
 
     prob = problem_mod.problem_for("fixed", profs[0].n_steps, profs[0].step_s, models)
     p = profs[0]
-    sp = prob.solver_parameters(prob.parameters(p))
-    x0 = prob.initial_guess(p, min(max(closed_form_t0(p)[0], 5.0), 13.0))
-    zero = ca.nlpsol("zero", "ipopt", prob.solver_nlp, {"ipopt": {**prob.options, "max_iter": 0},
-                                                        "print_time": False, "expand": True})
+    ns = nlp_solver(prob)
+    sp = ns.form.parameters(prob.parameters(p))
+    x0 = ns.form.to_solver(prob.initial_guess(p, min(max(closed_form_t0(p)[0], 5.0), 13.0)))
+    zero = ca.nlpsol("zero", "ipopt", ns.form.nlp, {"ipopt": {**ns.options, "max_iter": 0},
+                                                    "print_time": False, "expand": ns.form.expand})
     full = prob.nlpsol()
-    bounds = dict(lbx=prob.lbx, ubx=prob.ubx, lbg=prob.lbg, ubg=prob.ubg)
+    bounds = dict(zip(("lbx", "ubx", "lbg", "ubg"), ns.form.bounds(prob.parameters(p))))
     _, t_zero = _timed(lambda: zero(x0=x0, p=sp, **bounds), 5 * args.repeats)
     _, t_full = _timed(lambda: full(x0=x0, p=sp, **bounds), 5 * args.repeats)
     st = full.stats()

@@ -20,6 +20,19 @@ the end on eq. 14), the coil limit at the coil's entering air and duty
 (:mod:`tescharge.surrogates.coil_inputs`) and the plate exchanger's approach
 (:mod:`tescharge.surrogates.plate_hx`).
 
+The problem is assembled from named blocks, each built by one method that reads alone:
+:meth:`~DayAheadProblem._tank` (the tank's states), :meth:`~DayAheadProblem._coil_check`,
+:meth:`~DayAheadProblem._start_check` (the eq. 13 form's floor), :meth:`~DayAheadProblem._end_of_day`,
+and in shaping mode :meth:`~DayAheadProblem._room` (the zone's deviations),
+:meth:`~DayAheadProblem._comfort_band` and :meth:`~DayAheadProblem._duty`. The parameters are read by
+name (:attr:`DayAheadProblem.theta`, keyed by the :class:`Settings` fields, and the back-offs by
+:data:`BACKOFF_NAMES`). What differs between the modes is said once, in its :class:`ModeSpec`
+(:data:`MODE_SPECS`).
+
+How the NLP is handed to a solver (which rows become bounds, the coil limit lifted into parameters,
+expansion to SX, compiled functions, the solver's options) is the solvers' business
+(:mod:`tescharge.solvers.form`, :mod:`tescharge.solvers.build`); this module states the problem.
+
 Modes
 -----
 ``fixed``
@@ -49,16 +62,17 @@ Modes
 Scaling: temperatures ``z = (T - 10 °C) / 5 K``, duties in 100 kW, residuals in K.
 
 Sparsity: the end-of-day load rate is written as ``(T(N) - T0) C / (N Δt)`` (equal to the mean discharge
-through the dynamics) instead of a sum over every step's duty, and in shaping mode the checks that read ``T0``
-read a chain of copies of it (``c(0) = T0, c(k) = c(k-1)``) instead of ``T0`` itself (the floor checks of the
-eq. 13 form, and the coil and end checks of the mixing form, which reads ``T0`` at every step): without a dense row or
-column the constraint Jacobian compresses to a few colours (CasADi's colouring of a dense row or column
-costs about one direction per step).
+through the dynamics) instead of a sum over every step's duty. In shaping mode the checks that read ``T0``
+can read a chain of copies of it (``c(0) = T0, c(k) = c(k-1)``, ``t0_copies=True``, the default) instead of
+``T0`` itself (the floor checks of the eq. 13 form, and the coil and end checks of the mixing form, which
+reads ``T0`` at every step): CasADi's colouring of a dense column costs about one direction per step. The
+solver's form may substitute the copies back (:mod:`tescharge.solvers.form`).
 """
 from __future__ import annotations
 
 import time
-from functools import cached_property
+from collections import OrderedDict
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -81,18 +95,64 @@ T_SCALE_K = 5.0
 Q_SCALE_KW = 100.0
 """Unit of the duty decisions [kW]."""
 
-DEFAULT_IPOPT = {"tol": 1e-10, "constr_viol_tol": 1e-10, "acceptable_iter": 0, "linear_solver": "mumps",
-                 "mu_strategy": "adaptive", "print_level": 0, "sb": "yes", "max_iter": 300}
-"""Ipopt options (``acceptable_iter=0`` turns acceptable termination off). The adaptive barrier update
-takes far fewer iterations than the monotone one here (``benchmarks/bench_nlp_lessons.py``, section 5)."""
-WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
-              "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
-"""Added for a warm start from the previous day's primal and dual values."""
+BACKOFF_NAMES = ("load_factor", "limit_k", "outlet_k")
+"""The robust back-offs in the order of the parameter block (:func:`~tescharge.formulation.profiles.backoff_values`)."""
 
 NLP_SOLVERS = ("ipopt", "sqpmethod")
 """CasADi's NLP solvers that fit this problem. fatrop does not: its structure detection needs every
 constraint of stage k to depend on stage k's variables only, and ``T0`` enters every stage's coil check (the
 mixing outlet; the floor check of the eq. 13 form) and the end-of-day check."""
+
+OUTPUTS = ("t_lim_c", "t_room_c", "q_req_kw", "q_tes_kw", "rh_pct", "q_coil_eq_kw", "t_coil_in_c", "rh_coil_in_pct")
+"""What :meth:`DayAheadProblem.outputs` evaluates at a point (all scenarios stacked)."""
+
+
+@dataclass(frozen=True)
+class ModeSpec:
+    """What one mode of the day-ahead problem is: everything that differs between the modes, in one place.
+
+    Attributes
+    ----------
+    name : str
+    decides_duty : bool
+        The coil duty and the room temperature are decisions (deviations from the fixed trajectory, inside the
+        comfort band); else they are given by the forecast and only the charge is free.
+    takes_backoffs : bool
+        The robust margins apply (otherwise the back-off parameters are held at "no margin").
+    takes_scenarios : bool
+        Several forecast scenarios may share one charge.
+    condensed : bool
+        The tank states are eliminated by default (``T(k) = T0 + rise(k)``, T0 the only variable). A mode that
+        decides the duty keeps them: they carry its decisions.
+    closed_form : bool
+        The answer has the closed form ``T0* = min_k T0_k`` (:func:`~tescharge.formulation.fixed.closed_form_t0`).
+    """
+
+    name: str
+    decides_duty: bool
+    takes_backoffs: bool
+    takes_scenarios: bool
+    condensed: bool
+    closed_form: bool
+
+
+MODE_SPECS = {
+    "fixed": ModeSpec("fixed", decides_duty=False, takes_backoffs=False, takes_scenarios=False, condensed=True,
+                      closed_form=True),
+    "shaping": ModeSpec("shaping", decides_duty=True, takes_backoffs=False, takes_scenarios=False, condensed=False,
+                        closed_form=False),
+    "robust": ModeSpec("robust", decides_duty=False, takes_backoffs=True, takes_scenarios=True, condensed=True,
+                       closed_form=True),
+}
+"""The :class:`ModeSpec` of every mode of :data:`MODES`."""
+
+
+def mode_spec(mode: str) -> ModeSpec:
+    """The :class:`ModeSpec` of ``mode`` (an :class:`~tescharge.errors.InputError` for an unknown one)."""
+    try:
+        return MODE_SPECS[mode]
+    except (KeyError, TypeError):
+        raise InputError(f"mode must be one of {MODES}, got {mode!r}") from None
 
 
 def scale_t(t_c):
@@ -101,6 +161,44 @@ def scale_t(t_c):
 
 def unscale_t(z):
     return T_REF_C + T_SCALE_K * np.asarray(z, float)
+
+
+class _Layout:
+    """Named consecutive slices of a vector (the NLP's variables, parameters or constraint rows)."""
+
+    def __init__(self):
+        self.slices: dict[str, slice] = {}
+        self.size = 0
+
+    def add(self, name: str, size: int) -> slice:
+        if name in self.slices:
+            raise RuntimeError(f"_Layout: {name!r} twice")
+        self.slices[name] = sl = slice(self.size, self.size + int(size))
+        self.size += int(size)
+        return sl
+
+
+class _Rows:
+    """The constraint blocks in the order they are added: ``(name, expression, kind)``, kind "eq" or "le"
+    (``expression <= 0``)."""
+
+    def __init__(self):
+        self.blocks: list[tuple[str, object, str]] = []
+
+    def add(self, name: str, expr, kind: str) -> None:
+        if kind not in ("eq", "le"):
+            raise RuntimeError(f"_Rows: kind {kind!r}")
+        self.blocks.append((name, expr, kind))
+
+
+@dataclass
+class _Room:
+    """Shaping mode's zone deviations: the extra sensible duty ``dq`` [kW], the step-mean room temperature
+    deviation ``dt_room`` [K] and the zone dynamics' residual rows (2 N)."""
+
+    dq: object
+    dt_room: object
+    dynamics: object
 
 
 class DayAheadProblem:
@@ -121,172 +219,250 @@ class DayAheadProblem:
         bounds and the decision minimises the worst check's violation ``s`` [K]; the trial
         ``T0`` is feasible iff ``s* <= 0``. Bisection in shaping mode solves it per trial.
     solver : {"ipopt", "sqpmethod"}
+        The NLP solver this problem is solved with (built by :mod:`tescharge.solvers.build` on first use).
     solver_options : dict, optional
-        Plugin options (Ipopt: merged into :data:`DEFAULT_IPOPT`).
+        Plugin options (Ipopt: merged into :data:`tescharge.solvers.build.IPOPT_OPTIONS`).
     condensed : bool, optional
         Fixed and robust modes: eliminate the tank states (default) or keep them as variables with the
         recursion as equality constraints (for comparison).
+    t0_copies : bool, optional
+        Shaping mode: the per-step checks read a chain of copies of ``T0`` (default) or ``T0`` itself.
 
     Attributes
     ----------
+    spec : ModeSpec
     nlp : dict
-        ``x, p, f, g`` (CasADi MX), the full form — what the verification, the sensitivities and the
-        SCA read.
-    solver_nlp : dict
-        What the NLP solver is given: in the fixed and robust modes the coil limit (a function of the
-        parameters only) is lifted into extra parameters (:meth:`solver_parameters`) and the graph is
-        expanded to SX.
+        ``x, p, f, g`` (CasADi MX), the full form — what the solvers, the verification, the sensitivities and
+        the SCA read.
     lbx, ubx, lbg, ubg : ndarray
         Bounds; ``lbx[0], ubx[0]`` are the scaled ``T0`` bounds (the feasibility problem fixes them per
         trial).
-    blocks, x_blocks : dict
-        Slices of ``g`` by constraint kind and of ``x`` by variable kind.
+    blocks, x_blocks, p_blocks : dict
+        Slices of ``g`` by constraint kind, of ``x`` by variable kind and of ``p`` (``profiles``,
+        ``settings``, ``backoffs``).
+    theta, backoff : dict
+        The parameters by name: :attr:`Settings.NAMES` -> symbol, :data:`BACKOFF_NAMES` -> symbol.
+    coil_limits : list
+        The coil limit's expression [°C] of each scenario (N each): the solver's form may lift them out.
+    t_lim_fn : casadi.Function or None
+        ``p -> coil limit of every scenario`` where it depends on the parameters only (fixed, robust).
     build_s : float
         Build time [s].
     """
 
     def __init__(self, mode: str, n_steps: int, step_s: float, models: Submodels, *, n_scenarios: int = 1,
                  feasibility: bool = False, solver: str = "ipopt", solver_options: dict | None = None,
-                 condensed: bool | None = None):
+                 condensed: bool | None = None, t0_copies: bool | None = None):
         import casadi as ca
 
         if mode not in MODES:
             raise InputError(f"DayAheadProblem: mode must be one of {MODES}, got {mode!r}")
+        spec = MODE_SPECS[mode]
         if solver not in NLP_SOLVERS:
             raise InputError(f"DayAheadProblem: solver must be one of {NLP_SOLVERS}, got {solver!r}")
-        if n_scenarios < 1 or (n_scenarios > 1 and mode != "robust"):
+        if n_scenarios < 1 or (n_scenarios > 1 and not spec.takes_scenarios):
             raise InputError("DayAheadProblem: several scenarios are the robust mode's")
-        if feasibility and mode != "shaping":
+        if feasibility and not spec.decides_duty:
             raise InputError("DayAheadProblem: the feasibility problem is the shaping mode's (bisection)")
         t_start = time.perf_counter()
-        self.mode, self.step_s, self.models = mode, float(step_s), models
-        self.n_steps = n = int(n_steps)
-        self.n_scenarios = s_n = int(n_scenarios)
+        self.mode, self.spec, self.step_s, self.models = mode, spec, float(step_s), models
+        self.n_steps = int(n_steps)
+        self.n_scenarios = int(n_scenarios)
         self.feasibility = bool(feasibility)
         self.solver_name = solver
         self.solver_options = dict(solver_options or {})
-        tes = models.tes
-
-        # ---- variables
-        # fixed, robust: condensed — the tank states are the explicit T0 + rise_k, so T0 is the only variable
-        self.condensed = (mode != "shaping") if condensed is None else bool(condensed)
-        if self.condensed and mode == "shaping":
+        self.condensed = spec.condensed if condensed is None else bool(condensed)
+        if self.condensed and spec.decides_duty:
             raise InputError("DayAheadProblem: the shaping mode keeps its states (they carry the duty decisions)")
-        x_parts = [("t0", 1)] + ([] if self.condensed else [(f"t_tank_{s}", n) for s in range(s_n)])
-        if mode == "shaping":
-            x_parts += [("dx", 2 * n), ("dq", n)]
-            if not feasibility and (tes.start_floor or tes.outlet_form == "mixing"):
-                x_parts.append(("t0_copy", n))
-        if feasibility:
-            x_parts.append(("slack", 1))
-        self.x_blocks, start = {}, 0
-        for name, size in x_parts:
-            self.x_blocks[name] = slice(start, start + size)
-            start += size
-        x = ca.MX.sym("x", start)
-        blocks = []
-        n_prof = len(PROFILE_FIELDS) * n
-        p = ca.MX.sym("p", n_prof * s_n + len(Settings.NAMES) + 3)
-        self.p_blocks = {"profiles": slice(0, n_prof * s_n),
-                         "settings": slice(n_prof * s_n, n_prof * s_n + len(Settings.NAMES)),
-                         "backoffs": slice(n_prof * s_n + len(Settings.NAMES), p.numel())}
-        settings = [p[self.p_blocks["settings"]][i] for i in range(len(Settings.NAMES))]
-        back = [p[self.p_blocks["backoffs"]][i] for i in range(3)]
-        z0 = x[0]
-        t0 = T_REF_C + T_SCALE_K * z0
-        slack = x[self.x_blocks["slack"]] if feasibility else 0.0
-        y0, y = ca.SX.sym("t0"), ca.SX.sym("t")
-        g_out = ca.Function("outlet", [y0, y], [tes.operating_outlet_c(y0, y)]).map(n)
-        # the charge each step's checks read: T0 itself, or in shaping mode a chain of copies of it (sparsity)
-        t0_k = ca.repmat(t0, 1, n)
-        if "t0_copy" in self.x_blocks:
-            z0_k = x[self.x_blocks["t0_copy"]]
-            blocks.append(("t0_copy", z0_k - ca.vertcat(z0, z0_k[:-1]), "eq"))
-            t0_k = (T_REF_C + T_SCALE_K * z0_k).T
+        reads_t0 = models.tes.start_floor or models.tes.outlet_form == "mixing"
+        self.t0_copies = (True if t0_copies is None else bool(t0_copies)) and spec.decides_duty and \
+            not feasibility and reads_t0
 
+        self.x_blocks = self._variable_layout()
+        x = ca.MX.sym("x", sum(s.stop - s.start for s in self.x_blocks.values()))
+        p, profiles = self._parameters()
+        self._x = x
+        rows = _Rows()
+        z0 = x[0]
+        self._t0 = T_REF_C + T_SCALE_K * z0
+        self._slack = x[self.x_blocks["slack"]] if feasibility else 0.0
+        self._t0_k = self._start_charge(x, rows)
+        self._outlet = self._outlet_map()
         self._expr = []
-        for s in range(s_n):
-            prof = p[s * n_prof:(s + 1) * n_prof]
-            base = {f: prof[i * n:(i + 1) * n] for i, f in enumerate(PROFILE_FIELDS)}
-            dq = dt_room = 0.0
-            if mode == "shaping":
-                dx = ca.reshape(x[self.x_blocks["dx"]], 2, n)  # columns: Δx(1..N)
-                dq = Q_SCALE_KW * x[self.x_blocks["dq"]]
-                za, zb, zc, zd = self._zone(models, step_s)
-                dx_prev = ca.horzcat(ca.DM.zeros(2, 1), dx[:, :-1])  # Δx(0..N-1)
-                dyn_zone = dx - (ca.mtimes(ca.DM(za), dx_prev) + ca.mtimes(ca.DM(zb), dq.T))
-                dt_room = (ca.mtimes(ca.DM(zc), dx_prev) + ca.mtimes(ca.DM(zd), dq.T)).T
-            e = profile_expressions(models, base, settings, back, dq=dq, dt_room=dt_room)
+        for s, base in enumerate(profiles):
+            room = self._room(x) if spec.decides_duty else None
+            e = profile_expressions(models, base, [self.theta[k] for k in Settings.NAMES],
+                                    [self.backoff[k] for k in BACKOFF_NAMES],
+                                    dq=room.dq if room else 0.0, dt_room=room.dt_room if room else 0.0)
             self._expr.append(e)
-            dz = e["q_tes_kw"] * (self.step_s / (e["capacity_kj_k"] * T_SCALE_K))
-            if self.condensed:
-                zt = ca.vertcat(z0, z0 + ca.cumsum(dz))
-            else:
-                zt = ca.vertcat(z0, x[self.x_blocks[f"t_tank_{s}"]])
-                blocks.append((f"dynamics_{s}", zt[1:] - zt[:-1] - dz, "eq"))
-            t = T_REF_C + T_SCALE_K * zt
-            t_lim = e["t_lim_c"]
-            blocks.append((f"coil_{s}", g_out(t0_k, t[1:].T).T + e["outlet_k"] - t_lim - slack, "le"))
-            if tes.start_floor:
-                blocks.append((f"floor_{s}", t0_k.T + e["outlet_k"] - t_lim - slack, "le"))
-            lr = (t[n] - t0) * e["capacity_kj_k"] / (n * self.step_s)  # = mean discharge, by the dynamics
-            t0_end = t0_k[n - 1] if "t0_copy" in self.x_blocks else t0
-            blocks.append((f"end_{s}", tes.end_check_c(t0_end, t[n], lr) + e["outlet_k"] - T_END_MAX_C - slack,
-                           "le"))
-            if mode == "shaping":
-                blocks.append(("zone_dynamics", ca.reshape(dyn_zone, 2 * n, 1), "eq"))
-                lo_k, up_k = settings[4], settings[5]
-                t_fixed = e["t_room_fixed_c"]
-                hi = ca.fmax(base["t_set_c"] + up_k, t_fixed)
-                lo = ca.fmin(base["t_set_c"] - lo_k, t_fixed)
-                blocks.append(("band_upper", e["t_room_c"] - hi, "le"))
-                blocks.append(("band_lower", lo - e["t_room_c"], "le"))
-                # the duty stays >= 0, or >= the fixed trajectory's where that is negative (an RC forecast may ask
-                # for heat at the start): the fixed answer stays feasible by construction
-                blocks.append(("duty_nonneg", (ca.fmin(0.0, e["q_req_fixed_kw"]) - e["q_req_kw"]) / Q_SCALE_KW, "le"))
-                q_hi = models.q_envelope_kw[1]
-                blocks.append(("duty_envelope", (e["q_coil_eq_kw"] - ca.fmax(q_hi, e["q_coil_eq_fixed_kw"]))
-                               / Q_SCALE_KW, "le"))
-        self.blocks, start = {}, 0
-        for name, expr, _ in blocks:
-            self.blocks[name] = slice(start, start + expr.numel())
-            start += expr.numel()
-        g = ca.vertcat(*[b[1] for b in blocks])
-        self.lbg = np.full(start, -np.inf)
-        self.ubg = np.zeros(start)
-        for name, _, kind in blocks:
+            t = self._tank(s, x, e, rows)
+            self._coil_check(s, t, e, rows)
+            if models.tes.start_floor:
+                self._start_check(s, e, rows)
+            self._end_of_day(s, t, e, rows)
+            if room is not None:
+                rows.add("zone_dynamics", room.dynamics, "eq")
+                self._comfort_band(base, e, rows)
+                self._duty(e, rows)
+        self._assemble(x, p, z0, rows)
+        self.build_s = time.perf_counter() - t_start
+
+    # ------------------------------------------------------------------ the parts
+    def _variable_layout(self) -> dict:
+        """``x``: the scaled charge ``t0`` first; the tank states of each scenario unless condensed; in shaping
+        mode the zone deviations ``dx`` (2 N, columns Δx(1..N)) and the duty deviations ``dq`` (N, 100 kW), the
+        copies of ``T0`` when read per step; the feasibility problem's ``slack`` [K]."""
+        n, lay = self.n_steps, _Layout()
+        lay.add("t0", 1)
+        if not self.condensed:
+            for s in range(self.n_scenarios):
+                lay.add(f"t_tank_{s}", n)
+        if self.spec.decides_duty:
+            lay.add("dx", 2 * n)
+            lay.add("dq", n)
+            if self.t0_copies:
+                lay.add("t0_copy", n)
+        if self.feasibility:
+            lay.add("slack", 1)
+        return lay.slices
+
+    def _parameters(self):
+        """``p``: every scenario's base profiles (:data:`PROFILE_FIELDS`, N each), the settings, the back-offs;
+        sets :attr:`p_blocks`, :attr:`theta` and :attr:`backoff`. Returns ``(p, [profiles of each scenario])``
+        with the profiles as ``{field: symbol (N)}``."""
+        import casadi as ca
+
+        n = self.n_steps
+        lay = _Layout()
+        prof_sl = [lay.add(f"profiles_{s}", len(PROFILE_FIELDS) * n) for s in range(self.n_scenarios)]
+        set_sl = lay.add("settings", len(Settings.NAMES))
+        back_sl = lay.add("backoffs", len(BACKOFF_NAMES))
+        p = ca.MX.sym("p", lay.size)
+        self.p_blocks = {"profiles": slice(0, prof_sl[-1].stop), "settings": set_sl, "backoffs": back_sl}
+        self.theta = {name: p[set_sl.start + i] for i, name in enumerate(Settings.NAMES)}
+        self.backoff = {name: p[back_sl.start + i] for i, name in enumerate(BACKOFF_NAMES)}
+        profiles = []
+        for sl in prof_sl:
+            prof = p[sl]
+            profiles.append({f: prof[i * n:(i + 1) * n] for i, f in enumerate(PROFILE_FIELDS)})
+        self._p = p
+        return p, profiles
+
+    def _start_charge(self, x, rows):
+        """The charge [°C] each step's checks read (a 1 x N row): ``T0`` itself, or in shaping mode a chain of
+        copies of it (``c(0) = T0, c(k) = c(k-1)``, equality rows ``t0_copy``) for the Jacobian's sparsity."""
+        import casadi as ca
+
+        if "t0_copy" not in self.x_blocks:
+            return ca.repmat(self._t0, 1, self.n_steps)
+        z0, z0_k = x[0], x[self.x_blocks["t0_copy"]]
+        rows.add("t0_copy", z0_k - ca.vertcat(z0, z0_k[:-1]), "eq")
+        return (T_REF_C + T_SCALE_K * z0_k).T
+
+    def _outlet_map(self):
+        """The TES model's operating outlet ``g(T0, T)`` [°C] as an SX function mapped over the N steps."""
+        import casadi as ca
+
+        y0, y = ca.SX.sym("t0"), ca.SX.sym("t")
+        return ca.Function("outlet", [y0, y], [self.models.tes.operating_outlet_c(y0, y)]).map(self.n_steps)
+
+    def _room(self, x) -> _Room:
+        """Shaping mode's zone deviations through the RC model's exact open-loop ZOH matrices:
+        ``Δx(k+1) = A Δx(k) + B_q ΔQ(k)``, ``Δx(0) = 0``, ``ΔT_room(k) = C_mean Δx(k) + D_q,mean ΔQ(k)``."""
+        import casadi as ca
+
+        n = self.n_steps
+        za, zb, zc, zd = self._zone(self.models, self.step_s)
+        dx = ca.reshape(x[self.x_blocks["dx"]], 2, n)  # columns: Δx(1..N)
+        dq = Q_SCALE_KW * x[self.x_blocks["dq"]]
+        dx_prev = ca.horzcat(ca.DM.zeros(2, 1), dx[:, :-1])  # Δx(0..N-1)
+        dynamics = dx - (ca.mtimes(ca.DM(za), dx_prev) + ca.mtimes(ca.DM(zb), dq.T))
+        dt_room = (ca.mtimes(ca.DM(zc), dx_prev) + ca.mtimes(ca.DM(zd), dq.T)).T
+        return _Room(dq=dq, dt_room=dt_room, dynamics=ca.reshape(dynamics, 2 * n, 1))
+
+    def _tank(self, s: int, x, e: dict, rows):
+        """Scenario ``s``'s tank average [°C] at the start and end of every step (N + 1): the energy balance
+        ``T(k+1) = T(k) + Q_tes(k) Δt / C`` written out (condensed) or as equality rows ``dynamics_s`` on the
+        state variables ``t_tank_s``."""
+        import casadi as ca
+
+        z0 = x[0]
+        dz = e["q_tes_kw"] * (self.step_s / (e["capacity_kj_k"] * T_SCALE_K))
+        if self.condensed:
+            zt = ca.vertcat(z0, z0 + ca.cumsum(dz))
+        else:
+            zt = ca.vertcat(z0, x[self.x_blocks[f"t_tank_{s}"]])
+            rows.add(f"dynamics_{s}", zt[1:] - zt[:-1] - dz, "eq")
+        return T_REF_C + T_SCALE_K * zt
+
+    def _coil_check(self, s: int, t, e: dict, rows) -> None:
+        """``coil_s``: the outlet at each step's end-of-interval state plus the outlet back-off at or below the
+        coil limit (less its back-off and the plate exchanger's approach) [K]."""
+        g = self._outlet(self._t0_k, t[1:].T).T
+        rows.add(f"coil_{s}", g + e["outlet_k"] - e["t_lim_c"] - self._slack, "le")
+
+    def _start_check(self, s: int, e: dict, rows) -> None:
+        """``floor_s`` (eq. 13 form only): the charge itself at or below every step's limit [K]."""
+        rows.add(f"floor_{s}", self._t0_k.T + e["outlet_k"] - e["t_lim_c"] - self._slack, "le")
+
+    def _end_of_day(self, s: int, t, e: dict, rows) -> None:
+        """``end_s``: the end-of-day outlet at or below :data:`T_END_MAX_C` [K]; its load rate is
+        ``(T(N) - T0) C / (N Δt)``, the mean discharge through the dynamics."""
+        n = self.n_steps
+        lr = (t[n] - self._t0) * e["capacity_kj_k"] / (n * self.step_s)
+        t0_end = self._t0_k[n - 1] if "t0_copy" in self.x_blocks else self._t0
+        check = self.models.tes.end_check_c(t0_end, t[n], lr)
+        rows.add(f"end_{s}", check + e["outlet_k"] - T_END_MAX_C - self._slack, "le")
+
+    def _comfort_band(self, base: dict, e: dict, rows) -> None:
+        """``band_upper``, ``band_lower``: the room inside ``[min(T_set - δ⁻, T_fixed), max(T_set + δ⁺,
+        T_fixed)]`` [K] (the band widened where the fixed trajectory lies outside it)."""
+        import casadi as ca
+
+        t_fixed = e["t_room_fixed_c"]
+        hi = ca.fmax(base["t_set_c"] + self.theta["comfort_upper_k"], t_fixed)
+        lo = ca.fmin(base["t_set_c"] - self.theta["comfort_lower_k"], t_fixed)
+        rows.add("band_upper", e["t_room_c"] - hi, "le")
+        rows.add("band_lower", lo - e["t_room_c"], "le")
+
+    def _duty(self, e: dict, rows) -> None:
+        """``duty_nonneg``: the duty ``>= 0``, or ``>=`` the fixed trajectory's where that is negative (an RC
+        forecast may ask for heat at the start), so the fixed answer stays feasible by construction;
+        ``duty_envelope``: the coil limit's duty input within its fitted range (or the fixed one's where that
+        exceeds it). Both in 100 kW."""
+        import casadi as ca
+
+        rows.add("duty_nonneg", (ca.fmin(0.0, e["q_req_fixed_kw"]) - e["q_req_kw"]) / Q_SCALE_KW, "le")
+        q_hi = self.models.q_envelope_kw[1]
+        rows.add("duty_envelope", (e["q_coil_eq_kw"] - ca.fmax(q_hi, e["q_coil_eq_fixed_kw"])) / Q_SCALE_KW, "le")
+
+    def _assemble(self, x, p, z0, rows) -> None:
+        """The full form ``nlp``, its bounds, the row slices and the numeric helpers."""
+        import casadi as ca
+
+        lay = _Layout()
+        for name, expr, _ in rows.blocks:
+            lay.add(name, expr.numel())
+        self.blocks = lay.slices
+        g = ca.vertcat(*[b[1] for b in rows.blocks])
+        self.lbg = np.full(lay.size, -np.inf)
+        self.ubg = np.zeros(lay.size)
+        for name, _, kind in rows.blocks:
             if kind == "eq":
                 self.lbg[self.blocks[name]] = 0.0
         nx = x.numel()
         self.lbx = np.full(nx, -np.inf)
         self.ubx = np.full(nx, np.inf)
         self.lbx[0], self.ubx[0] = scale_t(T0_MIN_C), scale_t(T0_MAX_C)
-        f = slack if feasibility else -z0
+        f = self._slack if self.feasibility else -z0
         self.nlp = {"x": x, "p": p, "f": f, "g": g}
         self.g_fn = ca.Function("g", [x, p], [g])
-        outs = {k: ca.vertcat(*[ex[k] for ex in self._expr]) for k in ("t_lim_c", "t_room_c", "q_req_kw",
-                                                                          "q_tes_kw", "rh_pct", "q_coil_eq_kw",
-                                                                          "t_coil_in_c", "rh_coil_in_pct")}
+        outs = {k: ca.vertcat(*[ex[k] for ex in self._expr]) for k in OUTPUTS}
         self.outputs_fn = ca.Function("outputs", [x, p], list(outs.values()), ["x", "p"], list(outs))
-        # Fixed and robust modes: the coil limit depends on the parameters only, so the solver's NLP takes it
-        # as extra parameters computed once per solve (solver_parameters) instead of evaluating the spline in
-        # every g and Jacobian evaluation; g, the outputs and the sensitivities keep the full form.
+        self.coil_limits = [ex["t_lim_c"] for ex in self._expr]
         self.t_lim_fn = None
-        self.solver_nlp = self.nlp
-        if mode != "shaping":
-            t_lims = [ex["t_lim_c"] for ex in self._expr]
-            tl = ca.MX.sym("t_lim", n * s_n)
-            g_fast = ca.graph_substitute(g, t_lims, [tl[i * n:(i + 1) * n] for i in range(s_n)])
-            if not ca.depends_on(g_fast, tl):
-                raise RuntimeError("DayAheadProblem: the coil limit could not be lifted into parameters")
-            self.t_lim_fn = ca.Function("t_lim", [p], [ca.vertcat(*t_lims)])
-            self.solver_nlp = {"x": x, "p": ca.vertcat(p, tl), "f": f, "g": g_fast}
-        # With the spline lifted out, the solver's NLP is plain arithmetic: expanded to SX its derivatives are
-        # cheaper (CasADi's native B-spline node has no SX form, so the shaping NLP stays MX).
-        self.expand = mode != "shaping"
-        self._solvers = {}
-        self.solver = self.nlpsol()
-        self.build_s = time.perf_counter() - t_start
+        if not self.spec.decides_duty:  # the coil limit depends on the parameters only
+            self.t_lim_fn = ca.Function("t_lim", [p], [ca.vertcat(*self.coil_limits)])
 
     # ------------------------------------------------------------------ helpers
     @staticmethod
@@ -294,38 +470,6 @@ class DayAheadProblem:
         ol = models.zone_load.discrete_matrices(step_s)
         return (np.asarray(ol.A, float), np.asarray(ol.B_q, float), np.asarray(ol.C_mean, float),
                 np.asarray(ol.D_q_mean, float))
-
-    def nlpsol(self, warm: bool = False):
-        """The CasADi solver (cached): the configured plugin, or Ipopt set up for a warm start."""
-        import casadi as ca
-
-        key = ("warm" if warm else "cold")
-        if key in self._solvers:
-            return self._solvers[key]
-        if self.solver_name == "ipopt":
-            opts = {**DEFAULT_IPOPT, **self.solver_options, **(WARM_IPOPT if warm else {})}
-            if not warm:
-                self.options = opts
-            sol = ca.nlpsol(f"{self.mode}_mode", "ipopt", self.solver_nlp,
-                            {"ipopt": opts, "print_time": False, "expand": self.expand})
-        elif self.solver_name == "sqpmethod":
-            opts = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
-                    "print_header": False, "print_iteration": False, "print_status": False,
-                    "max_iter": 200, "tol_pr": 1e-10, "tol_du": 1e-10, "error_on_fail": False,
-                    **self.solver_options}
-            self.options = opts
-            sol = ca.nlpsol(f"{self.mode}_mode_sqp", "sqpmethod", self.solver_nlp,
-                            {**opts, "print_time": False, "expand": self.expand})
-        else:  # pragma: no cover - guarded in __init__
-            raise InputError(self.solver_name)
-        self._solvers[key] = sol
-        return sol
-
-    @cached_property
-    def solver_version(self) -> str:
-        import casadi as ca
-
-        return f"{self.solver_name} via CasADi {ca.__version__}"
 
     def parameters(self, profiles, settings: Settings | None = None, backoffs: Backoffs | None = None) -> np.ndarray:
         """The parameter vector of one day (``profiles``: one DayProfiles, or one per scenario)."""
@@ -348,7 +492,7 @@ class DayAheadProblem:
         x = np.zeros(self.lbx.size)
         x[0] = scale_t(t0_c)
         for s, pr in enumerate(scen):
-            d = pr.derived(settings, backoffs if self.mode == "robust" else None)
+            d = pr.derived(settings, backoffs if self.spec.takes_backoffs else None)
             if f"t_tank_{s}" in self.x_blocks:
                 x[self.x_blocks[f"t_tank_{s}"]] = scale_t(t0_c + np.cumsum(d.q_tes_kw) * self.step_s / d.capacity_kj_k)
         if "t0_copy" in self.x_blocks:
@@ -356,12 +500,6 @@ class DayAheadProblem:
         if self.feasibility:
             x[self.x_blocks["slack"]] = slack_k
         return x
-
-    def solver_parameters(self, p) -> np.ndarray:
-        """The solver's parameter vector for the problem's parameters ``p`` (with the lifted coil limit)."""
-        if self.t_lim_fn is None:
-            return np.asarray(p, float)
-        return np.concatenate([np.asarray(p, float), np.asarray(self.t_lim_fn(p), float).ravel()])
 
     def jacobian_g_p_fn(self):
         """``(x, p) -> ∂g/∂p`` (sparse CasADi Function, cached): what the parametric sensitivities read."""
@@ -373,8 +511,7 @@ class DayAheadProblem:
         return self._jac_g_p
 
     def outputs(self, x, p) -> dict:
-        """Numeric ``t_lim_c, t_room_c, q_req_kw, q_tes_kw, rh_pct, q_coil_eq_kw, t_coil_in_c, rh_coil_in_pct`` at
-        a point (all scenarios stacked)."""
+        """Numeric :data:`OUTPUTS` at a point (all scenarios stacked)."""
         out = self.outputs_fn(x=x, p=p)
         return {k: np.asarray(v, float).ravel() for k, v in out.items()}
 
@@ -383,19 +520,71 @@ class DayAheadProblem:
         g = np.asarray(self.g_fn(x, p), float).ravel()
         return float(max(np.max(g - self.ubg), np.max(self.lbg - g), 0.0))
 
+    # ------------------------------------------------------------------ the solver (tescharge.solvers)
+    def nlpsol(self, warm: bool = False):
+        """The CasADi solver of this problem (cold, or set up for a warm start), as
+        :func:`tescharge.solvers.build.nlp_solver` builds and caches it."""
+        from ..solvers.build import nlp_solver
 
-_PROBLEMS: dict = {}
+        return nlp_solver(self).function(warm=warm)
+
+    @property
+    def solver(self):
+        """The cold CasADi solver (:meth:`nlpsol`)."""
+        return self.nlpsol()
 
 
-def problem_for(mode: str, n_steps: int, step_s: float, models: Submodels, **kwargs) -> DayAheadProblem:
-    """A cached :class:`DayAheadProblem` (built on first use; ``problem.built_now`` tells whether this call
-    built it)."""
-    key = (mode, int(n_steps), float(step_s), id(models),
-           tuple(sorted((k, repr(v)) for k, v in kwargs.items())))
-    prob = _PROBLEMS.get(key)
-    if prob is None or prob.models is not models:
-        prob = _PROBLEMS[key] = DayAheadProblem(mode, n_steps, step_s, models, **kwargs)
-        prob.built_now = True
-    else:
-        prob.built_now = False
+class ProblemCache:
+    """The problems built for one set of submodels, the most recently used kept (at most ``maxsize``).
+
+    Owned by the submodels (:func:`problems_of`): it lives and dies with them, and a copy or a pickle of the
+    submodels starts with an empty one (a built problem holds CasADi functions, cheap to rebuild where needed)."""
+
+    def __init__(self, maxsize: int = 32):
+        self.maxsize = int(maxsize)
+        self._items: OrderedDict = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def get(self, key, build):
+        """``(problem, built_now)``: the cached problem of ``key``, else ``build()`` stored under it."""
+        if key in self._items:
+            self._items.move_to_end(key)
+            return self._items[key], False
+        prob = self._items[key] = build()
+        while len(self._items) > self.maxsize:
+            self._items.popitem(last=False)
+        return prob, True
+
+    def clear(self) -> None:
+        self._items.clear()
+
+    def __reduce__(self):
+        return (ProblemCache, (self.maxsize,))
+
+
+_CACHE_ATTR = "_problem_cache"
+
+
+def problems_of(models: Submodels) -> ProblemCache:
+    """The :class:`ProblemCache` the submodels own (created on first use)."""
+    cache = models.__dict__.get(_CACHE_ATTR)
+    if not isinstance(cache, ProblemCache):
+        cache = ProblemCache()
+        setattr(models, _CACHE_ATTR, cache)
+    return cache
+
+
+def problem_for(mode: str, n_steps: int, step_s: float, models: Submodels, *, n_scenarios: int = 1,
+                feasibility: bool = False, solver: str = "ipopt", solver_options: dict | None = None,
+                condensed: bool | None = None, t0_copies: bool | None = None) -> DayAheadProblem:
+    """The :class:`DayAheadProblem` of these arguments from the submodels' :class:`ProblemCache` (built on first
+    use; ``problem.built_now`` tells whether this call built it)."""
+    key = (mode, int(n_steps), float(step_s), int(n_scenarios), bool(feasibility), solver,
+           repr(sorted((solver_options or {}).items())), condensed, t0_copies)
+    prob, built = problems_of(models).get(key, lambda: DayAheadProblem(
+        mode, n_steps, step_s, models, n_scenarios=n_scenarios, feasibility=feasibility, solver=solver,
+        solver_options=solver_options, condensed=condensed, t0_copies=t0_copies))
+    prob.built_now = built
     return prob

@@ -24,14 +24,14 @@ exception; a failed solve says so and, with ``fallback="bisection"``, is answere
 from __future__ import annotations
 
 from ..errors import InputError, InputTypeError
-from ..formulation.problem import MODES, DayAheadProblem
+from ..formulation.problem import MODES, DayAheadProblem, mode_spec
 from ..formulation.profiles import DayProfiles
 from ..formulation.settings import Backoffs, Settings
 from .nlp import sensitivities
-from .result import Result
+from .result import Result, SolveInfo
 from .verify import FEASIBILITY_TOL_K, scenarios_of
 
-__all__ = ["FEASIBILITY_TOL_K", "METHODS", "Result", "sensitivities", "solve"]
+__all__ = ["FEASIBILITY_TOL_K", "METHODS", "Result", "SolveInfo", "sensitivities", "solve"]
 
 METHODS = ("ipopt", "bisection", "closed-form", "sca", "sqpmethod")
 NLP_METHODS = ("ipopt", "sqpmethod")
@@ -64,6 +64,7 @@ def solve(profiles, problem: DayAheadProblem | None = None, *, mode: str = "fixe
     """
     if mode not in MODES:
         raise InputError(f"solve: mode must be one of {MODES}, got {mode!r}")
+    spec = mode_spec(mode)
     if fallback not in (None, "bisection"):
         raise InputError(f"solve: fallback must be None or 'bisection', got {fallback!r}")
     if method not in METHODS:
@@ -71,15 +72,15 @@ def solve(profiles, problem: DayAheadProblem | None = None, *, mode: str = "fixe
     scen = scenarios_of(profiles)
     if not scen or not all(isinstance(p, DayProfiles) for p in scen):
         raise InputTypeError("solve: profiles must be a DayProfiles or a list of them")
-    if len(scen) > 1 and mode != "robust":
+    if len(scen) > 1 and not spec.takes_scenarios:
         raise InputError(f"solve: {len(scen)} forecast scenarios need mode='robust'")
-    if mode == "shaping" and len(scen) == 1:
+    if not spec.takes_scenarios and len(scen) == 1:
         profiles = scen[0]
     settings = settings or Settings()
-    if mode == "robust" and backoffs is None:
-        backoffs = scen[0].models.backoffs or Backoffs()
-    if mode != "robust":
+    if not spec.takes_backoffs:
         backoffs = None
+    elif backoffs is None:
+        backoffs = scen[0].models.backoffs or Backoffs()
     common = dict(mode=mode, settings=settings, backoffs=backoffs)
     if method == "closed-form":
         return _numeric().solve_closed_form(profiles, **common, **options)

@@ -1,8 +1,16 @@
 """The NLP methods: Ipopt (default) and CasADi's sqpmethod on one built :class:`DayAheadProblem`;
-warm starts; and ``dT0*/dp`` from the NLP's parametric derivatives."""
+warm starts; and ``dT0*/dp`` from the NLP's parametric derivatives.
+
+What differs between the modes lives in one class per kind of mode: :class:`CondensedNLP` (fixed,
+robust: the closed form starts it, a forward simulation verifies it and certifies an infeasible day) and
+:class:`ShapingNLP` (the fixed schedule's closed form starts it, a feasibility problem at 5 °C first
+tells a day no duty schedule can serve, the NLP's own constraints verify the answer); :data:`NLP_MODES`
+maps each mode to its class.
+"""
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -14,14 +22,14 @@ from ..formulation.problem import (
     T0_MIN_C,
     T_END_MAX_C,
     T_SCALE_K,
-    WARM_IPOPT,
     DayAheadProblem,
     problem_for,
     scale_t,
     unscale_t,
 )
 from ..formulation.settings import Settings
-from .result import Result
+from .build import nlp_solver
+from .result import Result, SolveInfo
 from .verify import FEASIBILITY_TOL_K, binding_of, envelope_note, finish_numeric, infeasible_result, scenarios_of
 
 SUCCESS = {"ipopt": ("Solve_Succeeded",), "sqpmethod": ("Solve_Succeeded",)}
@@ -31,7 +39,11 @@ def fixed_start_c(profiles, settings, backoffs) -> float:
     """The fixed (robust: the tightest scenario's) closed form clipped into [5, 13] °C: the NLP's start, and a
     feasible point of the shaping mode (no deviation)."""
     t0 = min(closed_form_t0(pr, settings=settings, backoffs=backoffs)[0] for pr in scenarios_of(profiles))
-    return T0_MIN_C if not np.isfinite(t0) else float(min(max(t0, T0_MIN_C), T0_MAX_C))
+    return _clip_start(t0)
+
+
+def _clip_start(t0_c: float) -> float:
+    return T0_MIN_C if not np.isfinite(t0_c) else float(min(max(t0_c, T0_MIN_C), T0_MAX_C))
 
 
 def shaping_trajectory(problem: DayAheadProblem, profiles, x, p, settings: Settings):
@@ -61,21 +73,20 @@ def shaping_trajectory(problem: DayAheadProblem, profiles, x, p, settings: Setti
 
 
 def run_nlp(problem: DayAheadProblem, p, x0, *, lbx=None, ubx=None, warm=None):
-    """One call of the problem's solver; returns ``(sol dict of numpy, stats, seconds)``."""
-    solver = problem.nlpsol(warm=warm is not None and problem.solver_name == "ipopt")
-    args = dict(x0=x0, p=problem.solver_parameters(p), lbx=problem.lbx if lbx is None else lbx, ubx=problem.ubx if ubx is None else ubx,
-                lbg=problem.lbg, ubg=problem.ubg)
-    if warm is not None:
-        args.update(lam_x0=warm["lam_x"], lam_g0=warm["lam_g"])
-    t = time.perf_counter()
-    with _interrupt_guard():
-        sol = solver(**args)
-    dt = time.perf_counter() - t
-    st = solver.stats()
-    return {k: np.asarray(v, float).ravel() for k, v in sol.items()}, st, dt
+    """One call of the problem's solver from the full-form point ``x0``; returns ``(solution, stats, seconds)``
+    (:meth:`tescharge.solvers.build.NLPSolver.solve`). ``lbx``/``ubx``: full-form bounds whose ``T0`` entry is
+    fixed (the feasibility problem's trial); ``warm``: a previous ``Result.solution`` of this problem."""
+    t0_fixed = None
+    if lbx is not None or ubx is not None:
+        lo = problem.lbx[0] if lbx is None else lbx[0]
+        hi = problem.ubx[0] if ubx is None else ubx[0]
+        if lo != hi:
+            raise InputError("run_nlp: only a fixed charge (lbx[0] == ubx[0]) may be set")
+        t0_fixed = float(lo)
+    return nlp_solver(problem).solve(p, x0, t0_fixed=t0_fixed, warm=warm)
 
 
-class _interrupt_guard:
+class interrupt_guard:
     """Turn an interrupt during a CasADi solve into the KeyboardInterrupt it is.
 
     CasADi checks for Ctrl-C inside the solve (through Python's signal handlers), stops the solver and reports
@@ -108,20 +119,26 @@ class _interrupt_guard:
         return False
 
 
+_interrupt_guard = interrupt_guard
+
+
+def feasibility_problem(profiles) -> DayAheadProblem:
+    """The shaping mode's inner feasibility problem of the day's horizon and submodels (cached)."""
+    return problem_for("shaping", profiles.n_steps, profiles.step_s, profiles.models, feasibility=True)
+
+
 def shaping_feasibility(profiles, t0_c: float, settings: Settings, *, x0=None, problem=None):
     """The shaping mode's inner feasibility problem at a fixed charge: the least worst violation ``s*`` [K] over
     the duty schedules (Ipopt). Returns ``(s_star, sol, stats, seconds)``; feasible iff ``s* <= 0``."""
-    prob = problem or problem_for("shaping", profiles.n_steps, profiles.step_s, profiles.models, feasibility=True)
+    prob = problem or feasibility_problem(profiles)
     p = prob.parameters(profiles, settings)
-    lbx, ubx = prob.lbx.copy(), prob.ubx.copy()
-    lbx[0] = ubx[0] = scale_t(t0_c)
     if x0 is None:
         x0 = prob.initial_guess(profiles, t0_c, settings)
         x0[prob.x_blocks["slack"]] = max(0.0, prob.violation(x0, p)) + 1.0
     else:
         x0 = np.array(x0, float)
         x0[0] = scale_t(t0_c)
-    sol, st, dt = run_nlp(prob, p, x0, lbx=lbx, ubx=ubx)
+    sol, st, dt = nlp_solver(prob).solve(p, x0, t0_fixed=float(scale_t(t0_c)))
     return float(sol["x"][prob.x_blocks["slack"]][0]), sol, st, dt
 
 
@@ -135,6 +152,104 @@ def start_point(problem: DayAheadProblem, profiles, x0, settings: Settings, back
     else:
         guess = float(x0)
     return guess, problem.initial_guess(profiles, guess, settings, backoffs)
+
+
+@dataclass
+class _Day:
+    """One NLP solve's inputs and its running record."""
+
+    profiles: object
+    first: object
+    problem: DayAheadProblem
+    settings: Settings
+    backoffs: object
+    method: str
+    x0: object
+    options: dict
+    p: np.ndarray
+    t_start: float
+    build_s: float
+    cf_c: float | None = None
+    guess: float = np.nan
+    guess_x: np.ndarray | None = None
+    warm: dict | None = None
+
+    def info(self, st: dict, *, stats: dict, solution: dict | None = None) -> SolveInfo:
+        solver = nlp_solver(self.problem)
+        return SolveInfo(iterations=int(st.get("iter_count", 0)), build_s=self.build_s,
+                         solve_s=time.perf_counter() - self.t_start, solver=self.method, solver_version=solver.version,
+                         options={**solver.run_options(self.warm is not None), "x0": self.x0, **self.options},
+                         stats=stats, solution=solution or {})
+
+
+class CondensedNLP:
+    """Fixed and robust modes: the charge is the only decision. Started from the closed form (of the tightest
+    scenario), verified by forward simulation; a failed solve is certified infeasible by the simulation at 5 °C
+    when Ipopt says so or the closed form lies below 5 °C."""
+
+    def start(self, day: _Day) -> None:
+        day.guess, day.guess_x = start_point(day.problem, day.profiles, day.x0, day.settings, day.backoffs)
+
+    def prepare(self, day: _Day) -> Result | None:
+        return None
+
+    def conclude(self, day: _Day, ok: bool, ret: str, info: SolveInfo, sol: dict) -> Result:
+        t0 = info.stats["t0_last_iterate_c"]
+        kw = dict(mode=day.problem.mode, method=day.method, settings=day.settings, backoffs=day.backoffs, info=info)
+        if ok:
+            return finish_numeric(day.profiles, t0, message=f"{day.method}: {ret}", **kw)
+        if ret == "Infeasible_Problem_Detected" or fixed_start_c(day.profiles, day.settings, day.backoffs) == T0_MIN_C:
+            from .verify import infeasible_numeric
+
+            res = infeasible_numeric(day.profiles, message=f"{day.method}: {ret}", **kw)
+            if res.status == "infeasible":
+                return res
+        return Result.of(np.nan, "failed", f"{day.method}: {ret} (last iterate T0 = {t0:.6f} °C, not presented as "
+                         "optimal)", day.problem.mode, day.method, info)
+
+
+class ShapingNLP:
+    """Shaping mode: the duty and the room are decisions. Started from the fixed schedule's closed form (a
+    feasible point); a day the fixed schedule cannot serve even from 5 °C is first asked whether any duty
+    schedule can (the feasibility problem at 5 °C: if none, the day is infeasible without the optimisation, if
+    one can, the optimisation starts from it); the answer is verified with the NLP's own constraints."""
+
+    def start(self, day: _Day) -> None:
+        day.cf_c = closed_form_t0(day.first, settings=day.settings)[0]
+        start = _clip_start(day.cf_c) if day.x0 == "closed-form" else day.x0
+        day.guess, day.guess_x = start_point(day.problem, day.profiles, start, day.settings, None)
+
+    def prepare(self, day: _Day) -> Result | None:
+        if day.cf_c is None:
+            day.cf_c = closed_form_t0(day.first, settings=day.settings)[0]
+        if day.cf_c >= T0_MIN_C - FEASIBILITY_TOL_K:
+            return None
+        # (Ipopt on its own runs such a day to its iteration limit before it gives up)
+        phase1 = shaping_feasibility(day.first, T0_MIN_C, day.settings)
+        s_star, sol1, st1, _ = phase1
+        if st1.get("success") and s_star > FEASIBILITY_TOL_K:
+            day.warm = None  # the optimisation is not run
+            info = day.info(st1, stats={"phase1_iterations": int(st1.get("iter_count", 0)), "phase1_s_star_k": s_star})
+            return certify_shaping_infeasible(day.first, day.settings, f"{day.method}: not solved", day.method, info,
+                                              phase1=phase1)
+        if st1.get("success"):
+            feas = feasibility_problem(day.first)
+            guess_x = day.problem.initial_guess(day.profiles, T0_MIN_C, day.settings)
+            for name in ("t_tank_0", "dx", "dq"):
+                guess_x[day.problem.x_blocks[name]] = sol1["x"][feas.x_blocks[name]]
+            day.guess, day.guess_x = T0_MIN_C, guess_x
+            day.warm = None  # a feasible point of this day beats another day's solution
+        return None
+
+    def conclude(self, day: _Day, ok: bool, ret: str, info: SolveInfo, sol: dict) -> Result:
+        if ok:
+            return shaping_result(day.first, info.stats["t0_last_iterate_c"], sol["x"], day.settings,
+                                  message=f"{day.method}: {ret}", method=day.method, problem=day.problem, info=info)
+        return certify_shaping_infeasible(day.first, day.settings, f"{day.method}: {ret}", day.method, info)
+
+
+NLP_MODES = {"fixed": CondensedNLP(), "robust": CondensedNLP(), "shaping": ShapingNLP()}
+"""The NLP path of every mode."""
 
 
 def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs, problem=None, x0="closed-form",
@@ -151,81 +266,39 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
     elif problem.mode != mode or problem.solver_name != method:
         raise InputError(f"solve: the problem is built for mode {problem.mode!r} and solver {problem.solver_name!r}, "
                          f"not {mode!r} / {method!r}")
-    bo = backoffs if mode == "robust" else None
+    home = NLP_MODES[mode]
+    bo = backoffs if problem.spec.takes_backoffs else None
     p = problem.parameters(profiles, settings, bo)
-    t_start = time.perf_counter()
-    # shaping: the fixed schedule's closed form, once (the start point and the phase-1 test both read it)
-    cf_c = closed_form_t0(first, settings=settings)[0] if mode == "shaping" else None
-    warm = None
-    if warm_start is not None and warm_start.solution.get("x") is not None and \
-            len(warm_start.solution["x"]) == problem.lbx.size:
-        warm = warm_start.solution
-        guess_x = np.array(warm["x"], float)
-        guess = float(unscale_t(guess_x[0]))
+    day = _Day(profiles, first, problem, settings, bo, method, x0, options, p, time.perf_counter(), build_s)
+    solver = nlp_solver(problem)
+    if warm_start is not None and solver.accepts_warm(warm_start.solution):
+        day.warm = warm_start.solution
+        day.guess_x = np.array(day.warm["x"], float)
+        day.guess = float(unscale_t(day.guess_x[0]))
     else:
-        start = x0
-        if x0 == "closed-form" and cf_c is not None:
-            start = T0_MIN_C if not np.isfinite(cf_c) else float(min(max(cf_c, T0_MIN_C), T0_MAX_C))
-        guess, guess_x = start_point(problem, profiles, start, settings, bo)
-    phase1 = None
-    if mode == "shaping" and cf_c < T0_MIN_C - FEASIBILITY_TOL_K:
-        # The fixed schedule cannot be served even from 5 °C: first ask whether any duty schedule can
-        # (the feasibility problem at 5 °C); if none, the day is infeasible without the optimisation, and if
-        # one can, the optimisation starts from it (Ipopt on its own runs such a day to its iteration limit
-        # before it gives up).
-        phase1 = shaping_feasibility(first, T0_MIN_C, settings)
-        s_star, sol1, st1, _ = phase1
-        if st1.get("success") and s_star > FEASIBILITY_TOL_K:
-            return certify_shaping_infeasible(first, settings, f"{method}: not solved", method, {
-                "iterations": int(st1.get("iter_count", 0)), "build_s": build_s,
-                "solve_s": time.perf_counter() - t_start, "solver": method, "solver_version": problem.solver_version,
-                "options": {**problem.options, "x0": x0, **options},
-                "stats": {"phase1_iterations": int(st1.get("iter_count", 0)), "phase1_s_star_k": s_star}},
-                phase1=phase1)
-        if st1.get("success"):
-            feas = problem_for("shaping", first.n_steps, first.step_s, first.models, feasibility=True)
-            guess_x = problem.initial_guess(profiles, T0_MIN_C, settings)
-            for name in ("t_tank_0", "dx", "dq"):
-                guess_x[problem.x_blocks[name]] = sol1["x"][feas.x_blocks[name]]
-            guess, warm = T0_MIN_C, None  # a feasible point of this day beats another day's solution
-    sol, st, _ = run_nlp(problem, p, guess_x, warm=warm)
-    solve_s = time.perf_counter() - t_start
+        home.start(day)
+    early = home.prepare(day)
+    if early is not None:
+        return early
+    sol, st, _ = solver.solve(p, day.guess_x, warm=day.warm)
     ret = str(st.get("return_status"))
     stats = {k: v for k, v in st.items() if not isinstance(v, (dict, list))}
     stats["t0_last_iterate_c"] = float(unscale_t(sol["x"][0]))
-    stats["x0_c"] = guess
-    stats["warm_start"] = warm is not None
-    common = dict(iterations=int(st.get("iter_count", 0)), build_s=build_s, solve_s=solve_s, solver=method,
-                  solver_version=problem.solver_version,
-                  options={**problem.options, **(WARM_IPOPT if warm is not None else {}), "x0": x0, **options},
-                  stats=stats, solution={"x": sol["x"], "lam_g": sol["lam_g"], "lam_x": sol["lam_x"], "p": p})
+    stats["x0_c"] = day.guess
+    stats["warm_start"] = day.warm is not None
+    info = day.info(st, stats=stats, solution={**sol, "p": p})
     ok = ret in SUCCESS[method] and bool(st.get("success", False))
-    if mode != "shaping":
-        if ok:
-            return finish_numeric(profiles, stats["t0_last_iterate_c"], mode=mode, method=method, settings=settings,
-                                  backoffs=bo, message=f"{method}: {ret}", **common)
-        if ret == "Infeasible_Problem_Detected" or fixed_start_c(profiles, settings, bo) == T0_MIN_C:
-            from .verify import infeasible_numeric
-
-            res = infeasible_numeric(profiles, mode=mode, method=method, settings=settings, backoffs=bo,
-                                     message=f"{method}: {ret}", **common)
-            if res.status == "infeasible":
-                return res
-        return Result(np.nan, "failed", f"{method}: {ret} (last iterate T0 = {stats['t0_last_iterate_c']:.6f} °C, "
-                      "not presented as optimal)", mode, **{**common, "method": method})
-    # shaping: verify with the NLP's own constraints at the returned point
-    if ok:
-        return shaping_result(first, stats["t0_last_iterate_c"], sol["x"], settings, message=f"{method}: {ret}",
-                              mode=mode, method=method, problem=problem, **common)
-    return certify_shaping_infeasible(first, settings, f"{method}: {ret}", method, common)
+    return home.conclude(day, ok, ret, info, sol)
 
 
-def shaping_result(profiles, t0_c, x, settings, *, message, mode="shaping", method, problem=None, **common) -> Result:
+def shaping_result(profiles, t0_c, x, settings, *, message, mode="shaping", method, problem=None,
+                   info: SolveInfo | None = None, **info_fields) -> Result:
     """A verified shaping-mode Result at the point ``x`` (of the optimisation or of the feasibility problem,
-    whose slack is set to 0 for the check)."""
+    whose slack is set to 0 for the check). ``info``: how the solve went (or its fields one by one)."""
+    info = SolveInfo.of(info, **info_fields)
     x = np.array(x, float)
     if problem is None:
-        problem = problem_for("shaping", profiles.n_steps, profiles.step_s, profiles.models, feasibility=True)
+        problem = feasibility_problem(profiles)
     if problem.feasibility:
         x[problem.x_blocks["slack"]] = 0.0
     # Ipopt may end up to its bound relaxation (1e-8 relative) beyond a bound: the answer is the bound
@@ -236,18 +309,20 @@ def shaping_result(profiles, t0_c, x, settings, *, message, mode="shaping", meth
     traj, t_end = shaping_trajectory(problem, profiles, x, p, settings)
     t0 = float(unscale_t(x[0]))
     if viol > FEASIBILITY_TOL_K or abs(t0 - t0_c) > 1e-9:
-        return Result(np.nan, "failed", f"{message}, but the returned point violates a constraint by {viol:.3g}",
-                      mode, method, trajectory=traj, t_out_end_c=t_end, **common)
+        return Result.of(np.nan, "failed", f"{message}, but the returned point violates a constraint by {viol:.3g}",
+                         mode, method, info, trajectory=traj, t_out_end_c=t_end)
     what, step, when = binding_of(traj, T_END_MAX_C - t_end, t0, profiles.models.tes.start_floor)
-    return Result(t0, "optimal", message + envelope_note(traj, step), mode, method, binding=what,
-                  binding_step=step, binding_time=when, t_out_end_c=t_end, trajectory=traj, **common)
+    return Result.of(t0, "optimal", message + envelope_note(traj, step), mode, method, info, binding=what,
+                     binding_step=step, binding_time=when, t_out_end_c=t_end, trajectory=traj)
 
 
-def certify_shaping_infeasible(profiles, settings, msg, method, common, phase1=None) -> Result:
-    """Infeasible if the feasibility problem at 5 °C has ``s* > 0``; otherwise the solve failed. ``phase1``: that
-    problem's solution when already solved."""
+def certify_shaping_infeasible(profiles, settings, msg, method, info: SolveInfo | dict, phase1=None) -> Result:
+    """Infeasible if the feasibility problem at 5 °C has ``s* > 0``; otherwise the solve failed. ``info``: how the
+    solve went (a :class:`SolveInfo` or a dict of its fields); ``phase1``: that problem's solution when already
+    solved."""
+    info = SolveInfo.of(info)
     s_star, sol, st, _ = phase1 or shaping_feasibility(profiles, T0_MIN_C, settings)
-    prob = problem_for("shaping", profiles.n_steps, profiles.step_s, profiles.models, feasibility=True)
+    prob = feasibility_problem(profiles)
     traj, t_end = shaping_trajectory(prob, profiles, sol["x"], prob.parameters(profiles, settings), settings)
     if st.get("success") and s_star > FEASIBILITY_TOL_K:
         k = int(np.argmin(traj["slack_k"].to_numpy()))
@@ -257,9 +332,9 @@ def certify_shaping_infeasible(profiles, settings, msg, method, common, phase1=N
         else:
             what, step, when = "end", None, None
         return infeasible_result(traj, what, step, when, s_star, T0_MIN_C, msg + "; least worst violation over "
-                                 "the duty schedules at 5 °C", "shaping", method, t_out_end_c=t_end, **common)
-    return Result(np.nan, "failed", f"{msg} (not presented as optimal; the feasibility problem at 5 °C gives "
-                  f"s* = {s_star:.3g} K, {st.get('return_status')})", "shaping", method, **common)
+                                 "the duty schedules at 5 °C", "shaping", method, info, t_out_end_c=t_end)
+    return Result.of(np.nan, "failed", f"{msg} (not presented as optimal; the feasibility problem at 5 °C gives "
+                     f"s* = {s_star:.3g} K, {st.get('return_status')})", "shaping", method, info)
 
 
 def sensitivities(result: Result, profiles, settings: Settings | None = None, backoffs=None,
@@ -271,7 +346,8 @@ def sensitivities(result: Result, profiles, settings: Settings | None = None, ba
     ``V = -z0 = -(T0* - 10)/5``, so ``dT0*/dθ = -5 λ_g^T ∂g/∂θ`` — exact where the active set does
     not change, and well defined even when the primal solution is not unique (shaping's duty
     schedules), because only the multipliers enter. ``∂g/∂θ`` is CasADi's exact Jacobian of the
-    constraint function.
+    constraint function; ``λ_g`` are the full form's multipliers (the solver's form maps its own back,
+    :meth:`tescharge.solvers.form.SolverForm.to_full`).
 
     Parameters
     ----------

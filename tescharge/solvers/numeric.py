@@ -8,94 +8,122 @@ import numpy as np
 
 from ..errors import InputError
 from ..formulation.fixed import closed_form_t0, evaluate
-from ..formulation.problem import T0_MAX_C, T0_MIN_C, problem_for
-from .result import Result
+from ..formulation.problem import T0_MAX_C, T0_MIN_C, mode_spec
+from .result import Result, SolveInfo
 from .verify import FEASIBILITY_TOL_K, finish_numeric, infeasible_numeric, scenarios_of
 
 
 def solve_closed_form(profiles, *, mode, settings, backoffs, **options) -> Result:
     """``T0* = min_k T0_k`` (each step's largest charge) and the other limits (fixed, robust: min over scenarios)."""
-    if mode == "shaping":
+    if not mode_spec(mode).closed_form:
         raise InputError("solve: the closed form exists for the fixed and robust modes only (shaping's duty "
                          "schedule is a decision); use method='ipopt' or 'bisection'")
     t_start = time.perf_counter()
     t0 = min(closed_form_t0(pr, settings=settings, backoffs=backoffs)[0] for pr in scenarios_of(profiles))
-    solve_s = time.perf_counter() - t_start
+    info = SolveInfo(solve_s=time.perf_counter() - t_start, solver="closed form", solver_version="tescharge",
+                     options=dict(options), stats={"t0_unbounded_c": float(t0)})
     return finish_numeric(profiles, t0, mode=mode, method="closed-form", settings=settings, backoffs=backoffs,
-                          solve_s=solve_s, solver="closed form", solver_version="tescharge", message="closed form",
-                          options=dict(options), stats={"t0_unbounded_c": float(t0)})
+                          message="closed form", info=info)
+
+
+class SimulationTrials:
+    """Bisection's trial in the fixed and robust modes: a forward simulation of every scenario's tank and the
+    checks (the loads, air states and coil limits, which do not depend on the charge, are derived once; the
+    paper's workflow with the coil model inverted at every trial is :func:`paper_style_bisection`)."""
+
+    inner = "forward simulation"
+
+    def __init__(self, profiles, mode, settings, backoffs):
+        self.profiles, self.mode, self.settings, self.backoffs = profiles, mode, settings, backoffs
+        self.derived = [(pr, pr.derived(settings, backoffs)) for pr in scenarios_of(profiles)]
+        self.iterations = self.failures = 0
+
+    def feasible(self, t0: float) -> bool:
+        return all(evaluate(pr, t0, derived=d)["violation_k"] <= 0.0 for pr, d in self.derived)
+
+    def done(self, t0: float, message: str, info: SolveInfo) -> Result:
+        return finish_numeric(self.profiles, t0, mode=self.mode, method="bisection", settings=self.settings,
+                              backoffs=self.backoffs, message=message, info=info)
+
+    def none(self, t0_min: float, info: SolveInfo) -> Result:
+        return infeasible_numeric(self.profiles, mode=self.mode, method="bisection", settings=self.settings,
+                                  backoffs=self.backoffs, message="the lower bound fails a check", info=info)
+
+
+class FeasibilityTrials:
+    """Bisection's trial in shaping mode: the inner feasibility problem (Ipopt: the least worst violation over the
+    duty schedules at that charge, :func:`tescharge.solvers.nlp.shaping_feasibility`), warm from the previous
+    feasible trial's duty schedule."""
+
+    inner = "Ipopt feasibility NLP per trial"
+
+    def __init__(self, profiles, mode, settings, backoffs):
+        from .nlp import feasibility_problem
+
+        self.first = scenarios_of(profiles)[0]
+        self.profiles, self.mode, self.settings = profiles, mode, settings
+        self.problem = feasibility_problem(self.first)
+        self.x = None
+        self.iterations = self.failures = 0
+
+    def feasible(self, t0: float) -> bool:
+        from .nlp import shaping_feasibility
+
+        s_star, sol, st, _ = shaping_feasibility(self.profiles, t0, self.settings, x0=self.x, problem=self.problem)
+        self.iterations += int(st.get("iter_count", 0))
+        if not st.get("success"):
+            self.failures += 1
+            return False
+        if s_star <= FEASIBILITY_TOL_K:
+            self.x = sol["x"]
+            return True
+        return False
+
+    def done(self, t0: float, message: str, info: SolveInfo) -> Result:
+        from .nlp import shaping_result
+
+        return shaping_result(self.profiles, t0, self.x, self.settings, message=message, mode=self.mode,
+                              method="bisection", info=info)
+
+    def none(self, t0_min: float, info: SolveInfo) -> Result:
+        from .nlp import certify_shaping_infeasible
+
+        return certify_shaping_infeasible(self.first, self.settings, "bisection: the lower bound fails", "bisection",
+                                          info)
+
+
+BISECTION_TRIALS = {"fixed": SimulationTrials, "robust": SimulationTrials, "shaping": FeasibilityTrials}
+"""The trial of every mode."""
 
 
 def solve_bisection(profiles, *, mode, settings, backoffs, tol: float = 1e-4, max_iter: int = 100,
                     **options) -> Result:
     """Bisection on ``T0`` until the bracket is narrower than ``tol`` [K]; the feasible end is returned.
 
-    Fixed and robust modes: each trial is a forward simulation of every scenario's tank (the loads and
-    limits, which do not depend on the charge, are computed once). Shaping: each
-    trial solves the inner feasibility problem (Ipopt: the least worst violation over the duty
-    schedules at that charge, :func:`tescharge.solvers.nlp.shaping_feasibility`), warm from the
-    previous trial's duty schedule.
+    Fixed and robust modes: each trial is a forward simulation of every scenario's tank
+    (:class:`SimulationTrials`). Shaping: each trial solves the inner feasibility problem
+    (:class:`FeasibilityTrials`), warm from the previous trial's duty schedule.
     """
-    from .nlp import shaping_feasibility
-
     t_start = time.perf_counter()
     lo, hi = T0_MIN_C, T0_MAX_C
     n = 0
-    inner = {"x": None, "iterations": 0, "failures": 0}
-    prob = None
-    if mode == "shaping":
-        first = scenarios_of(profiles)[0]
-        prob = problem_for("shaping", first.n_steps, first.step_s, first.models, feasibility=True)
-
-    # The loads, air states and coil limits do not depend on the charge: derived once, every trial is the
-    # forward simulation of the tank and the checks (the paper's workflow with the coil model inverted at every
-    # trial is paper_style_bisection).
-    derived = [(pr, pr.derived(settings, backoffs)) for pr in scenarios_of(profiles)] if mode != "shaping" else []
+    trials = BISECTION_TRIALS[mode](profiles, mode, settings, backoffs)
 
     def feasible(t0):
         nonlocal n
         n += 1
-        if mode != "shaping":
-            return all(evaluate(pr, t0, derived=d)["violation_k"] <= 0.0 for pr, d in derived)
-        s_star, sol, st, _ = shaping_feasibility(profiles, t0, settings, x0=inner["x"], problem=prob)
-        inner["iterations"] += int(st.get("iter_count", 0))
-        if not st.get("success"):
-            inner["failures"] += 1
-            return False
-        if s_star <= FEASIBILITY_TOL_K:
-            inner["x"] = sol["x"]
-            return True
-        return False
+        return trials.feasible(t0)
 
-    common = dict(mode=mode, method="bisection", settings=settings, backoffs=backoffs, solver="bisection",
-                  solver_version="tescharge", options={"tol": tol, "max_iter": max_iter, **options})
-
-    def stats(bracket):
-        return {"bracket_c": bracket, "inner_iterations": inner["iterations"], "inner_failures": inner["failures"],
-                "inner": "Ipopt feasibility NLP per trial" if mode == "shaping" else "forward simulation"}
-
-    def done(t0, message, bracket):
-        if mode != "shaping":
-            return finish_numeric(profiles, t0, iterations=n, solve_s=time.perf_counter() - t_start,
-                                  message=message, stats=stats(bracket), **common)
-        from .nlp import shaping_result
-
-        return shaping_result(profiles, t0, inner["x"], settings, message=message, iterations=n,
-                              solve_s=time.perf_counter() - t_start, stats=stats(bracket),
-                              **{k: v for k, v in common.items() if k not in ("settings", "backoffs")})
+    def info(bracket) -> SolveInfo:
+        return SolveInfo(iterations=n, solve_s=time.perf_counter() - t_start, solver="bisection",
+                         solver_version="tescharge", options={"tol": tol, "max_iter": max_iter, **options},
+                         stats={"bracket_c": bracket, "inner_iterations": trials.iterations,
+                                "inner_failures": trials.failures, "inner": trials.inner})
 
     if feasible(hi):
-        return done(hi, "the upper bound 13 °C passes every check", (hi, hi))
+        return trials.done(hi, "the upper bound 13 °C passes every check", info((hi, hi)))
     if not feasible(lo):
-        if mode == "shaping":
-            from .nlp import certify_shaping_infeasible
-
-            return certify_shaping_infeasible(scenarios_of(profiles)[0], settings, "bisection: the lower bound "
-                                              "fails", "bisection", dict(iterations=n, solve_s=time.perf_counter()
-                                                                         - t_start, stats=stats((lo, lo))))
-        return infeasible_numeric(profiles, iterations=n, solve_s=time.perf_counter() - t_start,
-                                  message="the lower bound fails a check", stats=stats((lo, lo)),
-                                  **{k: v for k, v in common.items()})
+        return trials.none(lo, info((lo, lo)))
     while hi - lo > tol and n < max_iter:
         mid = 0.5 * (lo + hi)
         if feasible(mid):
@@ -103,9 +131,9 @@ def solve_bisection(profiles, *, mode, settings, backoffs, tol: float = 1e-4, ma
         else:
             hi = mid
     if hi - lo > tol:
-        return Result(np.nan, "failed", f"bisection: bracket {hi - lo:.3g} K > tol after {n} trials", mode,
-                      "bisection", iterations=n, solve_s=time.perf_counter() - t_start, stats=stats((lo, hi)))
-    return done(lo, f"bracket [{lo:.6f}, {hi:.6f}] °C", (lo, hi))
+        return Result.of(np.nan, "failed", f"bisection: bracket {hi - lo:.3g} K > tol after {n} trials", mode,
+                         "bisection", info((lo, hi)))
+    return trials.done(lo, f"bracket [{lo:.6f}, {hi:.6f}] °C", info((lo, hi)))
 
 
 def paper_style_bisection(profiles, settings=None, *, tol: float = 1e-4, max_iter: int = 100):

@@ -8,13 +8,59 @@ and a number is never presented as optimal when it is not: unless ``status`` is
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, InputTypeError
 
 STATUSES = ("optimal", "infeasible", "failed")
+
+
+@dataclass
+class SolveInfo:
+    """How one solve went, whatever its answer: what every :class:`Result` records beside the answer.
+
+    Attributes
+    ----------
+    iterations : int
+        NLP/SCA iterations; bisection: trials; closed form: 0.
+    build_s, solve_s : float
+        Time to build the problem (0 when it was already built) and to solve [s].
+    solver, solver_version : str
+    options : dict
+        Options the solver ran with.
+    stats : dict
+        Raw solver statistics.
+    solution : dict
+        NLP methods: the primal and dual values and the parameter vector (see :attr:`Result.solution`).
+    """
+
+    iterations: int = 0
+    build_s: float = 0.0
+    solve_s: float = 0.0
+    solver: str = ""
+    solver_version: str = ""
+    options: dict = field(default_factory=dict)
+    stats: dict = field(default_factory=dict)
+    solution: dict = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, info: SolveInfo | dict | None = None, **values) -> SolveInfo:
+        """An info from another (or a dict of its fields) with ``values`` replaced; an unknown field is a
+        TypeError (:class:`~tescharge.errors.InputTypeError`)."""
+        base = info if isinstance(info, SolveInfo) else cls()
+        if isinstance(info, dict):
+            values = {**info, **values}
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise InputTypeError(f"SolveInfo: unknown field(s) {unknown}; known {sorted(names)}")
+        return replace(base, **values) if values else base
+
+    def as_fields(self) -> dict:
+        """The fields by name (what :class:`Result` takes)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 @dataclass
@@ -83,8 +129,9 @@ class Result:
     options: dict = field(default_factory=dict, repr=False)
     stats: dict = field(default_factory=dict, repr=False)
     solution: dict = field(default_factory=dict, repr=False)
-    """NLP methods: the primal and dual values (``x``, ``lam_g``, ``lam_x``, scaled) and the parameter
-    vector ``p`` — what a warm start of the next solve and the sensitivities read."""
+    """NLP methods: the primal and dual values of the problem's full form (``x``, ``lam_g``, ``lam_x``,
+    scaled), the parameter vector ``p`` and ``solver``, the same of the form the solver was given
+    (:mod:`tescharge.solvers.form`) — what a warm start of the next solve and the sensitivities read."""
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -96,6 +143,22 @@ class Result:
             self.t0_c = math.nan
         if self.status == "infeasible" and not (self.shortfall_k is not None and self.shortfall_k > 0):
             raise InputError("Result: an infeasible result needs shortfall_k > 0")
+
+    @classmethod
+    def of(cls, t0_c: float, status: str, message: str, mode: str, method: str, info: SolveInfo, *,
+           binding: str | None = None, binding_step: int | None = None, binding_time=None,
+           shortfall_k: float | None = None, t_out_end_c: float = math.nan,
+           trajectory: pd.DataFrame | None = None) -> Result:
+        """The Result of an answer and the :class:`SolveInfo` of the solve that gave it."""
+        return cls(t0_c, status, message, mode, method, binding=binding, binding_step=binding_step,
+                   binding_time=binding_time, shortfall_k=shortfall_k, t_out_end_c=t_out_end_c,
+                   trajectory=pd.DataFrame() if trajectory is None else trajectory, **info.as_fields())
+
+    @property
+    def info(self) -> SolveInfo:
+        """How the solve went (:class:`SolveInfo`)."""
+        return SolveInfo(self.iterations, self.build_s, self.solve_s, self.solver, self.solver_version,
+                         self.options, self.stats, self.solution)
 
     @property
     def success(self) -> bool:

@@ -7,7 +7,7 @@ import pandas as pd
 
 from ..formulation.fixed import evaluate, trajectory_frame
 from ..formulation.problem import T0_MAX_C, T0_MIN_C
-from .result import Result
+from .result import Result, SolveInfo
 
 FEASIBILITY_TOL_K = 1e-7
 """A check counts as met when ``lhs - rhs <= FEASIBILITY_TOL_K`` [K] (round-off of the verifying simulation)."""
@@ -60,9 +60,13 @@ def binding_of(traj: pd.DataFrame, end_slack_k: float, t0_c: float, floor: bool,
     return what, step, (traj["time"].iloc[step] if step is not None else None)
 
 
-def finish_numeric(profiles, t0_c, *, mode, method, settings, backoffs, t0_min_c=T0_MIN_C, t0_max_c=T0_MAX_C,
-                   **kw) -> Result:
-    """Verify ``t0_c`` by forward simulation of every scenario and build the Result (optimal or infeasible)."""
+def finish_numeric(profiles, t0_c, *, mode, method, settings, backoffs, info: SolveInfo | None = None,
+                   message: str | None = None, t0_min_c=T0_MIN_C, t0_max_c=T0_MAX_C, **info_fields) -> Result:
+    """Verify ``t0_c`` by forward simulation of every scenario and build the Result (optimal or infeasible).
+
+    ``info``: how the solve went (:class:`SolveInfo`); ``info_fields``: its fields given one by one instead
+    (an unknown one is a TypeError)."""
+    info = SolveInfo.of(info, **info_fields)
     floor = scenarios_of(profiles)[0].models.tes.start_floor
     if np.isfinite(t0_c) and t0_c >= t0_min_c - FEASIBILITY_TOL_K:
         t0_c = float(min(max(t0_c, t0_min_c), t0_max_c))
@@ -72,27 +76,27 @@ def finish_numeric(profiles, t0_c, *, mode, method, settings, backoffs, t0_min_c
         end_slack = min(ev["end_slack_k"] for ev in evs)
         t_end = max(ev["t_out_end_c"] for ev in evs)
         if viol > FEASIBILITY_TOL_K:
-            return Result(np.nan, "failed", f"{kw.pop('message', '')}; the forward simulation at T0 = "
-                          f"{t0_c:.6f} °C violates a check by {viol:.3g} K", mode, method, trajectory=traj,
-                          t_out_end_c=t_end, **kw)
+            return Result.of(np.nan, "failed", f"{message or ''}; the forward simulation at T0 = {t0_c:.6f} °C violates a "
+                             f"check by {viol:.3g} K", mode, method, info, trajectory=traj, t_out_end_c=t_end)
         what, step, when = binding_of(traj, end_slack, t0_c, floor, t0_max_c)
-        msg = kw.pop("message", "optimal") + envelope_note(traj, step)
-        return Result(t0_c, "optimal", msg, mode, method, binding=what, binding_step=step, binding_time=when,
-                      t_out_end_c=t_end, trajectory=traj, **kw)
+        return Result.of(t0_c, "optimal", (message or "optimal") + envelope_note(traj, step), mode, method, info, binding=what,
+                         binding_step=step, binding_time=when, t_out_end_c=t_end, trajectory=traj)
     return infeasible_numeric(profiles, mode=mode, method=method, settings=settings, backoffs=backoffs,
-                              t0_min_c=t0_min_c, **kw)
+                              t0_min_c=t0_min_c, info=info, message=message or "")
 
 
-def infeasible_numeric(profiles, *, mode, method, settings, backoffs, t0_min_c=T0_MIN_C, **kw) -> Result:
-    """The Result of a day no charge >= ``t0_min_c`` can serve, certified at ``t0_min_c``."""
+def infeasible_numeric(profiles, *, mode, method, settings, backoffs, info: SolveInfo | None = None,
+                       message: str = "", t0_min_c=T0_MIN_C, **info_fields) -> Result:
+    """The Result of a day no charge >= ``t0_min_c`` can serve, certified at ``t0_min_c`` (``info`` and
+    ``info_fields`` as :func:`finish_numeric`)."""
+    info = SolveInfo.of(info, **info_fields)
     evs = evaluate_all(profiles, t0_min_c, settings, backoffs)
     traj = stacked_trajectory(profiles, evs)
     floor = scenarios_of(profiles)[0].models.tes.start_floor
-    msg = kw.pop("message", "")
     viol = max(ev["violation_k"] for ev in evs)
     if viol <= FEASIBILITY_TOL_K:
-        return Result(np.nan, "failed", f"{msg}; but T0 = {t0_min_c} °C meets every check: not infeasible",
-                      mode, method, trajectory=traj, **kw)
+        return Result.of(np.nan, "failed", f"{message}; but T0 = {t0_min_c} °C meets every check: not infeasible",
+                         mode, method, info, trajectory=traj)
     slack = traj["slack_k"].to_numpy(float)
     k = int(np.argmin(slack))
     end_slack = min(ev["end_slack_k"] for ev in evs)
@@ -102,13 +106,17 @@ def infeasible_numeric(profiles, *, mode, method, settings, backoffs, t0_min_c=T
             what = "start"
     else:
         what, step, when = "end", None, None
-    return infeasible_result(traj, what, step, when, viol, t0_min_c, msg, mode, method,
-                             t_out_end_c=max(ev["t_out_end_c"] for ev in evs), **kw)
+    return infeasible_result(traj, what, step, when, viol, t0_min_c, message, mode, method, info,
+                             t_out_end_c=max(ev["t_out_end_c"] for ev in evs))
 
 
-def infeasible_result(traj, what, step, when, shortfall, t0_min_c, msg, mode, method, **kw) -> Result:
+def infeasible_result(traj, what, step, when, shortfall, t0_min_c, msg, mode, method, info: SolveInfo, *,
+                      t_out_end_c: float = np.nan) -> Result:
+    """The infeasible Result: the check ``what`` (at ``step``) missed by ``shortfall`` [K] at ``t0_min_c``."""
     where = f"step {step} ({when})" if step is not None else "the end of operation"
     where += envelope_note(traj, step)
-    return Result(np.nan, "infeasible", f"{msg + '; ' if msg else ''}infeasible: at T0 = {t0_min_c} °C the "
-                  f"{'start-temperature' if what == 'start' else what} limit is missed by {shortfall:.4f} K at {where}", mode, method, binding=what,
-                  binding_step=step, binding_time=when, shortfall_k=float(shortfall), trajectory=traj, **kw)
+    kind = "start-temperature" if what == "start" else what
+    return Result.of(np.nan, "infeasible", f"{msg + '; ' if msg else ''}infeasible: at T0 = {t0_min_c} °C the "
+                     f"{kind} limit is missed by {shortfall:.4f} K at {where}", mode, method, info, binding=what,
+                     binding_step=step, binding_time=when, shortfall_k=float(shortfall), trajectory=traj,
+                     t_out_end_c=t_out_end_c)

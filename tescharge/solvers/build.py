@@ -1,0 +1,150 @@
+"""The CasADi solvers of a :class:`~tescharge.formulation.problem.DayAheadProblem`: their options and their
+construction, once per problem (:func:`nlp_solver`, cached on the problem).
+
+An :class:`NLPSolver` holds the problem's :class:`~tescharge.solvers.form.SolverForm` (what the solver is
+given) and the CasADi ``nlpsol`` functions built from it: the cold one and, for Ipopt, one set up for a warm
+start. :meth:`NLPSolver.solve` takes and returns full-form points, so its callers never see the solver's form.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..errors import InputError
+from ..formulation.problem import DayAheadProblem
+from .form import SolverForm
+
+IPOPT_OPTIONS = {"tol": 1e-10, "constr_viol_tol": 1e-10, "acceptable_iter": 0, "linear_solver": "mumps",
+                 "mu_strategy": "adaptive", "print_level": 0, "sb": "yes", "max_iter": 300}
+"""Ipopt options (``acceptable_iter=0`` turns acceptable termination off). The adaptive barrier update
+takes far fewer iterations than the monotone one here (``benchmarks/bench_nlp_lessons.py``, section 5)."""
+WARM_IPOPT_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
+                      "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
+"""Added for a warm start from the previous day's primal and dual values."""
+SQP_OPTIONS = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
+                                                  "error_on_fail": False},
+               "print_header": False, "print_iteration": False, "print_status": False,
+               "max_iter": 200, "tol_pr": 1e-10, "tol_du": 1e-10, "error_on_fail": False}
+"""CasADi sqpmethod's options (QRQP subproblems)."""
+
+FORM_OPTIONS = {"lift_limit": True, "drop_copies": False, "simple_bounds": False, "pair_rows": False}
+"""How the problems are handed to the solver (:class:`~tescharge.solvers.form.SolverForm`)."""
+
+_CACHE_ATTR = "_nlp_solver"
+
+
+class NLPSolver:
+    """The CasADi solver of one problem (Ipopt or sqpmethod), cold and warm, built on first use.
+
+    Attributes
+    ----------
+    problem : DayAheadProblem
+    form : SolverForm
+    options : dict
+        The plugin options of the cold solve.
+    warm_options : dict
+        What a warm start adds (Ipopt; empty for sqpmethod).
+    version : str
+    setup_s : float
+        Time to derive the form [s] (the nlpsol functions are timed in ``build_s`` of each).
+    """
+
+    def __init__(self, problem: DayAheadProblem, form_options: dict | None = None):
+        import casadi as ca
+
+        t = time.perf_counter()
+        self.problem = problem
+        self.form = SolverForm(problem, **{**FORM_OPTIONS, **(form_options or {})})
+        self.name = problem.solver_name
+        if self.name == "ipopt":
+            self.options = {**IPOPT_OPTIONS, **problem.solver_options}
+            self.warm_options = dict(WARM_IPOPT_OPTIONS)
+        elif self.name == "sqpmethod":
+            self.options = {**SQP_OPTIONS, **problem.solver_options}
+            self.warm_options = {}
+        else:  # pragma: no cover - guarded by DayAheadProblem
+            raise InputError(f"NLPSolver: unknown solver {self.name!r}")
+        self.version = f"{self.name} via CasADi {ca.__version__}"
+        self._functions: dict = {}
+        self.build_s: dict = {}
+        self.setup_s = time.perf_counter() - t
+
+    def function(self, warm: bool = False):
+        """The CasADi ``nlpsol`` Function (cached): cold, or Ipopt set up for a warm start."""
+        import casadi as ca
+
+        warm = bool(warm) and self.name == "ipopt"
+        key = "warm" if warm else "cold"
+        if key in self._functions:
+            return self._functions[key]
+        t = time.perf_counter()
+        nlp = self.form.nlp
+        name = f"{self.problem.mode}_mode" + ("_sqp" if self.name == "sqpmethod" else "") + ("_warm" if warm else "")
+        if self.name == "ipopt":
+            opts = {**self.options, **(self.warm_options if warm else {})}
+            fn = ca.nlpsol(name, "ipopt", nlp, {"ipopt": opts, "print_time": False, "expand": self.form.expand})
+        else:
+            fn = ca.nlpsol(name, "sqpmethod", nlp, {**self.options, "print_time": False, "expand": self.form.expand})
+        self._functions[key] = fn
+        self.build_s[key] = time.perf_counter() - t
+        return fn
+
+    def run_options(self, warm: bool) -> dict:
+        """The options a solve ran with."""
+        return {**self.options, **(self.warm_options if warm and self.name == "ipopt" else {})}
+
+    def solve(self, p, x0, *, t0_fixed: float | None = None, warm: dict | None = None):
+        """One solver call from the full-form point ``x0`` at the problem's parameters ``p``.
+
+        Parameters
+        ----------
+        t0_fixed : float, optional
+            Fix the scaled charge ``x[0]`` (the feasibility problem's trial).
+        warm : dict, optional
+            A previous solution of this problem (``Result.solution``): its solver-form primal and dual values
+            start a warm-started Ipopt.
+
+        Returns
+        -------
+        (solution, stats, seconds)
+            ``solution``: ``x, lam_x, lam_g`` of the full form (numpy), and ``solver`` (the solver form's
+            ``x, lam_x, lam_g``, what a warm start reads); ``stats`` the CasADi solver's.
+        """
+        use_warm = warm is not None and self.name == "ipopt"
+        fn = self.function(warm=use_warm)
+        lbx, ubx, lbg, ubg = self.form.bounds(p)
+        if t0_fixed is not None:
+            lbx[0] = ubx[0] = float(t0_fixed)
+        args = dict(p=self.form.parameters(p), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        if warm is not None:  # sqpmethod takes the primal-dual point with its cold options
+            ws = warm["solver"]
+            args.update(x0=ws["x"], lam_x0=ws["lam_x"], lam_g0=ws["lam_g"])
+        else:
+            args["x0"] = self.form.to_solver(x0)
+        from .nlp import interrupt_guard
+
+        t = time.perf_counter()
+        with interrupt_guard():
+            sol = fn(**args)
+        dt = time.perf_counter() - t
+        st = fn.stats()
+        xs, lxs, lgs = (np.asarray(sol[k], float).ravel() for k in ("x", "lam_x", "lam_g"))
+        xf, lxf, lgf = self.form.to_full(xs, lxs, lgs, np.asarray(p, float))
+        return {"x": xf, "lam_x": lxf, "lam_g": lgf, "solver": {"x": xs, "lam_x": lxs, "lam_g": lgs}}, st, dt
+
+    def accepts_warm(self, solution: dict | None) -> bool:
+        """Whether ``solution`` (a ``Result.solution``) can warm-start this solver: one of the same form."""
+        if not solution or "solver" not in solution:
+            return False
+        ws = solution["solver"]
+        return np.size(ws.get("x")) == self.form.nx and np.size(ws.get("lam_g")) == self.form.ng
+
+
+def nlp_solver(problem: DayAheadProblem) -> NLPSolver:
+    """The problem's :class:`NLPSolver`, built on first use and kept on the problem."""
+    s = problem.__dict__.get(_CACHE_ATTR)
+    if s is None:
+        s = NLPSolver(problem)
+        setattr(problem, _CACHE_ATTR, s)
+    return s
