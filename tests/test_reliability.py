@@ -182,3 +182,28 @@ def test_each_finished_emulation_is_kept_before_an_interrupt(tmp_path, monkeypat
     kept = sorted(tmp_path.glob("metrics_*.csv"))
     assert len(kept) == 1 and not list(tmp_path.glob("*.tmp"))
     assert np.allclose(cls._read_metrics(kept[0])["hp_kwh"], 1.5)
+
+
+def test_a_day_is_planned_the_same_whatever_was_planned_before_it_in_the_process(tmp_path):
+    """A resumed season (or one split over other workers) plans its first day without the previous day's Result in
+    memory; each day's plan must not depend on that. The shaping mode's duty schedule is not unique, and a warm start
+    from the last optimal day moved it (2025-07-23 after Friday 18 July, the 21st and 22nd being infeasible:
+    2109 kWh planned; on its own 2123 kWh)."""
+    from datetime import date, timedelta
+
+    from tescharge.studies import season
+    from tescharge.studies.store import DayStore
+
+    cfg = season.run_config()
+    days = [date(2025, 7, 18) + timedelta(days=i) for i in range(6)]
+    together = DayStore(tmp_path / "together")
+    season.plan_season("seoul-tmyx", days, cfg, together, strategies=("shaping",), progress=False)
+    resumed = DayStore(tmp_path / "resumed")
+    for d in days[:-1]:  # as a run killed on the last day left it
+        resumed.put("shaping", d, together.get("shaping", d))
+    season.plan_season("seoul-tmyx", days, cfg, resumed, strategies=("shaping",), progress=False)
+    a, b = together.get("shaping", days[-1]), resumed.get("shaping", days[-1])
+    assert a["status"] == b["status"] == "optimal"
+    for key in ("t0_c", "load_kwh", "t_tank_end_c", "t_out_end_c"):
+        assert abs(a[key] - b[key]) <= 1e-9, (key, a[key], b[key])
+    assert a["t_room_plan_c"] == pytest.approx(b["t_room_plan_c"], abs=1e-9)
