@@ -17,8 +17,10 @@ Each day's profiles come from :func:`tescharge.planning.plan.plan_profiles` (the
 forecast, perfect unless ``forecast.error=realistic``) with the submodels calibrated on the
 emulated conventional summer (:func:`~tescharge.planning.calibration.calibrated_submodels`;
 ``seoul-2018`` is planned with the models calibrated on ``seoul-tmyx``: the building is the
-same). Ipopt solves each strategy's day warm-started from its previous day's Result (when that
-was optimal and computed in this process), with ``fallback="bisection"``. An infeasible day is
+same). Ipopt solves each strategy's day from its own start point (never warm-started from the day
+before: the shaping mode's duty schedule is not unique, so a warm start made a day's plan depend on
+what the process had planned before it, and a resumed run differ from an uninterrupted one; cold
+starts also took fewer iterations), with ``fallback="bisection"``. An infeasible day is
 recorded (status, shortfall, binding step) and the season goes on; days without operation
 (weekends, Korean holidays) are recorded with status ``"no operation"``.
 
@@ -276,9 +278,9 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
     """Plan every day of ``days`` for every strategy the store lacks, day by day; return counts.
 
     Each day's profiles are built once for all strategies (only when one of them is missing);
-    each strategy's Ipopt solve is warm-started from its previous optimal day of this process.
-    ``workers > 1`` splits the days into that many contiguous runs, one process each (the warm start
-    then restarts at each run's first day; Ipopt's answers agree to its tolerance).
+    each strategy's Ipopt solve starts cold, so a day's plan is the same whatever this process planned
+    before it (a resumed run, or one split over other workers, equals an uninterrupted one).
+    ``workers > 1`` splits the days into that many contiguous runs, one process each.
 
     Returns
     -------
@@ -298,7 +300,6 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
     settings = cfg.settings()
     backoffs = cfg.robust_backoffs(models)  # the calibration's margins times robust.margin_scale
     op = operating_days(days)
-    last: dict = {}
     counts = {"computed": 0, "skipped": 0, "failed": 0, "profile_s": 0.0, "solve_s": 0.0}
     bar = None
     if progress:
@@ -328,10 +329,7 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
                                 raise err
                             if s == "conventional":
                                 return conventional_record(prof, settings)
-                            res = plan_day(models, day, cfg, mode=s, method="ipopt", weather=weather, profiles=prof,
-                                           warm_start=last.get(s))
-                            if res.status == "optimal" and res.method == "ipopt":
-                                last[s] = res
+                            res = plan_day(models, day, cfg, mode=s, method="ipopt", weather=weather, profiles=prof)
                             rec = solved_record(res, prof)
                             if res.status == "infeasible":
                                 rec["t0_end_limit_c"] = _float(end_limit_t0(
