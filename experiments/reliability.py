@@ -414,7 +414,7 @@ def _message_ok(row: dict, saved_at_kill: int | None) -> bool | None:
     if row["signal"] == "SIGKILL" or row["finished_before_kill"] or row.get("before_main"):
         return None
     line = row["last_line"].lower()
-    if "saved" not in line or "resume" not in line:
+    if "saved" not in line or not ("resume" in line or "starts it again" in line):
         return False
     m = re.search(r"(\d+) of (\d+) days", line)
     if m and saved_at_kill is not None:
