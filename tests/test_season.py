@@ -94,3 +94,19 @@ def test_killed_run_resumes_without_loss_or_duplicates(quick, tmp_path):
     assert (got["status"] == ref["status"]).all()
     assert np.allclose(got["t0_c"], ref["t0_c"], atol=1e-6, equal_nan=True)
     assert np.allclose(got["shortfall_k"], ref["shortfall_k"], atol=1e-6, equal_nan=True)
+
+
+def test_season_of_another_year_from_the_typical_year(tmp_path, capsys):
+    """``--start/--end`` for any period the weather covers: a typical year serves 2026, judged on its own
+    conventional emulation of those days."""
+    import json
+
+    from tescharge.cli import main
+
+    out = tmp_path / "s"
+    assert main(["season", "--quick", "--no-progress", "--start", "2026-07-13", "--end", "2026-07-14",
+                 "--out", str(out)]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    days = pd.read_csv(out / "days.csv")
+    assert set(days["date"].astype(str)) == {"2026-07-13", "2026-07-14"}
+    assert "2026-07-13..2026-07-14" in capsys.readouterr().out and doc

@@ -386,8 +386,9 @@ def wide_table(long: pd.DataFrame, strategies=STRATEGIES) -> pd.DataFrame:
 # ---------------------------------------------------------------------------------------------
 # the emulator's conventional season: truth potential and collapse days
 # ---------------------------------------------------------------------------------------------
-def conventional_season(weather: str = "seoul-tmyx") -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The cached conventional emulated July-September of ``weather``'s year: (BAS frame, daily table).
+def conventional_season(weather: str = "seoul-tmyx", days=None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The cached conventional emulated July-September of ``weather``'s year: (BAS frame, daily table); when
+    ``days`` fall outside it (a season of another period or year), the conventional emulation of those days.
 
     The BAS frame is :func:`tescharge.planning.datasets.emulated_season`'s (same key, same file); the
     emulator's daily table (:func:`tescharge.emulator.simulate.daily_summary`, with ``collapsed``) is
@@ -399,6 +400,8 @@ def conventional_season(weather: str = "seoul-tmyx") -> tuple[pd.DataFrame, pd.D
 
     year = season_year(weather)
     start, end = f"{year}-07-01", f"{year}-09-30"
+    if days and (str(min(days)) < start or str(max(days)) > end):
+        start, end = str(min(days)), str(max(days))
     _, key = emulation_key(start, end, weather=weather)
     bas_path = cache_dir() / f"emulation_{key}.parquet"
     daily_path = cache_dir() / f"emulation_{key}.daily.csv"
@@ -656,7 +659,7 @@ def _run(out_dir="results/season", *, quick: bool = False, weather: str = "seoul
     # the emulated conventional season first: on a fresh clone its one emulation gives both the BAS frame
     # the calibration fits on and the daily table (collapse days)
     t = time.perf_counter()
-    bas, daily = conventional_season(weather)
+    bas, daily = conventional_season(weather, days)
     timings["emulation_s"] = time.perf_counter() - t
     t = time.perf_counter()
     mw = PLANNING_WEATHER.get(str(weather), str(weather))
