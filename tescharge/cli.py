@@ -81,9 +81,11 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser(
         "plan",
         help="plan one day: the warmest charge tonight that keeps tomorrow's tank outlet below the coil limit",
-        description="Plan one day from its forecast with the submodels calibrated on the emulator (cached): "
-        "writes DIR/plan.json and DIR/trajectory.csv and prints a summary. Configuration keys (see "
-        "tescharge/data/plan_defaults.toml) come from --config and --set.",
+        description="Plan one day from its forecast (the weather file, or a forecast file with --forecast) with "
+        "the submodels of --models (a folder of `tescharge calibrate`) or, by default, those calibrated on the "
+        "virtual building (cached): writes DIR/plan.json, trajectory.csv, setpoint.csv (for the BAS) and plan.png "
+        "(for the operator) and prints a summary. Configuration keys (see tescharge/data/plan_defaults.toml) come "
+        "from --config and --set.",
     )
     pl.add_argument("--date", type=_date, required=True, help="the day to serve, YYYY-MM-DD")
     pl.add_argument("--mode", default="fixed", choices=("fixed", "shaping", "robust"), help="default fixed")
@@ -107,7 +109,8 @@ def build_parser() -> argparse.ArgumentParser:
         "season",
         help="the main job: every operating day of July-August planned four ways (conventional, fixed, "
         "shaping, robust)",
-        description="Plan every day of July and August of the weather's summer (2025 for the typical year) with "
+        description="Plan every day of July and August of the weather's summer (2025 for the typical year; "
+        "--start/--end for any other period) with "
         "conventional 6 C charging and the fixed, shaping and robust modes (Ipopt), write the per-day table, "
         "the Fig. 18 and Fig. 15 analogues and summary.json/summary.md, and print the season at a glance. "
         "A killed run resumes from its per-day records (same --out, same configuration and code).",
