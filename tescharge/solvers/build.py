@@ -28,8 +28,13 @@ SQP_OPTIONS = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_he
                "max_iter": 200, "tol_pr": 1e-10, "tol_du": 1e-10, "error_on_fail": False}
 """CasADi sqpmethod's options (QRQP subproblems)."""
 
-FORM_OPTIONS = {"lift_limit": True, "drop_copies": False, "simple_bounds": False, "pair_rows": False}
-"""How the problems are handed to the solver (:class:`~tescharge.solvers.form.SolverForm`)."""
+FORM_OPTIONS = {"lift_limit": True, "drop_copies": False, "simple_bounds": True, "pair_rows": True}
+"""How the problems are handed to the solver (:class:`~tescharge.solvers.form.SolverForm`). Measured on the 43
+operating days of July-August 2025, shaping mode, N = 120 (``experiments/solver_speed.py``): the duty's lower
+bound and the comfort band as bounds and two-sided rows take 480 rows with slacks out of Ipopt's KKT system
+(2,523 -> 1,803 rows) and cut its linear algebra by a third (PDSystemSolver 32 -> 22 ms on 08-22); substituting
+the copies of ``T0`` saves their 240 KKT rows but costs as much in the functions (the dense ``T0`` column
+colours the Jacobian), so they stay."""
 
 _CACHE_ATTR = "_nlp_solver"
 
@@ -67,28 +72,64 @@ class NLPSolver:
             raise InputError(f"NLPSolver: unknown solver {self.name!r}")
         self.version = f"{self.name} via CasADi {ca.__version__}"
         self._functions: dict = {}
+        self._compiled = None
+        self.use_jit: bool | None = None
+        """Compile the functions (True), never (False) or as :attr:`compiles` decides (None)."""
         self.build_s: dict = {}
         self.setup_s = time.perf_counter() - t
 
-    def function(self, warm: bool = False):
-        """The CasADi ``nlpsol`` Function (cached): cold, or Ipopt set up for a warm start."""
+    @property
+    def compiles(self) -> bool:
+        """Whether this solver's functions are compiled (:mod:`tescharge.solvers.jit`): Ipopt on an MX form (the
+        shaping mode's, with the coil limit's B-spline node), unless ``TESCHARGE_JIT=off``; an SX form's
+        functions are cheap already."""
+        from .jit import jit_mode
+
+        if self.use_jit is not None:
+            return bool(self.use_jit) and self.name == "ipopt"
+        return self.name == "ipopt" and not self.form.expand and jit_mode() != "off"
+
+    def compiled(self, wait: bool = False) -> dict | None:
+        """The compiled functions (Ipopt's ``grad_f``, ``jac_g``, ``hess_lag`` options) once they are ready, else
+        None; the first call starts their compile (from the cache folder when it has them). ``wait``: wait for a
+        compile under way."""
+        if not self.compiles:
+            return None
+        if self._compiled is None:
+            from .jit import CompiledFunctions, jit_mode
+
+            self._compiled = CompiledFunctions(self._plain("cold"), self.form.nlp, wait=wait or jit_mode() == "wait")
+        if wait and self._compiled.state == "compiling":
+            return self._compiled.wait()
+        return self._compiled.poll()
+
+    def _plain(self, key: str):
         import casadi as ca
 
-        warm = bool(warm) and self.name == "ipopt"
-        key = "warm" if warm else "cold"
         if key in self._functions:
             return self._functions[key]
         t = time.perf_counter()
+        warm = key.startswith("warm")
         nlp = self.form.nlp
         name = f"{self.problem.mode}_mode" + ("_sqp" if self.name == "sqpmethod" else "") + ("_warm" if warm else "")
         if self.name == "ipopt":
             opts = {**self.options, **(self.warm_options if warm else {})}
-            fn = ca.nlpsol(name, "ipopt", nlp, {"ipopt": opts, "print_time": False, "expand": self.form.expand})
+            extra = dict(self._compiled.functions) if key.endswith("_jit") else {}
+            fn = ca.nlpsol(name, "ipopt", nlp, {"ipopt": opts, "print_time": False, "expand": self.form.expand,
+                                                **extra})
         else:
             fn = ca.nlpsol(name, "sqpmethod", nlp, {**self.options, "print_time": False, "expand": self.form.expand})
         self._functions[key] = fn
         self.build_s[key] = time.perf_counter() - t
         return fn
+
+    def function(self, warm: bool = False):
+        """The CasADi ``nlpsol`` Function (cached): cold, or Ipopt set up for a warm start; with the compiled
+        functions once they are ready."""
+        key = "warm" if bool(warm) and self.name == "ipopt" else "cold"
+        if self.compiled() is not None:
+            key += "_jit"
+        return self._plain(key)
 
     def run_options(self, warm: bool) -> dict:
         """The options a solve ran with."""
@@ -129,6 +170,7 @@ class NLPSolver:
             sol = fn(**args)
         dt = time.perf_counter() - t
         st = fn.stats()
+        st["jit"] = any(fn is self._functions.get(k) for k in ("cold_jit", "warm_jit"))
         xs, lxs, lgs = (np.asarray(sol[k], float).ravel() for k in ("x", "lam_x", "lam_g"))
         xf, lxf, lgf = self.form.to_full(xs, lxs, lgs, np.asarray(p, float))
         return {"x": xf, "lam_x": lxf, "lam_g": lgf, "solver": {"x": xs, "lam_x": lxs, "lam_g": lgs}}, st, dt

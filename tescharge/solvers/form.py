@@ -63,7 +63,7 @@ class SolverForm:
         nx, ng = x.numel(), g.numel()
         self.nx_full, self.ng_full = nx, ng
 
-        # ---- variables: the copies of T0 become T0
+        # ---- variables: the copies of T0 become T0 (one selection: x_full = S x)
         copies = problem.x_blocks.get("t0_copy") if drop_copies else None
         copy_rows = problem.blocks.get("t0_copy") if copies is not None else None
         keep = np.ones(nx, bool)
@@ -71,11 +71,13 @@ class SolverForm:
             keep[copies] = False
         self.keep_x = np.flatnonzero(keep)
         self.copies, self.copy_rows = copies, copy_rows
-        xs = ca.MX.sym("x", int(keep.sum())) if copies is not None else x
+        xs = x
         if copies is not None:
+            xs = ca.MX.sym("x", int(keep.sum()))
             pos = np.cumsum(keep) - 1
-            parts = [xs[int(pos[i])] if keep[i] else xs[0] for i in range(nx)]
-            x_full = ca.vertcat(*parts)
+            cols = np.where(keep, pos, 0)
+            sel = ca.DM(ca.Sparsity.triplet(nx, xs.numel(), list(range(nx)), [int(c) for c in cols]), 1.0)
+            x_full = ca.mtimes(sel, xs)
             g, f = (ca.graph_substitute(e, [x], [x_full]) for e in (g, f))
         keep_g = np.ones(ng, bool)
         if copy_rows is not None:
@@ -90,55 +92,56 @@ class SolverForm:
             self._linear_rows(ca, xs, p, g, keep_g, lbg, ubg, problem, simple_bounds, pair_rows)
         for row, _, _ in self.bound_rows:
             keep_g[row] = False
-        for _up, lo in self.pairs:
-            keep_g[lo] = False
+        for up, lo in self.pairs:
+            keep_g[up] = keep_g[lo] = False
         self.keep_g = np.flatnonzero(keep_g)
+        self.pair_up = np.array([up for up, _ in self.pairs], int)
+        self.pair_lo = np.array([lo for _, lo in self.pairs], int)
 
-        # the solver's rows: the kept ones (a pair's upper row stands for both, by its linear part only)
-        pair_of = {up: lo for up, lo in self.pairs}
-        rows = []
-        for i in self.keep_g:
-            i = int(i)
-            if i in pair_of:
-                cols, coefs = self._linear[i]
-                rows.append(sum(c * xs[j] for j, c in zip(cols, coefs)))
-            else:
-                rows.append(g[i])
-        gs = ca.vertcat(*rows) if rows else ca.MX(0, 1)
+        # the solver's rows: the kept ones (one selection), then each pair as one row, its linear part J x only
+        if self.keep_g.size == ng:
+            gs = g
+        else:
+            gs = g[[int(i) for i in self.keep_g]] if self.keep_g.size else ca.MX(0, 1)
+        if self.pairs:
+            r_t, c_t, v_t = [], [], []
+            for k, up in enumerate(self.pair_up):
+                cols_k, coefs_k = self._linear[int(up)]
+                r_t += [k] * len(cols_k)
+                c_t += list(cols_k)
+                v_t += list(coefs_k)
+            jp = ca.DM.triplet(r_t, c_t, ca.DM(v_t), len(self.pairs), xs.numel())
+            gs = ca.vertcat(gs, ca.mtimes(jp, xs))
+        n_kept = self.keep_g.size
+        self.pair_pos = np.arange(n_kept, n_kept + len(self.pairs))
 
         # ---- bounds that depend on the parameters: g = J x + b(p) on the linear rows, b(p) = g(0, p)
-        lbx_s = ca.MX(np.asarray(problem.lbx, float)[self.keep_x])
-        ubx_s = ca.MX(np.asarray(problem.ubx, float)[self.keep_x])
-        lbg_s = ca.MX(lbg[self.keep_g])
-        ubg_s = ca.MX(ubg[self.keep_g])
+        lbx_c, ubx_c = np.asarray(problem.lbx, float)[self.keep_x], np.asarray(problem.ubx, float)[self.keep_x]
+        lbg_c = np.concatenate([lbg[self.keep_g], np.zeros(len(self.pairs))])
+        ubg_c = np.concatenate([ubg[self.keep_g], np.zeros(len(self.pairs))])
+        self._const_bounds = (lbx_c, ubx_c, lbg_c, ubg_c)
+        self.bounds_fn = None
         need = sorted({r for r, _, _ in self.bound_rows} | {r for pr in self.pairs for r in pr})
         if need:
-            b_expr = ca.graph_substitute(ca.vertcat(*[g[r] for r in need]), [xs], [ca.MX.zeros(xs.numel())])
+            b_expr = ca.graph_substitute(g[need], [xs], [ca.MX.zeros(xs.numel())])
             b = {r: b_expr[k] for k, r in enumerate(need)}
+            lbx_s, ubx_s = ca.MX(lbx_c), ca.MX(ubx_c)
             for row, j, a in self.bound_rows:
                 if a > 0:
                     ubx_s[j] = (ubg[row] - b[row]) / a
                 else:
                     lbx_s[j] = (ubg[row] - b[row]) / a
-            for k, i in enumerate(self.keep_g):
-                if int(i) in pair_of:
-                    lo = pair_of[int(i)]
-                    # g_up = J x + b_up <= 0 and g_lo = -J x + b_lo <= 0: b_lo <= J x <= -b_up
-                    ubg_s[k] = ubg[int(i)] - b[int(i)]
-                    lbg_s[k] = b[lo] - ubg[lo]
+            # g_up = J x + b_up <= 0 and g_lo = -J x + b_lo <= 0: b_lo <= J x <= -b_up
+            lo_p = [b[int(lo)] - ubg[int(lo)] for lo in self.pair_lo]
+            up_p = [ubg[int(up)] - b[int(up)] for up in self.pair_up]
+            lbg_s = ca.vertcat(ca.MX(lbg[self.keep_g]), *lo_p)
+            ubg_s = ca.vertcat(ca.MX(ubg[self.keep_g]), *up_p)
             fn = ca.Function("solver_bounds", [p], [lbx_s, ubx_s, lbg_s, ubg_s])
             try:
                 fn = fn.expand()
             except RuntimeError:  # pragma: no cover - a node without an SX form: keep the MX function
                 pass
             self.bounds_fn = fn
-        else:
-            self.bounds_fn = None
-        self._const_bounds = (np.asarray(problem.lbx, float)[self.keep_x], np.asarray(problem.ubx, float)[self.keep_x],
-                              lbg[self.keep_g], ubg[self.keep_g])
-        self.pair_pos = np.array([k for k, i in enumerate(self.keep_g) if int(i) in pair_of], int)
-        self.pair_lo = np.array([pair_of[int(i)] for i in self.keep_g if int(i) in pair_of], int)
-        self.pair_up = np.array([int(i) for i in self.keep_g if int(i) in pair_of], int)
 
         # ---- the coil limit lifted into parameters
         self.t_lim_fn = None
@@ -239,7 +242,7 @@ class SolverForm:
         lxf = np.zeros(self.nx_full)
         lxf[self.keep_x] = lam_x
         lgf = np.zeros(self.ng_full)
-        lgf[self.keep_g] = lam_g
+        lgf[self.keep_g] = lam_g[:self.keep_g.size]
         if self.copies is not None:
             xf[self.copies] = x[0]
         for row, j, a in self.bound_rows:
