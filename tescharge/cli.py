@@ -362,10 +362,6 @@ def main(argv: list[str] | None = None) -> int:
     import signal
     import threading
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s", force=True)
     stopped_by = []
 
     def on_sigterm(signum, frame):
@@ -377,45 +373,59 @@ def main(argv: list[str] | None = None) -> int:
             signal.raise_signal(signal.SIGINT)
         raise KeyboardInterrupt
 
+    def leave(code: int, text: str):
+        sys.stderr.write(text)
+        raise SystemExit(code)
+
+    # the handler and the try come first: building the parser imports the emulator's configuration (scipy, about
+    # a second), and an interrupt there was a bare KeyboardInterrupt traceback
     in_main_thread = threading.current_thread() is threading.main_thread()
     old_sigterm = signal.signal(signal.SIGTERM, on_sigterm) if in_main_thread else None
+    args = None
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                            format="%(levelname)s %(name)s: %(message)s", force=True)
         return int(args.func(args) or 0)
     except TeschargeError as exc:  # an error the package means: one line
-        parser.exit(2, f"tescharge: error: {exc}\n")
+        leave(2, f"tescharge: error: {exc}\n")
     except KeyboardInterrupt:
-        text = "interrupted; the per-day records already written are kept, and the same command resumes from them"
+        text = "interrupted before anything was written; run the command again"
         try:  # what is on disk, read back
-            study = args.name if args.command == "study" else args.command
-            out = getattr(args, "out", None) or Path("results") / study
+            study = None if args is None else args.name if args.command == "study" else args.command
+            out = getattr(args, "out", None) or Path("results") / str(study)
             if study == "season":
                 from .studies.season import STRATEGIES, run_config, run_digest, season_days
                 from .studies.store import complete_days
 
                 weather = getattr(args, "weather", "seoul-tmyx")
-                days = season_days(weather, quick=args.quick)
+                start, end = (getattr(args, k, None) for k in ("start", "end"))
+                days = season_days(weather, quick=args.quick, start=None if start is None else str(start.date()),
+                                   end=None if end is None else str(end.date()))
                 cfg = run_config(quick=args.quick, overrides=getattr(args, "overrides", None))
-                digest = run_digest(weather, cfg)[1]
-                n = complete_days(out / "records" / digest, STRATEGIES, days)
+                n = complete_days(out / "records" / run_digest(weather, cfg)[1], STRATEGIES, days)
                 text = (f"interrupted: {n} of {len(days)} days are saved in {out}/; the same command resumes "
                         "from them")
             elif study == "closed_loop":
                 from .studies.closed_loop_study import saved_text
 
                 text = saved_text(out, quick=args.quick)
-            elif study in ("plan", "emulate"):
-                text = "interrupted before anything was written; run the command again"
+            elif study is not None and study not in ("plan", "emulate"):
+                text = ("interrupted; the per-day records already written are kept, and the same command resumes "
+                        "from them")
         except (Exception, KeyboardInterrupt):  # noqa: BLE001 - a second Ctrl-C or an unreadable folder: the short line
-            pass
-        parser.exit(128 + int(stopped_by[0] if stopped_by else signal.SIGINT), f"tescharge: {text}\n")
+            if args is not None and args.command in ("season", "study"):
+                text = "interrupted; the records already written are kept, and the same command resumes from them"
+        leave(128 + int(stopped_by[0] if stopped_by else signal.SIGINT), f"tescharge: {text}\n")
     except Exception as exc:  # noqa: BLE001 - anything else is a bug: say so, without a bare traceback
-        if args.verbose:
+        if args is None or args.verbose:
             raise
         from . import __version__
 
-        parser.exit(3, f"tescharge: internal error: {type(exc).__name__}: {exc}\n"
-                       f"  This is a bug in tescharge {__version__}; please report it with the command line "
-                       f"(rerun with --verbose for the traceback).\n")
+        leave(3, f"tescharge: internal error: {type(exc).__name__}: {exc}\n"
+                 f"  This is a bug in tescharge {__version__}; please report it with the command line "
+                 f"(rerun with --verbose for the traceback).\n")
     finally:
         if old_sigterm is not None:
             signal.signal(signal.SIGTERM, old_sigterm)

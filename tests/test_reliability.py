@@ -64,6 +64,37 @@ def test_an_interrupt_says_what_was_saved_and_how_to_resume(tmp_path, sig, code)
         f"tescharge: interrupted: 2 of 5 days are saved in {out}/; the same command resumes from them")
 
 
+FAKE_STARTUP = textwrap.dedent("""
+    import os, signal, sys, time
+
+    import tescharge.cli as cli
+
+    def slow_build_parser():  # the signal lands while main() builds the parser (its imports take a second)
+        os.kill(os.getpid(), getattr(signal, sys.argv[2]))
+        time.sleep(30)
+        print("NOT INTERRUPTED")
+
+    cli.build_parser = slow_build_parser
+    sys.exit(cli.main(["season", "--quick", "--out", sys.argv[1]]))
+""")
+
+
+@LINUX
+@pytest.mark.parametrize("sig, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_an_interrupt_while_main_builds_its_parser_is_one_line(tmp_path, sig, code):
+    """main() imports the emulator's configuration (scipy, about a second) to build its parser: an interrupt then
+    was a KeyboardInterrupt traceback (found by experiments/reliability.py, a season stopped at 0.9 s)."""
+    script = tmp_path / "startup.py"
+    script.write_text(FAKE_STARTUP)
+    proc = subprocess.run([sys.executable, str(script), str(tmp_path / "out"), sig], capture_output=True, text=True,
+                          timeout=120)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    assert "NOT INTERRUPTED" not in proc.stdout
+    assert proc.returncode == code, proc.stderr
+    assert proc.stderr.strip().splitlines() == ["tescharge: interrupted before anything was written; run the command "
+                                                "again"]
+
+
 FAKE_SOLVE = textwrap.dedent("""
     import os, signal, sys, threading, time
 
