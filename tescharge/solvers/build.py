@@ -16,12 +16,27 @@ from ..formulation.problem import DayAheadProblem
 from .form import SolverForm
 
 IPOPT_OPTIONS = {"tol": 1e-10, "constr_viol_tol": 1e-10, "acceptable_iter": 0, "linear_solver": "mumps",
-                 "mu_strategy": "adaptive", "print_level": 0, "sb": "yes", "max_iter": 300}
+                 "mu_strategy": "adaptive", "adaptive_mu_globalization": "never-monotone-mode",
+                 "print_level": 0, "sb": "yes", "max_iter": 300}
 """Ipopt options (``acceptable_iter=0`` turns acceptable termination off). The adaptive barrier update
-takes far fewer iterations than the monotone one here (``benchmarks/bench_nlp_lessons.py``, section 5)."""
-WARM_IPOPT_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
-                      "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
-"""Added for a warm start from the previous day's primal and dual values."""
+takes far fewer iterations than the monotone one here (``benchmarks/bench_nlp_lessons.py``, section 5). The
+objective ``-z0`` is of size 1 against a barrier over hundreds of check slacks: scaled by 10, and with the
+adaptive update never falling back to the monotone mode, the 43 operating days of July-August 2025 (cold starts,
+date order) take 599 iterations instead of 685 in shaping mode and 344 instead of 432 in fixed mode (x3: 633,
+x30: 614, x100: 626; :data:`OBJECTIVE_SCALING`)."""
+OBJECTIVE_SCALING = {"obj_scaling_factor": 10.0}
+"""Added for the optimisation (the charge's objective); the shaping mode's feasibility problem, whose objective is
+the worst violation [K], is left unscaled (measured: its phase-1 solves of the 11 infeasible shaping days take 144
+iterations unscaled, 178 scaled, and bisection's inner solves on 8 days 1,789 and 1,795)."""
+WARM_IPOPT_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-3, "warm_start_bound_push": 1e-4,
+                      "warm_start_mult_bound_push": 1e-4, "warm_start_slack_bound_push": 1e-4}
+"""Added for a warm start from the previous day's multipliers (fixed, robust; measured: 284 iterations over the
+season against 465 with the former ``mu_init`` 1e-6 and pushes 1e-9)."""
+WARM_DUTY_IPOPT_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-2, "warm_start_bound_push": 1e-2,
+                           "warm_start_mult_bound_push": 1e-2, "warm_start_slack_bound_push": 1e-2}
+"""The same for a mode that decides the duty (shaping): another day's duty schedule is far from this day's, so
+its point is pushed well inside (measured: 638 iterations over the season, 741 with pushes 1e-4, 1,189 with
+1e-9)."""
 SQP_OPTIONS = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
                                                   "error_on_fail": False},
                "print_header": False, "print_iteration": False, "print_status": False,
@@ -63,8 +78,9 @@ class NLPSolver:
         self.form = SolverForm(problem, **{**FORM_OPTIONS, **(form_options or {})})
         self.name = problem.solver_name
         if self.name == "ipopt":
-            self.options = {**IPOPT_OPTIONS, **problem.solver_options}
-            self.warm_options = dict(WARM_IPOPT_OPTIONS)
+            self.options = {**IPOPT_OPTIONS, **({} if problem.feasibility else OBJECTIVE_SCALING),
+                            **problem.solver_options}
+            self.warm_options = dict(WARM_DUTY_IPOPT_OPTIONS if problem.spec.decides_duty else WARM_IPOPT_OPTIONS)
         elif self.name == "sqpmethod":
             self.options = {**SQP_OPTIONS, **problem.solver_options}
             self.warm_options = {}

@@ -33,8 +33,8 @@ log = logging.getLogger("tescharge.solvers.jit")
 JIT_FUNCTIONS = ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
 """The nlpsol functions compiled, and the Ipopt interface option each replaces."""
 OPTION_OF = {"nlp_grad_f": "grad_f", "nlp_jac_g": "jac_g", "nlp_hess_l": "hess_lag"}
-JIT_FLAGS = ("-O2",)
-"""Compiler flags (measured in ``benchmarks/bench_nlp_lessons.py``: -O1 compiles faster, -O3 runs no faster)."""
+JIT_FLAGS = ("-O1",)
+"""Compiler flags (measured on the shaping NLP, N = 120: -O1 compiles in 2.3 s, -O2 in 3.4 s, -O3 in 3.8 s, and the Hessian takes 3.4, 3.3 and 3.5 ms)."""
 MODES = ("auto", "wait", "off")
 STALE_LOCK_S = 180.0
 """A lock file older than this [s] is taken for a compile that died (a compile takes seconds)."""

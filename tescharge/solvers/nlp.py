@@ -193,6 +193,16 @@ class CondensedNLP:
     def prepare(self, day: _Day) -> Result | None:
         return None
 
+    def warm(self, day: _Day, solution: dict) -> None:
+        """A warm start: this day's own start (the closed form, the optimum itself in the fixed mode) with the previous
+        solution's multipliers. Measured over the 43 operating days of July-August 2025 in date order: 284 Ipopt
+        iterations (fixed) and 311 (robust) against 344 and 405 cold, and 465 and 528 from the previous day's primal
+        point with its multipliers."""
+        self.start(day)
+        ws = solution["solver"]
+        day.warm = {"solver": {"x": nlp_solver(day.problem).form.to_solver(day.guess_x), "lam_x": ws["lam_x"],
+                               "lam_g": ws["lam_g"]}}
+
     def conclude(self, day: _Day, ok: bool, ret: str, info: SolveInfo, sol: dict) -> Result:
         t0 = info.stats["t0_last_iterate_c"]
         kw = dict(mode=day.problem.mode, method=day.method, settings=day.settings, backoffs=day.backoffs, info=info)
@@ -218,6 +228,16 @@ class ShapingNLP:
         day.cf_c = closed_form_t0(day.first, settings=day.settings)[0]
         start = _clip_start(day.cf_c) if day.x0 == "closed-form" else day.x0
         day.guess, day.guess_x = start_point(day.problem, day.profiles, start, day.settings, None)
+
+    def warm(self, day: _Day, solution: dict) -> None:
+        """A warm start from the previous solution's primal and dual values (with the shaping mode's warm options,
+        :data:`~tescharge.solvers.build.WARM_DUTY_IPOPT_OPTIONS`). Another day's duty schedule is no better a start than
+        this day's own fixed trajectory: measured over the 43 operating days of July-August 2025 in date order,
+        638 iterations against 637 cold (this day's start with the previous multipliers: 638; with the previous
+        duty schedule: 668)."""
+        day.warm = solution
+        day.guess_x = np.array(solution["x"], float)
+        day.guess = float(unscale_t(day.guess_x[0]))
 
     def prepare(self, day: _Day) -> Result | None:
         if day.cf_c is None:
@@ -272,9 +292,7 @@ def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs,
     day = _Day(profiles, first, problem, settings, bo, method, x0, options, p, time.perf_counter(), build_s)
     solver = nlp_solver(problem)
     if warm_start is not None and solver.accepts_warm(warm_start.solution):
-        day.warm = warm_start.solution
-        day.guess_x = np.array(day.warm["x"], float)
-        day.guess = float(unscale_t(day.guess_x[0]))
+        home.warm(day, warm_start.solution)
     else:
         home.start(day)
     early = home.prepare(day)
