@@ -6,20 +6,24 @@ and solve time against N.
 From one run: medians over >= 5 repeats (after one untimed warm-up) at N = 120 on five
 coil-bound days of the emulated season for the closed form, bisection, Ipopt (fixed and
 shaping, cold and warm-started from the previous day), shaping bisection (fewer repeats),
-sca and sqpmethod (shaping sqpmethod once, in a child process with a time cap); the ratios
-bisection / Ipopt; the warm-started shaping season of July-August 2025; solve time against
-N = 30 ... 1440 with the fitted exponent. Writes speed.json, speed.md, CSV tables and
-figures/scaling.png into DIR (default results/solver_speed/). The logic lives in
-:mod:`tescharge.studies.solver_benchmark`.
+sca and sqpmethod (shaping sqpmethod once, in a child process with a time cap); the five days
+at N = 40 and 120 (the horizon exponent); every mode's season of the 43 operating days of
+July-August 2025, cold and warm, serial and on two forked workers; the answers of every way a
+day was solved against its serial cold Ipopt answer; solve time against N = 30 ... 1440 with
+the fitted exponent. Prints the table of the issue's targets (value, target, met) and writes
+speed.json, speed.md, CSV tables and figures/scaling.png into DIR (default
+results/solver_speed/). The compiled NLP functions are waited for before any clock starts
+(``TESCHARGE_JIT=wait`` unless set). The logic lives in :mod:`tescharge.studies.solver_benchmark`.
 """
 from __future__ import annotations
 
 import argparse
 import logging
 import math
+import os
 from pathlib import Path
 
-from tescharge.studies.solver_benchmark import TARGET_LABELS, run_speed
+from tescharge.studies.solver_benchmark import run_speed, target_rows
 
 
 def _f(x, spec=".4g"):
@@ -33,30 +37,39 @@ def main(argv=None) -> int:
                         help="output folder (default results/solver_speed/)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    os.environ.setdefault("TESCHARGE_JIT", "wait")
     study = run_speed(args.out, quick=args.quick)
     s = study["summary"]
     print(f"days (N = 120): {', '.join(s['days'])}; medians over {s['repeats']} repeats after a warm-up "
-          f"(shaping bisection: {s['slow_repeats']}); models: {s['models']}")
+          f"(shaping bisection: {s['slow_repeats']}); models: {s['models']}; compiled functions: {s['jit']}")
     print(f"\n{'mode':<8} {'variant':<26} {'wall [ms]':>10} {'solve_s [ms]':>12} {'iter':>5}  statuses")
     for _, r in study["variants"].iterrows():
         print(f"{r['mode']:<8} {r['variant']:<26} {_f(r['wall_s'] * 1e3, '.2f'):>10} {_f(r['solve_s'] * 1e3, '.2f'):>12} "
               f"{_f(r['iterations'], '.0f'):>5}  {r['statuses']}"
               + (f"  ({str(r['message'])[:90]})" if r["message"] else ""))
-    print(f"\nseason ({s['season_days']} operating days of July-August, shaping, date order): "
-          f"warm solve_s {s['season_warm_shaping_solve_s']:.3f} s, cold {s['season_cold_shaping_solve_s']:.3f} s, "
-          f"warm from the latest optimal day {s['season_warm_last_optimal_shaping_solve_s']:.3f} s")
+    print(f"\nseasons ({len(s['season'])} operating days of July-August, date order, Ipopt; wall time of the solves)")
+    print(f"{'mode':<8} {'start':<5} {'workers':>7} {'wall [s]':>9} {'solve_s [s]':>12} {'iter':>6}  "
+          f"optimal/infeasible/failed")
+    for _, r in study["seasons"].iterrows():
+        print(f"{r['mode']:<8} {'warm' if r['warm'] else 'cold':<5} {r['workers']:>7} {_f(r['wall_s'], '.3f'):>9} "
+              f"{_f(r['solve_s_sum'], '.3f'):>12} {r['iterations']:>6}  {r['optimal']}/{r['infeasible']}/{r['failed']}")
+    print(f"\nhorizon N = 40 -> 120 (median over the days): shaping {_f(s.get('shaping_N40_solve_s_median', math.nan) * 1e3, '.1f')}"
+          f" -> {_f(s.get('shaping_N120_solve_s_median', math.nan) * 1e3, '.1f')} ms "
+          f"({_f(s.get('shaping_N40_iterations_median'), '.0f')} -> {_f(s.get('shaping_N120_iterations_median'), '.0f')} "
+          f"iterations), fixed exponent {_f(s.get('exponent_fixed_40_120'), '.3f')}")
     print(f"\n{'mode':<8} {'N':>5} {'build [s]':>10} {'solve_s [s]':>12} {'iter':>5} {'rep':>4}  status")
     for _, r in study["scaling"].iterrows():
         print(f"{r['mode']:<8} {r['n_steps']:>5} {r['problem_build_s']:>10.3f} {_f(r['solve_s']):>12} "
               f"{_f(r['iterations'], '.0f'):>5} {r['repeats']:>4}  {r['status']}")
-    print(f"\nexponent b (solve_s ~ N^b): fixed {_f(s['exponent_fixed'], '.3f')}, shaping "
+    print(f"\nfitted exponent b (solve_s ~ N^b, N = 30 ...): fixed {_f(s['exponent_fixed'], '.3f')}, shaping "
           f"{_f(s['exponent_shaping'], '.3f')}")
-    width = max(len(v) for v in TARGET_LABELS.values())
-    print(f"\n{'figure':<{width}}  {'value':>8}  target")
-    for k, label in TARGET_LABELS.items():
-        met = s["meets_target"][k]
-        verdict = "n/a" if met is None else ("met" if met else "MISSED")
-        print(f"{label:<{width}}  {_f(s.get(k), '.3g'):>8}  {s['targets'][k]:<7} {verdict}")
+    rows = target_rows(s)
+    width = max(len(r[0]) for r in rows)
+    print(f"\n{'figure':<{width}}  {'value':>9}  target")
+    for label, value, target, verdict in rows:
+        print(f"{label:<{width}}  {value:>9}  {target:<8} {verdict.upper() if verdict == 'missed' else verdict}")
+    if s.get("answers_status_changes"):
+        print(f"status changes: {', '.join(s['answers_status_changes'])}")
     print(f"\nwrote {args.out}/speed.json, speed.md, CSV tables and figures/ in {s['wall_s']:.1f} s")
     return 0
 

@@ -4,8 +4,10 @@ Two studies share this module:
 
 * the **speed study** (:func:`speed_study`, ``experiments/solver_speed.py``): medians of repeated
   solves (after one untimed warm-up) at N = 120 on five coil-bound days, the ratios the issue
-  sets targets on, the warm-started season of shaping solves, and solve time against N with
-  the fitted exponent of ``solve_s ~ N^b``;
+  sets targets on (:data:`TARGETS`), the five days at N = 40 and 120 (:func:`horizon_study`), every
+  mode's season cold and warm, serial and on two forked workers (:func:`season_study`), the answers'
+  agreement (:func:`answer_spread`), and solve time against N with the fitted exponent of
+  ``solve_s ~ N^b``;
 * the **benchmark** (:func:`run`, ``experiments/solver_benchmark.py``, the future
   ``tescharge study solver_benchmark``): failures first, then iterations and time, accuracy
   against the best answer, solver versions and options, Dolan-Moré performance profiles
@@ -69,25 +71,34 @@ SLOW = {("shaping", "bisection")}
 """(mode, method) pairs of seconds a day (an inner Ipopt feasibility NLP per bisection trial): fewer repeats."""
 
 TARGETS = {
-    "speedup_ipopt_fixed_vs_bisection": (">=", 6.0),
-    "speedup_ipopt_fixed_vs_paper_style_bisection": (">=", 6.0),
-    "speedup_ipopt_shaping_vs_shaping_bisection": (">=", 3.0),
-    "season_warm_shaping_solve_s": ("<=", 1.5),
-    "exponent_fixed": ("<=", 1.1),
-    "exponent_shaping": ("<=", 1.1),
+    "ratio_shaping_ipopt_vs_closed_form": ("<=", 20.0),
+    "exponent_shaping_40_120": ("<=", 1.1),
+    "season_fixed_wall_s_2_cores": ("<=", 1.5),
+    "season_shaping_wall_s_2_cores": ("<=", 1.5),
+    "season_robust_wall_s_2_cores": ("<=", 1.5),
+    "season_warm_over_cold_max": ("<=", 1.0),
+    "answers_max_abs_dt0_k": ("<=", 1e-6),
 }
-"""The issue's targets: (comparison, bound). The 6x target is read against both bisections: the one on the
-smooth limit (the same problem as the NLP) and the paper's workflow (the hybrid coil inverted per step at
-every trial)."""
+"""The issue's targets: (comparison, bound), every figure from one run on the same days. The ratio is of the
+medians of ``Result.solve_s`` (over the days of the per-day medians); the exponent is of the shaping mode's
+median solve time at N = 40 and 120 on the speed days; the seasons are the 43 operating days of July-August,
+solved in date order by :func:`tescharge.solvers.pool.solve_days` with two workers (the wall time of the solves,
+the slower of cold and warm starts); "warm over cold" is the largest ratio of warm to cold wall time of a serial
+season over the modes; the answers compare every way a day was solved here (cold, warm, serial, two workers; the
+closed form where it exists) with its serial cold Ipopt answer."""
 TARGET_LABELS = {
-    "speedup_ipopt_fixed_vs_bisection": "bisection on the smooth limit / Ipopt (fixed, cold) [x]",
-    "speedup_ipopt_fixed_vs_paper_style_bisection":
-        "paper-style bisection (hybrid coil inverted per step, every trial) / Ipopt (fixed, cold) [x]",
-    "speedup_ipopt_shaping_vs_shaping_bisection": "shaping bisection / Ipopt shaping (cold) [x]",
-    "season_warm_shaping_solve_s": "warm-started shaping season, sum of solve_s [s]",
-    "exponent_fixed": "exponent b of solve_s ~ N^b, Ipopt fixed [-]",
-    "exponent_shaping": "exponent b of solve_s ~ N^b, Ipopt shaping [-]",
+    "ratio_shaping_ipopt_vs_closed_form": "shaping Ipopt median solve / closed-form median solve [x]",
+    "exponent_shaping_40_120": "shaping solve time exponent, N = 40 -> 120 [-]",
+    "season_fixed_wall_s_2_cores": "43-day fixed season, wall time of the solves on 2 cores [s]",
+    "season_shaping_wall_s_2_cores": "43-day shaping season, wall time of the solves on 2 cores [s]",
+    "season_robust_wall_s_2_cores": "43-day robust season, wall time of the solves on 2 cores [s]",
+    "season_warm_over_cold_max": "warm-started season / cold season, wall time, worst mode [x]",
+    "answers_max_abs_dt0_k": "answers: max |T0 - serial cold Ipopt T0| over days, modes and ways [K]",
 }
+SEASON_WORKERS = 2
+"""Processes of the pooled seasons (the target's 2 cores)."""
+HORIZON_N = (40, 120)
+"""The horizons of the target's exponent."""
 
 ACCURACY_TOL_K = 1e-3
 """``|ΔT0|`` up to which an optimal answer counts as the best one (the bisection's bracket is 1e-4 K)."""
@@ -393,9 +404,113 @@ SPEED_VARIANTS = (
 """The speed study's variants; ``slow`` ones run fewer repeats. Shaping sqpmethod runs once, capped."""
 
 
+def horizon_study(profiles: dict, days, *, n_values=HORIZON_N, modes=("fixed", "shaping"), repeats: int = 5,
+                  progress: bool = False) -> pd.DataFrame:
+    """Ipopt on each day resampled to each N (:meth:`DayProfiles.resample`), a problem built per N: one row per
+    (mode, N, day) with :func:`timed_solve`'s record."""
+    from tqdm.auto import tqdm
+
+    rows = []
+    for mode in modes:
+        for n in tqdm(n_values, desc=f"horizons {mode}", disable=None if progress else True, leave=False):
+            for day in days:
+                q = profiles[day].resample(n)
+                prob = problem_for(mode, q.n_steps, q.step_s, q.models)
+                _compiled(prob)
+                rec = timed_solve(q, prob, mode=mode, method="ipopt", repeats=repeats)
+                rows.append(_row(rec, mode=mode, n_steps=int(n), day=day))
+    return pd.DataFrame(rows)
+
+
+def horizon_exponent(horizons: pd.DataFrame, mode: str, n_values=HORIZON_N) -> float:
+    """``log(t(N2) / t(N1)) / log(N2 / N1)`` of the median ``solve_s`` over the days at each N."""
+    n1, n2 = n_values
+    h = horizons[(horizons["mode"] == mode) & horizons["status"].isin(("optimal", "infeasible"))]
+    t1 = h.loc[h["n_steps"] == n1, "solve_s"].median()
+    t2 = h.loc[h["n_steps"] == n2, "solve_s"].median()
+    if not (np.isfinite(t1) and np.isfinite(t2) and t1 > 0 and t2 > 0):
+        return math.nan
+    return float(np.log(t2 / t1) / np.log(n2 / n1))
+
+
+def season_study(profiles: dict, days: list[str], *, modes=MODES, workers=(1, SEASON_WORKERS), repeats: int = 3,
+                 progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Every mode's season of ``days`` (date order), cold and warm-started, serial and on ``workers`` processes
+    (:func:`tescharge.solvers.pool.solve_days`), ``repeats`` times. Returns ``(runs, days)``: one row per (mode,
+    warm, workers) with the median wall time of the solves [s] (and every repeat's), the sum of ``solve_s`` [s],
+    the iterations and the statuses of the last repeat; and one row per (mode, warm, workers, day) with its
+    answer."""
+    from tqdm.auto import tqdm
+
+    from ..solvers.pool import solve_days
+
+    runs, per_day = [], []
+    jobs = [(m, w, k) for m in modes for w in (False, True) for k in workers]
+    for mode, warm, k in tqdm(jobs, desc="seasons", disable=None if progress else True, leave=False):
+        profs = [profiles[d] for d in days]
+        solve(profs[0], mode=mode)  # built and compiled before the clock starts
+        first = profs[0]
+        _compiled(problem_for(mode, first.n_steps, first.step_s, first.models))
+        walls, res, err = [], [], None
+        for _ in range(max(int(repeats), 1)):
+            t = time.perf_counter()
+            try:
+                res = solve_days(profs, mode=mode, warm=warm, workers=k)
+            except Exception as exc:  # noqa: BLE001 - recorded, never fatal
+                res, err = [], f"{type(exc).__name__}: {exc}"
+                break
+            walls.append(time.perf_counter() - t)
+        wall = float(np.median(walls)) if walls else math.nan
+        runs.append({"mode": mode, "warm": warm, "workers": k, "days": len(days), "wall_s": wall,
+                     "wall_s_repeats": ",".join(f"{w:.3f}" for w in walls),
+                     "solve_s_sum": float(sum(r.solve_s for r in res)) if res else math.nan,
+                     "iterations": int(sum(r.iterations for r in res)) if res else 0,
+                     "optimal": int(sum(r.status == "optimal" for r in res)),
+                     "infeasible": int(sum(r.status == "infeasible" for r in res)),
+                     "failed": int(sum(r.status == "failed" for r in res)), "error": err or ""})
+        for d, r in zip(days, res):
+            per_day.append({"mode": mode, "warm": warm, "workers": k, "day": d, "status": r.status,
+                            "t0_c": float(r.t0_c), "iterations": int(r.iterations), "solve_s": float(r.solve_s),
+                            "jit": bool(r.stats.get("jit", False))})
+        log.info("season %s %s, %d worker(s): %.3f s", mode, "warm" if warm else "cold", k, wall)
+    return pd.DataFrame(runs), pd.DataFrame(per_day)
+
+
+def answer_spread(per_day: pd.DataFrame, closed_form: pd.DataFrame | None = None) -> dict:
+    """The largest ``|T0 - T0 of the serial cold Ipopt solve|`` [K] over the days of each mode and way of solving
+    (and of the closed form where given: ``day, mode, t0_c, status``), and the days whose status differs."""
+    ref = per_day[(~per_day["warm"]) & (per_day["workers"] == 1)].set_index(["mode", "day"])
+    out, worst, status = {}, 0.0, []
+    others = [per_day]
+    if closed_form is not None and len(closed_form):
+        others.append(closed_form.assign(warm=False, workers=0))
+    for df in others:
+        for (mode, warm, k), g in df.groupby(["mode", "warm", "workers"]):
+            r = ref.loc[mode].reindex(g["day"])
+            same = g["status"].to_numpy() == r["status"].to_numpy()
+            opt = same & (g["status"].to_numpy() == "optimal")
+            diff = np.abs(g["t0_c"].to_numpy() - r["t0_c"].to_numpy())[opt]
+            m = float(diff.max()) if diff.size else 0.0
+            key = f"{mode}/{'closed-form' if k == 0 else ('warm' if warm else 'cold')}/{k}"
+            out[key] = m
+            worst = max(worst, m)
+            status += [f"{key} {d}" for d in g["day"].to_numpy()[~same]]
+    return {"by_way": out, "max_abs_dt0_k": worst, "status_changes": status}
+
+
+def _compiled(problem) -> None:
+    """Wait for the problem's compiled functions (:mod:`tescharge.solvers.jit`) so that the timings are theirs."""
+    from ..solvers.build import nlp_solver
+
+    try:
+        nlp_solver(problem).compiled(wait=True)
+    except Exception as exc:  # noqa: BLE001 - interpreted then; the figures say so (jit column)
+        log.warning("the compiled functions are not available (%s)", exc)
+
+
 def speed_study(models, frame, *, quick: bool = False, progress: bool = True) -> dict:
-    """The speed study (see the module docstring). Returns ``{"runs", "variants", "season", "scaling"}``
-    (DataFrames) and ``"summary"`` (figures, ratios, targets met or missed)."""
+    """The speed study (see the module docstring). Returns ``{"runs", "variants", "season", "scaling", "horizons",
+    "seasons", "season_days"}`` (DataFrames) and ``"summary"`` (figures, ratios, targets met or missed)."""
     from tqdm.auto import tqdm
 
     days = list(SPEED_DAYS_QUICK if quick else SPEED_DAYS)
@@ -405,6 +520,10 @@ def speed_study(models, frame, *, quick: bool = False, progress: bool = True) ->
     season = all_days[:8] if quick else all_days
     need = sorted(set(days) | {previous_day(d, all_days) for d in days} | set(season) | {SCALING_DAY})
     profs = profiles_for(models, frame, need)
+    first = profs[days[0]]
+    for mode in ("fixed", "shaping"):  # built and compiled before any clock starts
+        solve(first, mode=mode)
+        _compiled(problem_for(mode, first.n_steps, first.step_s, first.models))
 
     rows = []
     for day in tqdm(days, desc="speed days", disable=None if progress else True):
@@ -426,14 +545,25 @@ def speed_study(models, frame, *, quick: bool = False, progress: bool = True) ->
     runs = pd.DataFrame(rows)
     variants = variant_table(runs)
 
-    seasons = pd.concat([season_run(profs, season, mode="shaping", warm=w, warm_from=f, progress=progress)
-                         for w, f in ((True, "previous"), (False, "previous"), (True, "last-optimal"))],
-                        ignore_index=True)
+    horizons = horizon_study(profs, days, repeats=repeats, progress=progress)
+    season_runs, season_answers = season_study(profs, season, repeats=2 if quick else 3, progress=progress)
+    cf = pd.DataFrame([{"mode": m, "day": d, **_answer(solve(profs[d], mode=m, method="closed-form"))}
+                       for m in ("fixed", "robust") for d in season])
+    spread = answer_spread(season_answers, cf)
+    # the shaping season as before (sum of solve_s, warm from the previous day or the latest optimal one)
+    shaping_seasons = pd.concat([season_run(profs, season, mode="shaping", warm=w, warm_from=f, progress=progress)
+                                 for w, f in ((True, "previous"), (False, "previous"), (True, "last-optimal"))],
+                                ignore_index=True)
     scaling = scaling_study(profs[SCALING_DAY], N_VALUES_QUICK if quick else N_VALUES, repeats=repeats,
                             progress=progress)
-    summary = speed_summary(variants, seasons, scaling, days=days, season=season, repeats=repeats,
-                            slow_repeats=slow_repeats, cap_s=cap_s)
-    return {"runs": runs, "variants": variants, "season": seasons, "scaling": scaling, "summary": summary}
+    summary = speed_summary(variants, shaping_seasons, scaling, horizons=horizons, season_runs=season_runs, spread=spread,
+                            days=days, season=season, repeats=repeats, slow_repeats=slow_repeats, cap_s=cap_s)
+    return {"runs": runs, "variants": variants, "season": shaping_seasons, "scaling": scaling,
+            "horizons": horizons, "seasons": season_runs, "season_days": season_answers, "summary": summary}
+
+
+def _answer(res) -> dict:
+    return {"status": res.status, "t0_c": float(res.t0_c)}
 
 
 def variant_table(runs: pd.DataFrame) -> pd.DataFrame:
@@ -458,19 +588,27 @@ def _verdict(key: str, value) -> bool | None:
     return bool(value >= bound) if op == ">=" else bool(value <= bound)
 
 
-def speed_summary(variants: pd.DataFrame, seasons: pd.DataFrame, scaling: pd.DataFrame, **info) -> dict:
-    """The headline figures of the speed study, with each target met (True), missed (False) or unknown (None)."""
+def speed_summary(variants: pd.DataFrame, seasons: pd.DataFrame, scaling: pd.DataFrame, *,
+                  horizons: pd.DataFrame | None = None, season_runs: pd.DataFrame | None = None,
+                  spread: dict | None = None, **info) -> dict:
+    """The headline figures of the speed study, with each target met (True), missed (False) or unknown (None).
+    ``seasons``: the shaping seasons of :func:`season_run`; ``horizons``: :func:`horizon_study`'s rows;
+    ``season_runs``: :func:`season_study`'s runs; ``spread``: :func:`answer_spread`."""
+
     def med(mode, variant, col="wall_s"):
         r = variants[(variants["mode"] == mode) & (variants["variant"] == variant)]
         return float(r[col].iloc[0]) if len(r) else math.nan
 
     fig = {
+        "ratio_shaping_ipopt_vs_closed_form": med("shaping", "ipopt cold", "solve_s") / med("fixed", "closed form",
+                                                                                         "solve_s"),
+        "ratio_shaping_ipopt_vs_closed_form_wall": med("shaping", "ipopt cold") / med("fixed", "closed form"),
+        "closed_form_solve_s": med("fixed", "closed form", "solve_s"),
+        "shaping_ipopt_solve_s": med("shaping", "ipopt cold", "solve_s"),
+        "shaping_ipopt_iterations": med("shaping", "ipopt cold", "iterations"),
         "speedup_ipopt_fixed_vs_bisection": med("fixed", "bisection") / med("fixed", "ipopt cold"),
         "speedup_ipopt_shaping_vs_shaping_bisection": med("shaping", "bisection") / med("shaping", "ipopt cold"),
         "speedup_ipopt_fixed_vs_paper_style_bisection": med("fixed", "paper-style bisection") / med("fixed", "ipopt cold"),
-        "speedup_ipopt_fixed_vs_bisection_solve_s": med("fixed", "bisection", "solve_s") / med("fixed", "ipopt cold", "solve_s"),
-        "speedup_ipopt_shaping_vs_shaping_bisection_solve_s":
-            med("shaping", "bisection", "solve_s") / med("shaping", "ipopt cold", "solve_s"),
     }
     for tag, sel in (("warm", seasons["warm"] & (seasons["warm_from"] == "previous")), ("cold", ~seasons["warm"]),
                      ("warm_last_optimal", seasons["warm_from"] == "last-optimal")):
@@ -485,19 +623,53 @@ def speed_summary(variants: pd.DataFrame, seasons: pd.DataFrame, scaling: pd.Dat
         fig[f"exponent_{mode}"] = fit_exponent(s["n_steps"], s["solve_s"])
         fig[f"exponent_{mode}_wall"] = fit_exponent(s["n_steps"], s["wall_s"])
         fig[f"exponent_{mode}_build"] = fit_exponent(s["n_steps"], s["problem_build_s"])
+    if horizons is not None and len(horizons):
+        for mode in sorted(set(horizons["mode"])):
+            n1, n2 = HORIZON_N
+            fig[f"exponent_{mode}_{n1}_{n2}"] = horizon_exponent(horizons, mode)
+            h = horizons[horizons["mode"] == mode]
+            for n in HORIZON_N:
+                fig[f"{mode}_N{n}_solve_s_median"] = float(h.loc[h["n_steps"] == n, "solve_s"].median())
+                fig[f"{mode}_N{n}_iterations_median"] = float(h.loc[h["n_steps"] == n, "iterations"].median())
+    if season_runs is not None and len(season_runs):
+        ratios = []
+        for mode in sorted(set(season_runs["mode"])):
+            g = season_runs[season_runs["mode"] == mode]
+
+            def wall(warm, k, g=g):
+                r = g[(g["warm"] == warm) & (g["workers"] == k)]
+                return float(r["wall_s"].iloc[0]) if len(r) else math.nan
+
+            pooled = max(wall(False, SEASON_WORKERS), wall(True, SEASON_WORKERS))
+            fig[f"season_{mode}_wall_s_2_cores"] = pooled
+            fig[f"season_{mode}_wall_s_serial_cold"] = wall(False, 1)
+            fig[f"season_{mode}_wall_s_serial_warm"] = wall(True, 1)
+            fig[f"season_{mode}_pool_speedup_cold"] = wall(False, 1) / wall(False, SEASON_WORKERS)
+            fig[f"season_{mode}_warm_over_cold"] = wall(True, 1) / wall(False, 1)
+            it = {w: int(g.loc[(g["warm"] == w) & (g["workers"] == 1), "iterations"].sum()) for w in (False, True)}
+            fig[f"season_{mode}_iterations_cold"], fig[f"season_{mode}_iterations_warm"] = it[False], it[True]
+            ratios.append(fig[f"season_{mode}_warm_over_cold"])
+        fig["season_warm_over_cold_max"] = float(np.nanmax(ratios)) if ratios else math.nan
+    if spread is not None:
+        fig["answers_max_abs_dt0_k"] = spread["max_abs_dt0_k"]
+        fig["answers_by_way_k"] = spread["by_way"]
+        fig["answers_status_changes"] = spread["status_changes"]
     fig["meets_target"] = {k: _verdict(k, fig.get(k)) for k in TARGETS}
-    fig["targets"] = {k: f"{op} {b}" for k, (op, b) in TARGETS.items()}
+    fig["targets"] = {k: f"{op} {b:g}" for k, (op, b) in TARGETS.items()}
     fig.update(info)
     return fig
 
 
 def write_speed(study: dict, out_dir) -> list[Path]:
     """Write the speed study: ``speed.json``, ``speed.md``, ``speed_runs.csv``, ``speed_variants.csv``,
-    ``season.csv``, ``scaling.csv`` and ``figures/scaling.png``."""
+    ``season.csv`` (the shaping seasons), ``seasons.csv`` and ``season_days.csv`` (every mode's, serial and pooled),
+    ``horizons.csv``, ``scaling.csv`` and ``figures/scaling.png``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name in ("runs", "variants", "season", "scaling"):
+    for name in ("runs", "variants", "season", "scaling", "horizons", "seasons", "season_days"):
+        if name not in study:
+            continue
         p = out / f"{'speed_' if name in ('runs', 'variants') else ''}{name}.csv"
         study[name].to_csv(p, index=False)
         paths.append(p)
@@ -506,6 +678,10 @@ def write_speed(study: dict, out_dir) -> list[Path]:
         study["variants"]["mode"] + " / " + study["variants"]["variant"])),
         "scaling": json_ready(study["scaling"].drop(columns=["message"]).set_index(
             study["scaling"]["mode"] + " N=" + study["scaling"]["n_steps"].astype(str)))}
+    if "seasons" in study:
+        sr = study["seasons"]
+        doc["seasons"] = json_ready(sr.set_index(sr["mode"] + " " + sr["warm"].map({True: "warm", False: "cold"})
+                                                 + " x" + sr["workers"].astype(str)))
     (out / "speed.json").write_text(json.dumps(doc, indent=1, allow_nan=False))
     (out / "speed.md").write_text("\n".join(speed_markdown(study)) + "\n")
     return paths + [out / "speed.json", out / "speed.md"]
@@ -515,6 +691,17 @@ def _fmt(x, spec=".4g"):
     return "n/a" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
 
 
+def target_rows(summary: dict) -> list[tuple[str, str, str, str]]:
+    """``(label, value, target, verdict)`` of every target of :data:`TARGETS`."""
+    rows = []
+    for k, label in TARGET_LABELS.items():
+        met = summary["meets_target"].get(k)
+        spec = ".2e" if k == "answers_max_abs_dt0_k" else ".3g"
+        rows.append((label, _fmt(summary.get(k), spec), summary["targets"][k],
+                     "n/a" if met is None else ("met" if met else "missed")))
+    return rows
+
+
 def speed_markdown(study: dict) -> list[str]:
     s = study["summary"]
     lines = ["# Solver speed", "",
@@ -522,20 +709,42 @@ def speed_markdown(study: dict) -> list[str]:
              f"repeats after one untimed warm-up ({s['slow_repeats']} for shaping bisection, whose inner Ipopt "
              "feasibility NLP per trial costs seconds a day); then the median over the days. `wall` is "
              "perf_counter around `solve`, `solve_s` the Result's own figure. Warm = `warm_start` the previous "
-             "operating day's Result."), "",
-             "| mode | variant | wall [ms] | solve_s [ms] | iterations | answered/days | statuses | note |",
-             "|---|---|---|---|---|---|---|---|"]
+             "operating day's Result. Every figure is from this one run."), "",
+             "## Targets", "", "| figure | value | target | met |", "|---|---|---|---|"]
+    for label, value, target, verdict in target_rows(s):
+        lines.append(f"| {label} | {value} | {target} | {'**missed**' if verdict == 'missed' else verdict} |")
+    lines += ["", "| mode | variant | wall [ms] | solve_s [ms] | iterations | answered/days | statuses | note |",
+              "|---|---|---|---|---|---|---|---|"]
     for _, r in study["variants"].iterrows():
         lines.append(f"| {r['mode']} | {r['variant']} | {_fmt(r['wall_s'] * 1e3, '.2f')} | "
                      f"{_fmt(r['solve_s'] * 1e3, '.2f')} | {_fmt(r['iterations'], '.0f')} | {r['answered']}/{r['days']} | "
                      f"{r['statuses']} | {str(r['message'])[:120]} |")
-    lines += ["", "## Targets", "", "| figure | value | target | met |", "|---|---|---|---|"]
-    for k, label in TARGET_LABELS.items():
-        met = s["meets_target"][k]
-        lines.append(f"| {label} | {_fmt(s.get(k))} | {s['targets'][k]} | "
-                     f"{'n/a' if met is None else ('met' if met else '**missed**')} |")
-    lines += ["", (f"Season: {s['season_days']} operating days of {SEASON_WINDOW[0]}..{SEASON_WINDOW[1]} in date "
-              f"order, shaping mode, Ipopt. Warm: solve_s {s['season_warm_shaping_solve_s']:.3f} s "
+    if "seasons" in study and len(study["seasons"]):
+        lines += ["", (f"## Seasons ({len(s['season'])} operating days of {SEASON_WINDOW[0]}..{SEASON_WINDOW[1]}, "
+                       "date order, Ipopt)"), "",
+                  "Wall time of the solves; `workers` processes forked by `tescharge.solvers.pool.solve_days` (each "
+                  "warm-starts from its own run's previous optimal day).", "",
+                  "| mode | start | workers | wall [s] | sum solve_s [s] | iterations | optimal | infeasible | failed |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for _, r in study["seasons"].iterrows():
+            lines.append(f"| {r['mode']} | {'warm' if r['warm'] else 'cold'} | {r['workers']} | {_fmt(r['wall_s'], '.3f')} | "
+                         f"{_fmt(r['solve_s_sum'], '.3f')} | {r['iterations']} | {r['optimal']} | {r['infeasible']} | "
+                         f"{r['failed']} |")
+        lines += ["", "Answers against the serial cold Ipopt solve of each day (max |ΔT0| [K]): " + ", ".join(
+            f"{k} {_fmt(v, '.1e')}" for k, v in s.get("answers_by_way_k", {}).items())
+            + (f"; status changes: {', '.join(s['answers_status_changes'])}" if s.get("answers_status_changes")
+               else "; no status change") + "."]
+    if "horizons" in study and len(study["horizons"]):
+        n1, n2 = HORIZON_N
+        lines += ["", f"## Horizon N = {n1} -> {n2} (the speed days resampled)", "",
+                  "| mode | N | median solve_s [ms] | median iterations |", "|---|---|---|---|"]
+        for mode in ("fixed", "shaping"):
+            for n in HORIZON_N:
+                lines.append(f"| {mode} | {n} | {_fmt(s.get(f'{mode}_N{n}_solve_s_median', math.nan) * 1e3, '.2f')} | "
+                             f"{_fmt(s.get(f'{mode}_N{n}_iterations_median'), '.0f')} |")
+        lines += ["", (f"Exponent: fixed {_fmt(s.get(f'exponent_fixed_{n1}_{n2}'), '.3f')}, shaping "
+                       f"{_fmt(s.get(f'exponent_shaping_{n1}_{n2}'), '.3f')}.")]
+    lines += ["", (f"Shaping season, sums of solve_s: warm from the previous day {s['season_warm_shaping_solve_s']:.3f} s "
               f"({s['season_warm_shaping_iterations']:.0f} iterations, {s['season_warm_shaping_statuses']}); cold: "
               f"{s['season_cold_shaping_solve_s']:.3f} s ({s['season_cold_shaping_iterations']:.0f} iterations); warm from "
               f"the latest optimal day (skipping infeasible days' points): {s['season_warm_last_optimal_shaping_solve_s']:.3f} s "
@@ -583,6 +792,9 @@ def run_speed(out_dir="results/solver_speed", *, quick: bool = False) -> dict:
     models, source = load_models()
     frame = bas_view(emulated_season())
     study = speed_study(models, frame, quick=quick)
+    from ..solvers.jit import jit_mode
+
+    study["summary"]["jit"] = jit_mode()
     study["summary"]["models"] = source
     study["summary"]["versions"] = versions()
     study["summary"]["wall_s"] = time.perf_counter() - t
