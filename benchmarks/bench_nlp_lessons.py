@@ -11,7 +11,9 @@ solve time for:
   ``nlpsol`` of the fixed mode;
 * Ipopt's monotone vs adaptive barrier update (fixed and shaping);
 * the fixed mode condensed (T0 the only variable) vs with the tank states as variables;
-* a fixed-mode Ipopt call split into its fixed cost (``max_iter=0``) and its cost per iteration.
+* a fixed-mode Ipopt call split into its fixed cost (``max_iter=0``) and its cost per iteration;
+* the shaping mode's solver form (every check a row, or the duty bound and the comfort band as bounds and
+  two-sided rows) and its functions interpreted or compiled (:mod:`tescharge.solvers.jit`), days interleaved.
 
     python benchmarks/bench_nlp_lessons.py [--days 8] [--repeats 5]
 """
@@ -28,7 +30,7 @@ from tescharge.formulation import problem as problem_mod
 from tescharge.planning.calibration import calibrated_submodels
 from tescharge.planning.datasets import emulated_season
 from tescharge.solvers import solve
-from tescharge.solvers.build import IPOPT_OPTIONS, nlp_solver
+from tescharge.solvers.build import IPOPT_OPTIONS, configure_solver, nlp_solver
 from tescharge.surrogates.data import bas_view, operating_days, select_days
 
 
@@ -208,6 +210,31 @@ def main(argv=None):
     print(f"   {p.date}: full {t_full * 1e3:.2f} ms in {n_it} iterations; fixed cost {t_zero * 1e3:.2f} ms; "
           f"{(t_full - t_zero) / max(n_it, 1) * 1e3:.2f} ms per iteration, of which the NLP's functions "
           f"{t_fun / max(n_it, 1) * 1e3:.2f} ms")
+
+    print("\n8. shaping: the solver's form and its functions, days interleaved (Ipopt's own split per iteration)")
+    variants = {"rows, interpreted": ({"simple_bounds": False, "pair_rows": False}, False),
+                "bounds, interpreted": ({}, False), "rows, compiled": ({"simple_bounds": False, "pair_rows": False}, True),
+                "bounds, compiled": ({}, True)}
+    probs = {}
+    for name, (form, jit) in variants.items():
+        prob = problem_mod.DayAheadProblem("shaping", profs[0].n_steps, profs[0].step_s, models)
+        ns = configure_solver(prob, form_options=form, use_jit=jit)
+        solve(profs[0], prob, mode="shaping")
+        if jit and ns.compiled(wait=True) is None:
+            print(f"   {name}: no compiled functions here (no compiler?): interpreted")
+        probs[name] = prob
+    rec = {name: {"t": [], "it": [], "fun": []} for name in variants}
+    for p in profs:
+        for name, prob in probs.items():
+            rs = [solve(p, prob, mode="shaping") for _ in range(max(1, args.repeats // 2))]
+            r = rs[-1]
+            rec[name]["t"].append(_med([x.solve_s for x in rs]))
+            rec[name]["it"].append(r.iterations)
+            rec[name]["fun"].append(sum(v for k, v in r.stats.items() if k.startswith("t_wall_nlp_")) / max(r.iterations, 1))
+    for name, r in rec.items():
+        kkt = nlp_solver(probs[name]).form
+        print(f"   {name:20s} rows {kkt.ng:5d}  iterations {_med(r['it']):5.1f}   solve {_med(r['t']) * 1e3:7.2f} ms   "
+              f"functions per iteration {_med(r['fun']) * 1e3:5.2f} ms")
 
 
 if __name__ == "__main__":

@@ -206,3 +206,13 @@ def nlp_solver(problem: DayAheadProblem) -> NLPSolver:
         s = NLPSolver(problem)
         setattr(problem, _CACHE_ATTR, s)
     return s
+
+
+def configure_solver(problem: DayAheadProblem, *, form_options: dict | None = None,
+                     use_jit: bool | None = None) -> NLPSolver:
+    """Give ``problem`` a new :class:`NLPSolver` with these form options (merged into :data:`FORM_OPTIONS`) and
+    compile choice (:attr:`NLPSolver.use_jit`), for comparisons (``benchmarks/bench_nlp_lessons.py``)."""
+    s = NLPSolver(problem, form_options)
+    s.use_jit = use_jit
+    setattr(problem, _CACHE_ATTR, s)
+    return s
