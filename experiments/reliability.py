@@ -414,6 +414,8 @@ def _message_ok(row: dict, saved_at_kill: int | None) -> bool | None:
     if row["signal"] == "SIGKILL" or row["finished_before_kill"] or row.get("before_main"):
         return None
     line = row["last_line"].lower()
+    if "before anything was written" in line:  # stopped while main() built its parser
+        return "run the command again" in line
     if "saved" not in line or not ("resume" in line or "starts it again" in line):
         return False
     m = re.search(r"(\d+) of (\d+) days", line)
