@@ -7,8 +7,6 @@ import sys
 import time
 from pathlib import Path
 
-import pandas as pd
-
 from .errors import TeschargeError
 
 
@@ -16,7 +14,9 @@ class CliError(TeschargeError):
     """A bad argument; printed as ``tescharge: error: ...`` with exit status 2."""
 
 
-def _date(text: str) -> pd.Timestamp:
+def _date(text: str):
+    import pandas as pd  # imported here: the CLI answers a Ctrl-C with one line from its first tenth of a second
+
     try:
         return pd.Timestamp(text)
     except (ValueError, TypeError) as exc:
@@ -199,7 +199,6 @@ def _writable_file(path: Path) -> None:
 
 
 def cmd_season(args) -> int:
-    from .planning.config import ConfigError
     from .studies.season import run as run_season
     from .studies.season import table_text
 
@@ -211,7 +210,7 @@ def cmd_season(args) -> int:
                          progress=not args.no_progress,
                          start=None if args.start is None else str(args.start.date()),
                          end=None if args.end is None else str(args.end.date()))
-    except (ConfigError, ValueError, OSError) as exc:  # bad dates, weather files or keys: the readers' messages
+    except OSError as exc:  # a file the system refuses (the package's own errors are TeschargeErrors: main())
         raise CliError(str(exc)) from exc
     print(table_text(doc))
     print(f"\nwrote {args.out}/: days.csv, records.csv, {', '.join(doc['figures'])}, summary.json, summary.md "
@@ -222,7 +221,6 @@ def cmd_season(args) -> int:
 def cmd_study(args) -> int:
     import importlib
 
-    from .planning.config import ConfigError
 
     if args.name not in STUDIES:
         raise CliError(f"unknown study {args.name!r}; known studies: {', '.join(STUDIES)}")
@@ -237,7 +235,7 @@ def cmd_study(args) -> int:
     kw = {"scheduler": args.scheduler, "workers": args.workers} if args.name == "sensitivity" else {}
     try:
         doc = module.run(out, quick=args.quick, **kw)
-    except (ConfigError, ValueError, OSError) as exc:
+    except OSError as exc:
         raise CliError(str(exc)) from exc
     if args.name == "season":
         from .studies.season import table_text
@@ -257,7 +255,7 @@ def cmd_study(args) -> int:
 
 
 def cmd_plan(args) -> int:
-    from .planning.config import ConfigError, load_config
+    from .planning.config import load_config
     from .planning.plan import plan, summary_text, write_plan
 
     _writable_folder(args.out)
@@ -265,9 +263,7 @@ def cmd_plan(args) -> int:
         load_config(args.config, args.overrides)
         result = plan(args.date, mode=args.mode, method=args.method, weather=args.weather,
                       overrides=args.overrides, config=args.config, models=args.models, forecast=args.forecast)
-    except ConfigError as exc:
-        raise CliError(str(exc)) from exc
-    except (ValueError, OSError) as exc:  # dates outside the weather, bad weather files: named by the readers
+    except OSError as exc:
         raise CliError(str(exc)) from exc
     paths = write_plan(result, args.out)
     print(summary_text(result))
@@ -276,7 +272,6 @@ def cmd_plan(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    from .planning.config import ConfigError
     from .planning.own_building import calibrate
 
     if (args.train is None) != (args.test is None):
@@ -286,7 +281,7 @@ def cmd_calibrate(args) -> int:
     try:
         models = calibrate(args.bas, args.weather, building=args.building, train=args.train, test=args.test,
                            out=args.out)
-    except (ConfigError, ValueError, OSError) as exc:
+    except OSError as exc:
         raise CliError(str(exc)) from exc
     meta = models.meta
     chk = meta["checks"]

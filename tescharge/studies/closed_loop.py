@@ -39,6 +39,7 @@ import pandas as pd
 
 from ..emulator import CONVENTIONAL_CHARGE_C, BuildingConfig, EmulationResult, emulate
 from ..emulator.schedule import ahu_on, working_days
+from ..errors import InputError
 
 log = logging.getLogger("tescharge.studies.closed_loop")
 
@@ -113,7 +114,7 @@ def charge_plan(charge_c, days: list[date], *, config: BuildingConfig | None = N
             rows.append((d, np.nan, CONVENTIONAL_CHARGE_C, True))
             continue
         if not (lo <= v <= hi):
-            raise ValueError(f"planned charge {v!r} C for {d.isoformat()} is outside the tank's "
+            raise InputError(f"planned charge {v!r} C for {d.isoformat()} is outside the tank's "
                              f"{lo:g}-{hi:g} C charging range")
         rows.append((d, v, v, False))
     plan = pd.DataFrame(rows, columns=["date", "planned_c", "applied_c", "fallback"]).set_index("date")
@@ -153,7 +154,7 @@ def zone_setpoint_schedule(planned: pd.Series | None, index: pd.DatetimeIndex, *
     values = np.full(len(index), default)
     if planned is not None and len(planned):
         if not isinstance(planned.index, pd.DatetimeIndex) or planned.index.tz is None:
-            raise ValueError("zone setpoint schedule needs a tz-aware DatetimeIndex")
+            raise InputError("zone setpoint schedule needs a tz-aware DatetimeIndex")
         s = planned.sort_index().astype(float)
         s = s[~s.index.duplicated(keep="last")]
         pos = s.index.searchsorted(index, side="right") - 1
@@ -222,9 +223,9 @@ def run_strategy(weather, start, end, charge_c=CONVENTIONAL_CHARGE_C, *,
     cfg = config or BuildingConfig()
     start_d, end_d = _as_date(start), _as_date(end)
     if end_d < start_d:
-        raise ValueError(f"end {end_d.isoformat()} is before start {start_d.isoformat()}")
+        raise InputError(f"end {end_d.isoformat()} is before start {start_d.isoformat()}")
     if spinup_days < 1:
-        raise ValueError(f"spinup_days={spinup_days}: at least one spin-up day is needed, whose "
+        raise InputError(f"spinup_days={spinup_days}: at least one spin-up day is needed, whose "
                          "evening holds the start of the first planned charge")
     days = [start_d + timedelta(days=i) for i in range((end_d - start_d).days + 1)]
     plan = charge_plan(charge_c, days, config=cfg)
@@ -234,7 +235,7 @@ def run_strategy(weather, start, end, charge_c=CONVENTIONAL_CHARGE_C, *,
 
     step_min = cfg.step_s / 60.0
     if step_min != int(step_min):
-        raise ValueError(f"step_s={cfg.step_s:g} is not a whole number of minutes")
+        raise InputError(f"step_s={cfg.step_s:g} is not a whole number of minutes")
     w = load_weather(weather, step_min=int(step_min), start=pd.Timestamp(first_sim), end=pd.Timestamp(end_d))
     t_set = None
     if zone_setpoint_c is not None:
@@ -357,19 +358,19 @@ def occupant_setpoint(occupant_setpoint_c, index: pd.DatetimeIndex, *,
     if isinstance(occupant_setpoint_c, pd.Series):
         s = occupant_setpoint_c
         if not isinstance(s.index, pd.DatetimeIndex) or s.index.tz is None:
-            raise ValueError("occupant_setpoint_c: a schedule needs a tz-aware DatetimeIndex")
+            raise InputError("occupant_setpoint_c: a schedule needs a tz-aware DatetimeIndex")
         s = s.sort_index().astype(float)
         if not np.isfinite(s.to_numpy()).all():
-            raise ValueError("occupant_setpoint_c: the schedule holds non-finite values")
+            raise InputError("occupant_setpoint_c: the schedule holds non-finite values")
         s = s[~s.index.duplicated(keep="last")]
         pos = s.index.searchsorted(index, side="right") - 1
         return np.where(pos >= 0, s.to_numpy()[np.maximum(pos, 0)], default)
     try:
         v = float(occupant_setpoint_c)
     except (TypeError, ValueError):
-        raise ValueError(f"occupant_setpoint_c must be a number [C] or a Series, got {occupant_setpoint_c!r}") from None
+        raise InputError(f"occupant_setpoint_c must be a number [C] or a Series, got {occupant_setpoint_c!r}") from None
     if not math.isfinite(v):
-        raise ValueError(f"occupant_setpoint_c must be finite, got {v!r}")
+        raise InputError(f"occupant_setpoint_c must be finite, got {v!r}")
     return np.full(len(index), v)
 
 
@@ -614,17 +615,17 @@ def _f(v):
 
 def _check_frames(metrics_by_strategy: dict, baseline: str, tolerance_min: float) -> None:
     if baseline not in metrics_by_strategy:
-        raise ValueError(f"baseline {baseline!r} is not among the strategies {sorted(metrics_by_strategy)}")
+        raise InputError(f"baseline {baseline!r} is not among the strategies {sorted(metrics_by_strategy)}")
     if not (isinstance(tolerance_min, (int, float)) and math.isfinite(tolerance_min) and tolerance_min >= 0):
-        raise ValueError(f"tolerance_min must be a finite number of minutes >= 0, got {tolerance_min!r}")
+        raise InputError(f"tolerance_min must be a finite number of minutes >= 0, got {tolerance_min!r}")
     for s, m in metrics_by_strategy.items():
         missing = [c for c in DAY_COLUMNS if c not in m.columns]
         if missing:
-            raise ValueError(f"compare: the metrics of strategy {s!r} lack column(s) {missing} "
+            raise InputError(f"compare: the metrics of strategy {s!r} lack column(s) {missing} "
                              "(expected the columns of day_metrics, DAY_COLUMNS)")
         op = m["operating"].to_numpy(bool)
         if op.any() and not np.isfinite(m["unmet_min_all_floors"].to_numpy(float)[op]).all():
-            raise ValueError(f"compare: strategy {s!r} has no all-floor unmet minutes on some operating day "
+            raise InputError(f"compare: strategy {s!r} has no all-floor unmet minutes on some operating day "
                              "(day_metrics needs the emulator's 1-min trace for them)")
 
 

@@ -75,6 +75,7 @@ import numpy as np
 import pandas as pd
 
 from ..emulator import CONVENTIONAL_CHARGE_C, BuildingConfig
+from ..errors import InputError
 from ..reporting import json_ready
 from . import closed_loop as closed_loop_mod
 from . import season as season_mod
@@ -135,7 +136,7 @@ def applied_charges(long: pd.DataFrame, strategy: str, days, *, config: Building
     without operation that leads into an operating day (a weekend before its Monday) gets that day's charge, as
     the oracle charges it; other days without operation 6 °C."""
     if infeasible not in INFEASIBLE_CHARGES:
-        raise ValueError(f"applied_charges: infeasible must be one of {INFEASIBLE_CHARGES}, got {infeasible!r}")
+        raise InputError(f"applied_charges: infeasible must be one of {INFEASIBLE_CHARGES}, got {infeasible!r}")
     cfg = config or BuildingConfig()
     g = long[long["strategy"] == strategy].set_index("date")
     out = {}
@@ -247,7 +248,7 @@ def _emulate_all(runs: dict, weather: str, days, *, spinup: int, emu_cache: Path
                 cached = _read_metrics(path)
                 missing = sorted(set(DAY_COLUMNS) - set(cached.columns)) or sorted(set(days) - set(cached.index))
                 if missing:
-                    raise ValueError(f"incomplete table, lacks {missing[:3]}")
+                    raise InputError(f"incomplete table, lacks {missing[:3]}")
             except Exception as exc:  # noqa: BLE001 - a truncated or corrupted file: emulate again
                 log.warning("cached metrics %s are unreadable (%s: %s): emulating again", path.name,
                             type(exc).__name__, exc)
@@ -361,7 +362,7 @@ def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: 
                 forecast_error=cfg["forecast.error"], step_min=cfg.step_min, plan_digest=digest,
                 plans_computed=counts["computed"], plans_reused=counts["skipped"], timings_s=timings,
                 figure=str(fig.relative_to(out)), days_operating=int(per_day["operating"].sum()))
-    (folder / "summary.json").write_text(json.dumps(json_ready(summ), indent=1, allow_nan=False) + "\n")
+    write_atomic(folder / "summary.json", (json.dumps(json_ready(summ), indent=1, allow_nan=False) + "\n").encode())
     return summ
 
 
@@ -475,7 +476,7 @@ def frontier(case: dict, out, *, scales=FRONTIER_SCALES, quick: bool = False, me
     from ..planning.config import ConfigError
 
     if scales is None or not len(scales):
-        raise ValueError("frontier: no margin scales given")
+        raise InputError("frontier: no margin scales given")
     out = Path(out)
     folder = out / case["name"]
     folder.mkdir(parents=True, exist_ok=True)
@@ -490,7 +491,7 @@ def frontier(case: dict, out, *, scales=FRONTIER_SCALES, quick: bool = False, me
         try:
             cfg = season_mod.run_config(quick=quick, overrides={**case["overrides"], "robust.margin_scale": float(k)})
         except ConfigError as exc:
-            raise ValueError(f"frontier: scale {k!r}: {exc}") from None
+            raise InputError(f"frontier: scale {k!r}: {exc}") from None
         _, long, _, _ = _plans(case, cfg, days, folder, season_dir, strategies=("robust",), progress=progress)
         runs[f"robust_x{float(k):g}"] = (applied_charges(long, "robust", days), None)
         margins[f"robust_x{float(k):g}"] = (float(k), cfg.robust_backoffs(models))
@@ -626,8 +627,8 @@ def _run(out_dir="results/closed_loop", *, quick: bool = False, workers: int | N
             doc["frontier"] = {"case": case["name"], **summ["frontier"]}
     doc["wall_s"] = time.perf_counter() - t_wall
     doc = json_ready(doc)
-    (out / "summary.json").write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
-    (out / "summary.md").write_text("# Closed loop on the emulator\n\n```\n" + table_text(doc) + "\n```\n")
+    write_atomic(out / "summary.json", (json.dumps(doc, indent=1, allow_nan=False) + "\n").encode())
+    write_atomic(out / "summary.md", ("# Closed loop on the emulator\n\n```\n" + table_text(doc) + "\n```\n").encode())
     return doc
 
 

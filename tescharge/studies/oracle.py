@@ -39,6 +39,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..emulator import CONVENTIONAL_CHARGE_C, Building, BuildingConfig, PlantState
+from ..errors import InputError
 from .closed_loop import DAY_COLUMNS, TOLERANCE_MIN, day_metrics
 from .store import DayStore, write_atomic
 
@@ -199,12 +200,12 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
     cfg = config or BuildingConfig()
     days = [_as_date(d) for d in days]
     if not days:
-        raise ValueError("oracle_metrics: no days to judge")
+        raise InputError("oracle_metrics: no days to judge")
     if any(b - a != timedelta(days=1) for a, b in itertools.pairwise(days)):
-        raise ValueError("oracle_metrics: the days must be consecutive and in order (each starts from the "
+        raise InputError("oracle_metrics: the days must be consecutive and in order (each starts from the "
                          "state the one before left)")
     if spinup_days < 1:
-        raise ValueError(f"spinup_days={spinup_days}: at least one spin-up day is needed")
+        raise InputError(f"spinup_days={spinup_days}: at least one spin-up day is needed")
     first_sim = days[0] - timedelta(days=spinup_days)
     step_min = int(cfg.step_s / 60)
     w = load_weather(weather, step_min=step_min, start=pd.Timestamp(first_sim), end=pd.Timestamp(days[-1]))

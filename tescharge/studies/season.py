@@ -65,7 +65,7 @@ from ..emulator.config import CONVENTIONAL_CHARGE_C
 from ..errors import InputError
 from ..planning.datasets import files_digest
 from ..reporting import json_ready
-from .store import DayStore, run_days
+from .store import DayStore, run_days, write_atomic
 
 log = logging.getLogger("tescharge.studies.season")
 
@@ -697,8 +697,8 @@ def _run(out_dir="results/season", *, quick: bool = False, weather: str = "seoul
                    figures=[p.name for p in figs], tables=["days.csv", "records.csv"])
     summary["wall_s"] = time.perf_counter() - t_wall
     doc = json_ready(summary)
-    (out / "summary.json").write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
-    (out / "summary.md").write_text(markdown(doc) + "\n")
+    write_atomic(out / "summary.json", (json.dumps(doc, indent=1, allow_nan=False) + "\n").encode())
+    write_atomic(out / "summary.md", (markdown(doc) + "\n").encode())
     return doc
 
 

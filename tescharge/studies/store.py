@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import TeschargeError
+from ..errors import InputError, InputTypeError, TeschargeError
 
 log = logging.getLogger("tescharge.studies.store")
 
@@ -72,7 +72,7 @@ def json_safe(obj):
         return [json_safe(v) for v in obj.tolist()]
     if isinstance(obj, (list, tuple, set, frozenset)):
         return [json_safe(v) for v in obj]
-    raise TypeError(f"cannot store a {type(obj).__name__} in a JSON record: {obj!r:.80}")
+    raise InputTypeError(f"cannot store a {type(obj).__name__} in a JSON record: {obj!r:.80}")
 
 
 def _as_date(d) -> date:
@@ -108,7 +108,7 @@ class DayStore:
     def path(self, strategy: str, day) -> Path:
         """The file of one record."""
         if not isinstance(strategy, str) or not _NAME.match(strategy):
-            raise ValueError(f"strategy name {strategy!r} must be letters, digits and _ . + - "
+            raise InputError(f"strategy name {strategy!r} must be letters, digits and _ . + - "
                              "(it names a folder)")
         return self.directory / strategy / f"{_as_date(day).isoformat()}.json"
 
@@ -205,11 +205,11 @@ class DayStore:
         d = _as_date(day)
         path = self.path(strategy, d)
         if not isinstance(record, dict):
-            raise TypeError(f"a record is a dict, not {type(record).__name__}")
+            raise InputTypeError(f"a record is a dict, not {type(record).__name__}")
         body = json_safe(record)
         for k, v in (("strategy", strategy), ("date", d.isoformat())):
             if k in body and body[k] != v:
-                raise ValueError(f"record field {k}={body[k]!r} contradicts its key {v!r}")
+                raise InputError(f"record field {k}={body[k]!r} contradicts its key {v!r}")
         doc = {"strategy": strategy, "date": d.isoformat(),
                "saved_utc": datetime.now(UTC).isoformat(timespec="seconds"), "record": body}
         text = json.dumps(doc, allow_nan=False, indent=1, sort_keys=True)
@@ -291,7 +291,7 @@ def run_days(store: DayStore, strategy: str, dates: Iterable, fn: Callable[[date
             try:
                 rec = fn(d)
                 if not isinstance(rec, dict):
-                    raise TypeError(f"fn returned {type(rec).__name__}, not a dict")
+                    raise InputTypeError(f"fn returned {type(rec).__name__}, not a dict")
                 rec = {"status": "ok", **rec}
             except Exception as exc:  # noqa: BLE001 - one failed day must not stop the season
                 log.warning("%s %s failed: %s: %s", strategy, d.isoformat(), type(exc).__name__, exc)
