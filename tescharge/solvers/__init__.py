@@ -7,8 +7,8 @@
   submodels, scenarios), the day as the parameter vector; the answer is accepted only on
   Ipopt's ``Solve_Succeeded`` and after verification (forward simulation in the fixed and
   robust modes, the NLP's own constraints at the returned point in shaping mode);
-  ``warm_start=`` a previous Result of the same problem starts from its primal and dual
-  values (``warm_start_init_point``, small ``mu_init``);
+  ``warm_start=`` a previous Result of the same problem starts from its multipliers (and in shaping mode
+  its primal point; :meth:`tescharge.solvers.nlp.CondensedNLP.warm`, :meth:`~tescharge.solvers.nlp.ShapingNLP.warm`);
 * ``"sqpmethod"``: CasADi's SQP (QRQP subproblems) on the same problem, for benchmarks (fatrop does not fit:
   see :data:`tescharge.formulation.problem.NLP_SOLVERS`);
 * ``"bisection"``: the paper's iterative method — forward simulation of the tank and the
@@ -20,6 +20,15 @@
 Infeasible days give ``status="infeasible"``, the binding step and the shortfall, never an
 exception; a failed solve says so and, with ``fallback="bisection"``, is answered by bisection
 (the message says so).
+
+How an NLP is handed to its solver lives here too: :mod:`.build` (the solver's options and its
+construction, once per problem, cold and warm), :mod:`.form` (the solver's view of the problem: a coil
+limit that depends on the parameters only lifted out, linear one-variable rows as bounds, the comfort
+band's two rows per step as one two-sided row, and the map of a solution back to the full form's
+primal and dual values), :mod:`.jit` (the shaping NLP's derivative functions compiled to C and kept in
+the cache folder, in the background on a miss), :mod:`.pool` (:func:`~tescharge.solvers.pool.solve_days`,
+a season of days over forked workers); :class:`SolveInfo` is the record of how a solve went that every
+:class:`Result` carries.
 """
 from __future__ import annotations
 

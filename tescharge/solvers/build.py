@@ -179,8 +179,6 @@ class NLPSolver:
             args.update(x0=ws["x"], lam_x0=ws["lam_x"], lam_g0=ws["lam_g"])
         else:
             args["x0"] = self.form.to_solver(x0)
-        from .nlp import interrupt_guard
-
         t = time.perf_counter()
         with interrupt_guard():
             sol = fn(**args)
@@ -197,6 +195,39 @@ class NLPSolver:
             return False
         ws = solution["solver"]
         return np.size(ws.get("x")) == self.form.nx and np.size(ws.get("lam_g")) == self.form.ng
+
+
+class interrupt_guard:
+    """Turn an interrupt during a CasADi solve into the KeyboardInterrupt it is.
+
+    CasADi checks for Ctrl-C inside the solve (through Python's signal handlers), stops the solver and reports
+    ``NonIpopt_Exception_Thrown``; the interrupt itself never reaches Python, so the failed solve would be
+    answered by the fallback and stored as the day's plan. While the solve runs, a SIGINT handler records the
+    interrupt; after it, the interrupt is raised. Only in the main thread (where handlers can be set)."""
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self.flag = False
+        self.old = None
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            def handler(signum, frame):
+                self.flag = True
+                raise KeyboardInterrupt
+
+            self.old = signal.signal(signal.SIGINT, handler)
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        import signal
+
+        if self.old is not None:
+            signal.signal(signal.SIGINT, self.old)
+        if self.flag and exc_type is None:
+            raise KeyboardInterrupt("interrupted during a solve")
+        return False
 
 
 def nlp_solver(problem: DayAheadProblem) -> NLPSolver:

@@ -86,42 +86,6 @@ def run_nlp(problem: DayAheadProblem, p, x0, *, lbx=None, ubx=None, warm=None):
     return nlp_solver(problem).solve(p, x0, t0_fixed=t0_fixed, warm=warm)
 
 
-class interrupt_guard:
-    """Turn an interrupt during a CasADi solve into the KeyboardInterrupt it is.
-
-    CasADi checks for Ctrl-C inside the solve (through Python's signal handlers), stops the solver and reports
-    ``NonIpopt_Exception_Thrown``; the interrupt itself never reaches Python, so the failed solve would be
-    answered by the fallback and stored as the day's plan. While the solve runs, a SIGINT handler records the
-    interrupt; after it, the interrupt is raised. Only in the main thread (where handlers can be set)."""
-
-    def __enter__(self):
-        import signal
-        import threading
-
-        self.flag = False
-        self.old = None
-        if threading.current_thread() is threading.main_thread() and \
-                signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-            def handler(signum, frame):
-                self.flag = True
-                raise KeyboardInterrupt
-
-            self.old = signal.signal(signal.SIGINT, handler)
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        import signal
-
-        if self.old is not None:
-            signal.signal(signal.SIGINT, self.old)
-        if self.flag and exc_type is None:
-            raise KeyboardInterrupt("interrupted during a solve")
-        return False
-
-
-_interrupt_guard = interrupt_guard
-
-
 def feasibility_problem(profiles) -> DayAheadProblem:
     """The shaping mode's inner feasibility problem of the day's horizon and submodels (cached)."""
     return problem_for("shaping", profiles.n_steps, profiles.step_s, profiles.models, feasibility=True)
