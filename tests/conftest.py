@@ -51,3 +51,22 @@ def submodels():
     if path:
         return Submodels.load(path, coil_form="bspline")
     return calibrated_submodels(coil_form="bspline")
+
+
+@pytest.fixture(autouse=True)
+def _signal_handlers_restored(request):
+    """Each test starts with Python's default SIGINT and SIGTERM handlers, and a test that leaves others installed
+    (a command's own, a pool's) is reset after it: the interrupt tests rely on the defaults, whatever ran before."""
+    import signal
+
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for s, h in before.items():
+        if signal.getsignal(s) is not h:
+            signal.signal(s, h)
+            import os
+
+            log = os.environ.get("TESCHARGE_SIGNAL_LOG")
+            if log:
+                with open(log, "a") as f:
+                    f.write(f"{request.node.nodeid} left {signal.Signals(s).name} changed\n")

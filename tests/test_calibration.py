@@ -209,9 +209,9 @@ def test_missing_file_is_rebuilt(cold, caplog, monkeypatch):
               "coil_inputs": first.coil_inputs,
               "charging": first.charging}
     calls = []
-    monkeypatch.setattr(cal, "fit_submodels", lambda frame: calls.append(len(frame)) or (fitted, {"stub": 0.0}))
-    monkeypatch.setattr(cal, "measure_backoffs", lambda models, frame, q: (first.backoffs, {"stub": True}))
-    monkeypatch.setattr(cal, "conformal_backoffs", lambda models, weather: (first.backoffs, {"stub": "conformal"}))
+    monkeypatch.setattr(cal, "fit_submodels", lambda frame, *a, **k: calls.append(len(frame)) or (fitted, {"stub": 0.0}))
+    monkeypatch.setattr(cal, "measure_backoffs", lambda models, frame, q, **k: (first.backoffs, {"stub": True}))
+    monkeypatch.setattr(cal, "conformal_backoffs", lambda models, weather, **k: (first.backoffs, {"stub": "conformal"}))
     (folder / "tes.json").unlink()
     cal.clear_memo()
     with caplog.at_level(logging.INFO, logger=LOGGER):
