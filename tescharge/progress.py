@@ -18,12 +18,12 @@ def stage(msg: str, *args) -> None:
     log.info(msg, *args)
 
 
-def bar(total: int, desc: str, unit: str = "day"):
+def bar(total: int, desc: str, unit: str = "day", initial: int = 0):
     """A progress bar over ``total`` items, silent unless stderr is a terminal (its start is a :func:`stage`)."""
     from tqdm import tqdm
 
-    stage("%s: %d %s(s)", desc, total, unit)
-    return tqdm(total=total, desc=desc, unit=unit, mininterval=0.5, disable=None)
+    stage("%s: %d %s(s)%s", desc, total, unit, f", {initial} done" if initial else "")
+    return tqdm(total=total, initial=initial, desc=desc, unit=unit, mininterval=0.5, disable=None)
 
 
 class _Stderr(logging.StreamHandler):

@@ -237,9 +237,9 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
             _, state = building.run_day(state, CONVENTIONAL_CHARGE_C, keep_trace=False)
     bar = None
     if progress:
-        from tqdm import tqdm
+        from ..progress import bar as progress_bar
 
-        bar = tqdm(total=len(days), initial=done, unit="day", desc="oracle")
+        bar = progress_bar(len(days), "oracle", initial=done)
     occupied = set(pd.DatetimeIndex(building.index[building.occupied]).date)
     try:
         i = done

@@ -283,9 +283,9 @@ def run_days(store: DayStore, strategy: str, dates: Iterable, fn: Callable[[date
     result = {"computed": [], "failed": [], "skipped": [d for d in wanted if d not in todo_set]}
     bar = None
     if progress:
-        from tqdm import tqdm
+        from ..progress import bar as progress_bar
 
-        bar = tqdm(total=len(todo), unit="day", desc=strategy)
+        bar = progress_bar(len(todo), strategy)
     try:
         for d in todo:
             try:
