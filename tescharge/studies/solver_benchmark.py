@@ -436,43 +436,52 @@ def horizon_exponent(horizons: pd.DataFrame, mode: str, n_values=HORIZON_N) -> f
 def season_study(profiles: dict, days: list[str], *, modes=MODES, workers=(1, SEASON_WORKERS), repeats: int = 3,
                  progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Every mode's season of ``days`` (date order), cold and warm-started, serial and on ``workers`` processes
-    (:func:`tescharge.solvers.pool.solve_days`), ``repeats`` times. Returns ``(runs, days)``: one row per (mode,
-    warm, workers) with the median wall time of the solves [s] (and every repeat's), the sum of ``solve_s`` [s],
-    the iterations and the statuses of the last repeat; and one row per (mode, warm, workers, day) with its
-    answer."""
+    (:func:`tescharge.solvers.pool.solve_days`), ``repeats`` times, the variants of a mode interleaved. Returns
+    ``(runs, days)``: one row per (mode, warm, workers) with the median wall time of the solves [s] (and every
+    repeat's), the sum of ``solve_s`` [s], the iterations and the statuses of the last repeat; and one row per
+    (mode, warm, workers, day) with its answer."""
     from tqdm.auto import tqdm
 
     from ..solvers.pool import solve_days
 
     runs, per_day = [], []
-    jobs = [(m, w, k) for m in modes for w in (False, True) for k in workers]
-    for mode, warm, k in tqdm(jobs, desc="seasons", disable=None if progress else True, leave=False):
+    variants = [(w, k) for w in (False, True) for k in workers]
+    for mode in tqdm(modes, desc="seasons", disable=None if progress else True, leave=False):
         profs = [profiles[d] for d in days]
         solve(profs[0], mode=mode)  # built and compiled before the clock starts
         first = profs[0]
         _compiled(problem_for(mode, first.n_steps, first.step_s, first.models))
-        walls, res, err = [], [], None
+        walls = {v: [] for v in variants}
+        last = {v: [] for v in variants}
+        errors = {v: None for v in variants}
+        # the repeats interleave the variants, so that a change in the machine's load falls on all of them
         for _ in range(max(int(repeats), 1)):
-            t = time.perf_counter()
-            try:
-                res = solve_days(profs, mode=mode, warm=warm, workers=k)
-            except Exception as exc:  # noqa: BLE001 - recorded, never fatal
-                res, err = [], f"{type(exc).__name__}: {exc}"
-                break
-            walls.append(time.perf_counter() - t)
-        wall = float(np.median(walls)) if walls else math.nan
-        runs.append({"mode": mode, "warm": warm, "workers": k, "days": len(days), "wall_s": wall,
-                     "wall_s_repeats": ",".join(f"{w:.3f}" for w in walls),
-                     "solve_s_sum": float(sum(r.solve_s for r in res)) if res else math.nan,
-                     "iterations": int(sum(r.iterations for r in res)) if res else 0,
-                     "optimal": int(sum(r.status == "optimal" for r in res)),
-                     "infeasible": int(sum(r.status == "infeasible" for r in res)),
-                     "failed": int(sum(r.status == "failed" for r in res)), "error": err or ""})
-        for d, r in zip(days, res):
-            per_day.append({"mode": mode, "warm": warm, "workers": k, "day": d, "status": r.status,
-                            "t0_c": float(r.t0_c), "iterations": int(r.iterations), "solve_s": float(r.solve_s),
-                            "jit": bool(r.stats.get("jit", False))})
-        log.info("season %s %s, %d worker(s): %.3f s", mode, "warm" if warm else "cold", k, wall)
+            for warm, k in variants:
+                if errors[(warm, k)]:
+                    continue
+                t = time.perf_counter()
+                try:
+                    res = solve_days(profs, mode=mode, warm=warm, workers=k)
+                except Exception as exc:  # noqa: BLE001 - recorded, never fatal
+                    errors[(warm, k)] = f"{type(exc).__name__}: {exc}"
+                    continue
+                walls[(warm, k)].append(time.perf_counter() - t)
+                last[(warm, k)] = res
+        for warm, k in variants:
+            res, w = last[(warm, k)], walls[(warm, k)]
+            runs.append({"mode": mode, "warm": warm, "workers": k, "days": len(days),
+                         "wall_s": float(np.median(w)) if w else math.nan,
+                         "wall_s_repeats": ",".join(f"{x:.3f}" for x in w),
+                         "solve_s_sum": float(sum(r.solve_s for r in res)) if res else math.nan,
+                         "iterations": int(sum(r.iterations for r in res)) if res else 0,
+                         "optimal": int(sum(r.status == "optimal" for r in res)),
+                         "infeasible": int(sum(r.status == "infeasible" for r in res)),
+                         "failed": int(sum(r.status == "failed" for r in res)), "error": errors[(warm, k)] or ""})
+            for d, r in zip(days, res):
+                per_day.append({"mode": mode, "warm": warm, "workers": k, "day": d, "status": r.status,
+                                "t0_c": float(r.t0_c), "iterations": int(r.iterations), "solve_s": float(r.solve_s),
+                                "jit": bool(r.stats.get("jit", False))})
+            log.info("season %s %s, %d worker(s): %s s", mode, "warm" if warm else "cold", k, runs[-1]["wall_s_repeats"])
     return pd.DataFrame(runs), pd.DataFrame(per_day)
 
 
