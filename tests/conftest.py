@@ -55,18 +55,24 @@ def submodels():
 
 @pytest.fixture(autouse=True)
 def _signal_handlers_restored(request):
-    """Each test starts with Python's default SIGINT and SIGTERM handlers, and a test that leaves others installed
-    (a command's own, a pool's) is reset after it: the interrupt tests rely on the defaults, whatever ran before."""
+    """Each test starts with Python's default SIGINT and SIGTERM handlers, whatever ran before it (a command's
+    own handler, a pool initializer's SIG_IGN): the interrupt tests rely on the defaults. A test that leaves
+    others installed is named in ``$TESCHARGE_SIGNAL_LOG`` when that is set."""
+    import os
     import signal
 
-    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    yield
-    for s, h in before.items():
+    defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+    log = os.environ.get("TESCHARGE_SIGNAL_LOG")
+    for s, h in defaults.items():
         if signal.getsignal(s) is not h:
-            signal.signal(s, h)
-            import os
-
-            log = os.environ.get("TESCHARGE_SIGNAL_LOG")
             if log:
                 with open(log, "a") as f:
-                    f.write(f"{request.node.nodeid} left {signal.Signals(s).name} changed\n")
+                    f.write(f"before {request.node.nodeid}: {signal.Signals(s).name} was {signal.getsignal(s)!r}\n")
+            signal.signal(s, h)
+    yield
+    for s, h in defaults.items():
+        if signal.getsignal(s) is not h:
+            if log:
+                with open(log, "a") as f:
+                    f.write(f"after {request.node.nodeid}: {signal.Signals(s).name} is {signal.getsignal(s)!r}\n")
+            signal.signal(s, h)
