@@ -63,16 +63,15 @@ def _signal_handlers_restored(request):
 
     defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
     log = os.environ.get("TESCHARGE_SIGNAL_LOG")
-    for s, h in defaults.items():
-        if signal.getsignal(s) is not h:
-            if log:
-                with open(log, "a") as f:
-                    f.write(f"before {request.node.nodeid}: {signal.Signals(s).name} was {signal.getsignal(s)!r}\n")
-            signal.signal(s, h)
+
+    def reset(when: str) -> None:
+        for s, h in defaults.items():
+            if signal.getsignal(s) is not h:
+                if log:
+                    with open(log, "a") as f:
+                        f.write(f"{when} {request.node.nodeid}: {signal.Signals(s).name} was {signal.getsignal(s)!r}\n")
+                signal.signal(s, h)
+
+    reset("before")
     yield
-    for s, h in defaults.items():
-        if signal.getsignal(s) is not h:
-            if log:
-                with open(log, "a") as f:
-                    f.write(f"after {request.node.nodeid}: {signal.Signals(s).name} is {signal.getsignal(s)!r}\n")
-            signal.signal(s, h)
+    reset("after")

@@ -30,10 +30,10 @@ def test_subclasses_keep_the_builtin_base(cls, base):
     assert issubclass(cls, TeschargeError) and issubclass(cls, base)
 
 
-def test_a_library_error_is_one_line_with_exit_2(capsys):
+def test_a_library_error_is_one_line_with_exit_2(tmp_path, capsys):
     from tescharge.cli import main
 
     with pytest.raises(SystemExit) as e:
-        main(["plan", "--date", "2025-07-15", "--mode", "fixed", "--set", "robust.margin_scale=9", "--out", "/tmp"])
+        main(["plan", "--date", "2025-07-15", "--mode", "fixed", "--set", "robust.margin_scale=9", "--out", str(tmp_path)])
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and err.startswith("tescharge: error: ") and "\n" not in err

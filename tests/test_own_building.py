@@ -18,8 +18,9 @@ from tescharge.planning.bas_import import MAX_FILL_MIN, SCHEMA, STEP_MIN, BASErr
 from tescharge.planning.config import ConfigError
 from tescharge.planning.forecast import ForecastError, forecast_day_frame, forecast_day_from_file, read_forecast
 from tescharge.planning.nameplate import load_nameplate
+from tescharge.studies.own_building import _iso
+from tescharge.surrogates.zone_load import FACADE_COLUMNS as FACADES
 
-FACADES = ["poa_n_wm2", "poa_e_wm2", "poa_s_wm2", "poa_w_wm2"]
 HYP = settings(max_examples=6, deadline=None, derandomize=True,
                suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
@@ -37,8 +38,6 @@ def checked(bas):
     return check_bas(bas)
 
 
-def _iso(index) -> pd.Series:
-    return pd.Series(index.strftime("%Y-%m-%dT%H:%M:%S%z")).str.replace(r"(\d\d)(\d\d)$", r"\1:\2", regex=True)
 
 
 # --- the schema -------------------------------------------------------------------------------------------------

@@ -44,6 +44,7 @@ import pandas as pd
 
 from .. import TIMEZONE
 from ..errors import TeschargeError
+from ..surrogates.zone_load import FACADE_COLUMNS
 
 log = logging.getLogger("tescharge.planning")
 
@@ -102,7 +103,6 @@ SCHEMA: tuple[Point, ...] = (
 POINTS = {p.name: p for p in SCHEMA}
 STATUS_COLUMNS = ("fan_on", "occupied_on", "hp_on")
 """Status points (0/1)."""
-FACADE_COLUMNS = ("poa_n_wm2", "poa_e_wm2", "poa_s_wm2", "poa_w_wm2")
 
 STEP_MIN = 5
 """The calibration's step [min] (the paper's 5-min BAS preprocessing)."""

@@ -29,6 +29,7 @@ import pandas as pd
 from ..emulator import CONVENTIONAL_CHARGE_C
 from ..planning.datasets import emulated_season
 from ..surrogates.data import TRUTH_PREFIX
+from ..surrogates.zone_load import FACADE_COLUMNS
 from .closed_loop import compare, day_metrics, run_strategy
 from .closed_loop_study import applied_charges
 from .season import operating_days
@@ -43,7 +44,6 @@ PLANNED = ("2018-08-01", "2018-08-31")
 QUICK_HISTORY = ("2018-06-01", "2018-07-10")
 QUICK_PLANNED = ("2018-08-21", "2018-08-23")
 MODES = ("fixed", "robust")
-FACADES = ("poa_n_wm2", "poa_e_wm2", "poa_s_wm2", "poa_w_wm2")
 
 
 def _iso(index: pd.DatetimeIndex) -> pd.Series:
@@ -52,7 +52,7 @@ def _iso(index: pd.DatetimeIndex) -> pd.Series:
 
 def write_user_bas(frame: pd.DataFrame, path: Path) -> Path:
     """The emulated frame as a user's BAS export: no truths, no façades, ``time`` in ISO 8601 with offset."""
-    bas = frame.loc[:, [c for c in frame.columns if not c.startswith(TRUTH_PREFIX) and c not in FACADES]]
+    bas = frame.loc[:, [c for c in frame.columns if not c.startswith(TRUTH_PREFIX) and c not in FACADE_COLUMNS]]
     out = bas.reset_index()
     out["time"] = _iso(pd.DatetimeIndex(out["time"]))
     out.to_csv(path, index=False, float_format="%.4f")
