@@ -304,3 +304,31 @@ def test_bspline_coil_form_gives_the_same_answers(models, frame, solved):
         r = solve(p)
         assert r.status == "optimal"
         assert abs(r.t0_c - solved[d]["closed-form"].t0_c) <= IPOPT_VS_CLOSED_K
+
+
+@pytest.mark.parametrize("case", ["pull-down x2", "real day", "scaled x3"])
+@pytest.mark.parametrize("cap", [0.5, 8.0])
+def test_fallback_charge_keeps_what_the_reference_keeps(profiles, case, cap):
+    """An infeasible day's fallback (:func:`fallback_t0`) is no colder than the reference, at most ``cap`` warmer,
+    and every check the reference charge meets still holds there; a day the reference meets no check on is
+    given the reference. The cases (measured): a 2 x peak pull-down loses its first 30 min at any charge and
+    keeps the rest up to 7.74 °C; 08-18 keeps 13 steps up to 6.08 °C; x3 keeps none."""
+    from tescharge.formulation.fixed import fallback_t0
+
+    base = {"pull-down x2": _pull_down(profiles["2025-08-22"], 2.0), "real day": profiles[INFEASIBLE_DAY],
+            "scaled x3": profiles[DAYS[0]].scaled(3.0)}[case]
+    ref = 6.0
+    t_fb = fallback_t0(base, ref, max_warming_k=cap)
+    assert ref <= t_fb <= ref + cap + 1e-12
+    if case == "pull-down x2":
+        assert t_fb > ref + min(cap, 1.0) - 1e-9  # the lost morning does not pin the charge
+    at_ref, at_fb = evaluate(base, ref), evaluate(base, t_fb)
+    kept = at_ref["coil_slack_k"] >= 0
+    assert (at_fb["coil_slack_k"][kept] >= -CHECK_TOL_K).all()
+    if at_ref["end_slack_k"] >= 0:
+        assert at_fb["end_slack_k"] >= -CHECK_TOL_K
+    if not kept.any() and at_ref["end_slack_k"] < 0:
+        assert t_fb == ref
+    elif t_fb < ref + cap - 1e-9:  # not capped: a kept check binds (warmer loses it)
+        warmer = evaluate(base, t_fb + 1e-3)
+        assert (warmer["coil_slack_k"][kept] < 0).any() or (at_ref["end_slack_k"] >= 0 > warmer["end_slack_k"])

@@ -38,6 +38,7 @@ CASES = {
     "end": ("2025-08-26", {}),
     "upper bound": ("2025-08-26", {"overrides": {"tes.volume_m3": 600.0}}),
     "infeasible": ("2025-08-26", {"overrides": {"building.load_scale": 3.0}}),
+    "infeasible, no charge": ("2025-08-26", {"overrides": {"building.load_scale": 3.0, "infeasible.charge": "none"}}),
     "robust scenarios": ("2025-08-26", {"mode": "robust", "overrides": {"robust.scenarios": 3}}),
     "infeasible shaping": ("2025-08-01", {"mode": "shaping"}),
 }
@@ -123,13 +124,24 @@ def test_setpoint_csv_is_the_charging_window_and_the_charge(results, tmp_path):
     assert math.isnan(row["shortfall_k"])
 
 
-@pytest.mark.parametrize("case", ["infeasible", "failed"])
-def test_setpoint_csv_has_no_setpoint_without_a_verified_charge(results, tmp_path, case):
+@pytest.mark.parametrize("case", ["infeasible, no charge", "failed"])
+def test_setpoint_csv_has_no_setpoint_without_a_charge(results, tmp_path, case):
     row = _read_setpoint(write_setpoint_csv(results[case], tmp_path / "setpoint.csv"))
-    assert math.isnan(row["charge_setpoint_c"]) and row["status"] == case
+    assert math.isnan(row["charge_setpoint_c"]) and row["status"] == case.split(",")[0]
     assert pd.Timestamp(row["charge_start"]).tzinfo is not None
-    if case == "infeasible":
+    if case.startswith("infeasible"):
         assert row["shortfall_k"] == pytest.approx(results[case].shortfall_k, abs=1e-4)
+
+
+def test_infeasible_day_gets_the_reference_charge_by_default(results, tmp_path):
+    """``infeasible.charge = "reference"`` (the default): the setpoint is the reference 6 °C, the status still says
+    infeasible, and the summary says which charge and why."""
+    r = results["infeasible"]
+    assert r.status == "infeasible" and math.isnan(r.t0_c) and r.fallback_t0_c == 6.0
+    row = _read_setpoint(write_setpoint_csv(r, tmp_path / "setpoint.csv"))
+    assert row["charge_setpoint_c"] == 6.0 and row["status"] == "infeasible"
+    assert "charge tonight to 6.00 °C (the reference charge)" in summary_text(r)
+    assert math.isnan(results["infeasible, no charge"].fallback_t0_c)
 
 
 def test_charge_window_follows_the_constants():
@@ -164,7 +176,8 @@ def test_an_infeasible_shaping_day_says_where_the_band_stops_it(results):
         pytest.skip(f"2025-08-01 in shaping mode is {r.status} with these submodels")
     text = summary_text(r)
     # the miss first, what goes with it after: "misses the coil limit at 17:50 by 0.08 K (the room at ...)"
-    assert re.search(r"misses the coil limit at \d\d:\d\d by \d+\.\d\d K( \([^)]*\))?; charge to 5 °C", text)
+    assert re.search(r"misses the coil limit at \d\d:\d\d by \d+\.\d\d K( \([^)]*\))?; charge tonight to 6\.00 °C "
+                     r"\(the reference charge\)", text)
     assert "shaded, drawn at 5 °C" in " ".join(build_plan_figure(r)._suptitle.get_text().split())
 
 

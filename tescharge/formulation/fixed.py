@@ -134,24 +134,66 @@ def closed_form_t0(profiles: DayProfiles, t0_max_c: float = T0_MAX_C, settings: 
     """
     d = derived or profiles.derived(settings, backoffs)
     tes = profiles.models.tes
-    rise = rise_k(profiles, derived=d)
-    lim = d.t_lim_c - d.outlet_backoff_k
-    coil = np.asarray(tes.largest_start_c(lim, rise), float)
+    n = profiles.n_steps
+    starts = _check_starts(profiles, d)
+    coil = starts[:n]
     cands = [(float(t0_max_c), "upper bound", None), (float(coil.min()), "coil", int(np.argmin(coil)))]
     if tes.start_floor:
+        lim = starts[n:2 * n]
         cands.append((float(lim.min()), "start", int(np.argmin(lim))))
         cands.append((T_END_MAX_C, "start", None))
-    r_n = float(rise[-1])
-    lr = float(np.mean(d.q_tes_kw))
-    t_end_max = T_END_MAX_C - d.outlet_backoff_k
     if tes.outlet_form == "mixing":
         # the end limit on the trajectory's own outlet: the same form at the last state
-        cands.append((float(tes.largest_start_c(t_end_max, r_n)), "end", None))
+        cands.append((float(starts[-1]), "end", None))
         return min(cands, key=lambda c: c[0])
+    r_n = float(rise_k(profiles, derived=d)[-1])
+    lr = float(np.mean(d.q_tes_kw))
+    t_end_max = T_END_MAX_C - d.outlet_backoff_k
     u, binding, step = min(cands, key=lambda c: c[0])
     if end_outlet_poly_c(u + r_n, r_n, lr, tes.end_coef_) <= t_end_max:
         return u, binding, step
     return _eq14_start(tes, r_n, lr, t_end_max, u), "end", None
+
+
+def fallback_t0(profiles, reference_c: float, settings: Settings | None = None, backoffs: Backoffs | None = None,
+                max_warming_k: float = 0.5, t0_max_c: float = T0_MAX_C) -> float:
+    """The charge for a day no charge can serve all day [°C]: the warmest one up to ``reference_c +
+    max_warming_k`` that keeps every check the reference charge keeps.
+
+    Each check (a step's coil limit, the start floor of the eq. 13 form, the end of operation) holds for every
+    charge up to its own largest start (:func:`closed_form_t0`'s terms). The checks the reference charge
+    ``reference_c`` already misses are lost to it as well; the answer is the smallest largest start of the
+    others (eq. 13 form: the end check's is eq. 14's largest root), so that in the plan's view the day misses
+    no check the reference charge would have met. A lost check's outlet still rises with the charge (at least
+    1 K per K in the mixing form), so the warming is capped at ``max_warming_k``, and a day on which the
+    reference charge keeps no check at all is given the reference charge. ``profiles``: one forecast or a
+    list of them (the answer serves all).
+    """
+    ref = float(reference_c)
+    best = min(float(t0_max_c), ref + float(max_warming_k))
+    for pr in (list(profiles) if isinstance(profiles, (list, tuple)) else [profiles]):
+        starts = _check_starts(pr, pr.derived(settings, backoffs))
+        kept = starts[starts >= ref]
+        best = min(best, float(kept.min())) if kept.size else ref
+    return max(best, ref)
+
+
+def _check_starts(profiles: DayProfiles, d: Derived) -> np.ndarray:
+    """The largest charge each check holds at [°C]: every coil step, then (eq. 13 form with the start floor) the
+    start-temperature checks, then the end of operation (``-inf`` where none holds)."""
+    tes = profiles.models.tes
+    rise = rise_k(profiles, derived=d)
+    lim = d.t_lim_c - d.outlet_backoff_k
+    parts = [np.asarray(tes.largest_start_c(lim, rise), float)]
+    if tes.start_floor:
+        parts.append(lim)
+    t_end_max = T_END_MAX_C - d.outlet_backoff_k
+    if tes.outlet_form == "mixing":
+        end = float(tes.largest_start_c(t_end_max, float(rise[-1])))
+    else:
+        end = _eq14_start(tes, float(rise[-1]), float(np.mean(d.q_tes_kw)), t_end_max)
+    parts.append(np.array([end]))
+    return np.concatenate(parts)
 
 
 def _eq14_start(tes, r_n: float, lr: float, t_end_max: float, upper: float = np.inf) -> float:

@@ -24,7 +24,8 @@ SETTINGS_KEYS = {
 }
 """Configuration keys that are the NLP's swept :class:`~tescharge.formulation.settings.Settings`."""
 
-CHOICES = {"forecast.error": ("perfect", "realistic"), "solver.fallback": ("bisection", "none")}
+CHOICES = {"forecast.error": ("perfect", "realistic"), "solver.fallback": ("bisection", "none"),
+           "infeasible.charge": ("keep_reference", "reference", "none")}
 
 MARGIN_SCALE_RANGE = (0.0, 3.0)
 """The range of ``robust.margin_scale`` [-]."""
@@ -145,6 +146,11 @@ def load_config(path=None, overrides=None, *, presets=None) -> PlanConfig:
     if not lo <= values["robust.margin_scale"] <= hi:
         raise ConfigError(f"robust.margin_scale must lie in {lo:g}..{hi:g} (a multiple of the calibrated "
                           f"back-offs), got {values['robust.margin_scale']}")
+    if not 5.0 <= values["infeasible.reference_c"] <= 13.0:
+        raise ConfigError(f"infeasible.reference_c must lie in 5..13 °C (the tank's charge range), got "
+                          f"{values['infeasible.reference_c']}")
+    if not 0.0 <= values["infeasible.max_warming_k"] <= 8.0:
+        raise ConfigError(f"infeasible.max_warming_k must lie in 0..8 K, got {values['infeasible.max_warming_k']}")
     step = values["horizon.step_min"]
     if step <= 0 or step % 5:
         raise ConfigError(f"horizon.step_min must be a positive multiple of 5 min (the submodels' step), got {step}")

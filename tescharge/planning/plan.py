@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 from pathlib import Path
 
 import pandas as pd
@@ -24,7 +25,7 @@ log = logging.getLogger("tescharge.planning")
 TRAJECTORY_COLUMNS = ("time", "q_tes_kw", "t_avg_c", "t_out_c", "t_lim_c", "t_room_c", "q_coil_kw")
 """The columns ``trajectory.csv`` starts with (the rest of the Result's trajectory follows)."""
 PLAN_FIELDS = ("t0_c", "status", "mode", "method", "iterations", "build_s", "solve_s", "binding_step",
-               "binding_time", "shortfall_k", "message")
+               "binding_time", "shortfall_k", "fallback_t0_c", "message")
 
 
 def day_frame(date, weather: str, cfg: PlanConfig, *, forecast=None, plate=None) -> pd.DataFrame:
@@ -180,6 +181,8 @@ def plan_day(models, date, cfg: PlanConfig, *, mode: str = "fixed", method: str 
     backoffs = cfg.robust_backoffs(models) if mode == "robust" else None
     res = solve(prof, mode=mode, method=method, settings=cfg.settings(), backoffs=backoffs, fallback=fallback,
                 warm_start=warm_start)
+    if res.status == "infeasible":
+        infeasible_charge(res, prof, cfg, backoffs)
     source = str(weather) if forecast is None else f"forecast {getattr(forecast, 'attrs', {}).get('file', forecast)}"
     res.stats["plan"] = {"date": str(pd.Timestamp(date).date()), "weather": source, "config": dict(cfg.values)}
     if getattr(models, "nameplate", None) is not None:
@@ -187,6 +190,30 @@ def plan_day(models, date, cfg: PlanConfig, *, mode: str = "fixed", method: str 
     if backoffs is not None:
         res.stats["plan"]["backoffs"] = backoffs.as_dict()
     log.info("plan %s: %s", res.stats["plan"]["date"], res.summary())
+    return res
+
+
+def infeasible_charge(res: Result, profiles, cfg: PlanConfig, backoffs=None) -> Result:
+    """Give an infeasible ``res`` the charge to apply instead (``fallback_t0_c``, said in its message), as
+    ``infeasible.charge`` asks: ``reference``, the reference charge ``infeasible.reference_c``;
+    ``keep_reference``, the warmest charge up to ``infeasible.max_warming_k`` warmer that keeps every check the
+    reference charge keeps, in the plan's own view (:func:`~tescharge.formulation.fixed.fallback_t0`; shaping: on
+    the fixed setpoint schedule); ``none``, nothing."""
+    from ..formulation.fixed import fallback_t0
+
+    policy, ref = cfg["infeasible.charge"], float(cfg["infeasible.reference_c"])
+    if policy == "none":
+        return res
+    if policy == "reference":
+        res.fallback_t0_c, why = ref, "the reference charge"
+    else:
+        scen = profiles[:1] if res.mode == "shaping" and isinstance(profiles, list) else profiles
+        res.fallback_t0_c = fallback_t0(scen, ref, cfg.settings(), backoffs if res.mode == "robust" else None,
+                                        max_warming_k=float(cfg["infeasible.max_warming_k"]))
+        why = (f"the warmest, at most {cfg['infeasible.max_warming_k']:g} K warmer, that keeps every check the "
+               f"reference {ref:g} °C keeps")
+    res.stats["fallback_charge"] = why
+    res.message += f"; charge at {res.fallback_t0_c:.2f} °C instead ({why})"
     return res
 
 
@@ -233,8 +260,13 @@ def summary_text(result: Result) -> str:
     if result.status == "optimal":
         body = f"charge tonight to {result.t0_c:.2f} °C; binding: {binding_text(result)}"
     elif result.status == "infeasible":
-        body = (f"INFEASIBLE: even a {T0_MIN_C:g} °C charge misses {shortfall_text(result)}; charge to "
-                f"{T0_MIN_C:g} °C and expect the coil to fall short")
+        body = f"INFEASIBLE: even a {T0_MIN_C:g} °C charge misses {shortfall_text(result)}; "
+        if math.isfinite(result.fallback_t0_c):
+            why = result.stats.get("fallback_charge")
+            body += f"charge tonight to {result.fallback_t0_c:.2f} °C" + (f" ({why})" if why else "")
+            body += " and expect the coil to fall short where the plan shows"
+        else:
+            body += f"charge to {T0_MIN_C:g} °C and expect the coil to fall short"
     else:
         body = f"FAILED: {result.message}"
     envelope = envelope_text(result)

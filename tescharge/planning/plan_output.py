@@ -221,11 +221,13 @@ def _iso(ts: pd.Timestamp) -> str:
 
 
 def setpoint_row(result: Result) -> dict:
-    """The one row of ``setpoint.csv`` (:data:`SETPOINT_COLUMNS`); the setpoint is None unless optimal."""
+    """The one row of ``setpoint.csv`` (:data:`SETPOINT_COLUMNS`): the optimal charge, or an infeasible plan's
+    ``fallback_t0_c`` when it has one; otherwise the setpoint is None."""
     start, end = charge_window(plan_date(result), plan_timezone(result))
-    ok = result.status == "optimal" and math.isfinite(result.t0_c)
+    t0 = result.t0_c if result.status == "optimal" else result.fallback_t0_c
+    ok = result.status in ("optimal", "infeasible") and math.isfinite(t0)
     return {"charge_start": _iso(start), "charge_end": _iso(end),
-            "charge_setpoint_c": (math.floor(float(result.t0_c) / SETPOINT_RESOLUTION_K) * SETPOINT_RESOLUTION_K
+            "charge_setpoint_c": (math.floor(float(t0) / SETPOINT_RESOLUTION_K) * SETPOINT_RESOLUTION_K
                                   if ok else None),
             "date": str(plan_date(result).date()), "mode": result.mode, "status": result.status,
             "binding": result.binding, "shortfall_k": (round(float(result.shortfall_k), 4)
@@ -235,9 +237,9 @@ def setpoint_row(result: Result) -> dict:
 def write_setpoint_csv(result: Result, path) -> Path:
     """``setpoint.csv`` for the BAS: one row of :data:`SETPOINT_COLUMNS`, written atomically.
 
-    The setpoint is rounded down to :data:`SETPOINT_RESOLUTION_K` and written only for an optimal plan; an
-    infeasible or failed plan leaves it empty (no verified setpoint: the BAS keeps its own schedule) and says why in
-    ``status``. Returns ``path``.
+    The setpoint is rounded down to :data:`SETPOINT_RESOLUTION_K`. An infeasible plan writes its fallback charge
+    (``status`` says ``infeasible``: no charge meets every check) or, without one, leaves the setpoint empty, as a
+    failed plan does (no verified setpoint: the BAS keeps its own schedule). Returns ``path``.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -276,8 +278,11 @@ def _title(result: Result) -> tuple[str, str]:
     if result.status == "optimal":
         return f"{head}\ncharge tonight to {result.t0_c:.2f} °C; binding: {binding_text(result)}", "black"
     if result.status == "infeasible":
-        return (f"INFEASIBLE {head}\neven a {T0_MIN_C:g} °C charge misses {shortfall_text(result)}; shaded, drawn "
-                f"at {T0_MIN_C:g} °C"), C_BAD
+        why = result.stats.get("fallback_charge")
+        instead = (f"; charge at {result.fallback_t0_c:.2f} °C instead" + (f" ({why})" if why else "")
+                   if math.isfinite(result.fallback_t0_c) else "")
+        return (f"INFEASIBLE {head}\neven a {T0_MIN_C:g} °C charge misses {shortfall_text(result)}{instead}; shaded, "
+                f"drawn at {T0_MIN_C:g} °C"), C_BAD
     return f"FAILED {head}\nno verified charge: the solver's answer is not presented", C_BAD
 
 

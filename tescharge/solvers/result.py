@@ -96,6 +96,9 @@ class Result:
     shortfall_k : float or None
         Infeasible only: by how much the worst check is missed at the coldest charge (5 °C),
         ``max(t_out - t_lim, t_out_end - 17)`` [K] (> 0).
+    fallback_t0_c : float
+        Infeasible only, when the plan was asked for one (:func:`tescharge.planning.plan.plan_day`,
+        ``infeasible.charge``): the charge to apply instead [°C]; NaN otherwise.
     t_out_end_c : float
         Outlet at the end of operation (eq. 14, floored) of the trajectory [°C]; its limit is 17 °C.
     trajectory : DataFrame
@@ -122,6 +125,7 @@ class Result:
     binding_step: int | None = None
     binding_time: pd.Timestamp | None = None
     shortfall_k: float | None = None
+    fallback_t0_c: float = math.nan
     t_out_end_c: float = math.nan
     trajectory: pd.DataFrame = field(default_factory=pd.DataFrame, repr=False)
     solver: str = ""
@@ -143,6 +147,8 @@ class Result:
             self.t0_c = math.nan
         if self.status == "infeasible" and not (self.shortfall_k is not None and self.shortfall_k > 0):
             raise InputError("Result: an infeasible result needs shortfall_k > 0")
+        if self.status != "infeasible":
+            self.fallback_t0_c = math.nan
 
     @classmethod
     def of(cls, t0_c: float, status: str, message: str, mode: str, method: str, info: SolveInfo, *,

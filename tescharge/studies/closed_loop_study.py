@@ -25,9 +25,12 @@ What is applied
   planned room trajectory as the zone setpoint schedule during operating hours
   (:func:`~tescharge.studies.closed_loop.zone_setpoint_schedule`).
 * A day planned *infeasible* (even 5 °C misses the coil limit somewhere) has no stable charge.
-  :data:`INFEASIBLE_CHARGE` ``"conventional"`` (the default) charges it as conventional operation
-  does, 6 °C: the yardstick is conventional operation, and a colder charge buys comfort with energy
-  the comparison does not ask for. ``"coldest"`` charges those days at
+  :data:`INFEASIBLE_CHARGE` ``"planned"`` (the default) charges it at the plan's own fallback
+  (``t0_fallback_c``: with the default ``infeasible.charge``, the warmest charge that keeps every check
+  the conventional 6 °C keeps, :func:`~tescharge.formulation.fixed.fallback_t0`; 6 °C when the record has
+  none). ``"conventional"`` charges it as conventional operation does, 6 °C: the yardstick is
+  conventional operation, and a colder charge buys comfort with energy the comparison does not ask
+  for. ``"coldest"`` charges those days at
   :attr:`TankConfig.min_charge_c` (5 °C, the least shortfall the tank can give; on the typical
   year's perfect-forecast fixed plans that cost 4 % more heat-pump electricity on those 20 days);
   ``"end_limit"`` at the warmest charge that holds the end-of-day limit in the plan's view (the
@@ -124,8 +127,8 @@ and the oracle (``margin_scale`` and the margins empty)."""
 # ---------------------------------------------------------------------------------------------
 # plans -> what the emulator is given
 # ---------------------------------------------------------------------------------------------
-INFEASIBLE_CHARGES = ("end_limit", "conventional", "coldest")
-INFEASIBLE_CHARGE = "conventional"
+INFEASIBLE_CHARGES = ("planned", "end_limit", "conventional", "coldest")
+INFEASIBLE_CHARGE = "planned"
 """What a day planned infeasible is charged to (module docstring, "What is applied")."""
 
 
@@ -167,6 +170,10 @@ def _infeasible_charge(rec, policy: str, cfg) -> float:
         return lo
     if policy == "conventional":
         return CONVENTIONAL_CHARGE_C
+    if policy == "planned":
+        t_fb = rec.get("t0_fallback_c")
+        return float(np.clip(float(t_fb), lo, cfg.tank.max_charge_c)) if t_fb is not None and np.isfinite(
+            float(t_fb)) else CONVENTIONAL_CHARGE_C
     t_end = rec.get("t0_end_limit_c") if hasattr(rec, "get") else None
     if t_end is None or not np.isfinite(float(t_end)):
         return lo

@@ -90,7 +90,7 @@ QUICK_STEP_MIN = 15
 
 RECORD_FIELDS = ("operating", "t0_c", "status", "binding", "binding_time", "shortfall_k", "iterations",
                  "solve_s", "build_s", "t_tank_end_c", "t_out_end_c", "load_kwh", "solver", "message",
-                 "envelope_outside_steps", "binding_outside_envelope", "t0_end_limit_c")
+                 "envelope_outside_steps", "binding_outside_envelope", "t0_end_limit_c", "t0_fallback_c")
 """Fields of every operating day's record, in the order of the per-day table."""
 
 _PKG = Path(__file__).resolve().parents[1]
@@ -210,7 +210,8 @@ def solved_record(res, prof) -> dict:
     rec = {
         "operating": True, "t0_c": _float(res.t0_c), "status": res.status, "binding": res.binding,
         "binding_time": res.binding_time.isoformat() if res.binding_time is not None else None,
-        "shortfall_k": _float(res.shortfall_k), "iterations": int(res.iterations), "solve_s": float(res.solve_s),
+        "shortfall_k": _float(res.shortfall_k), "t0_fallback_c": _float(res.fallback_t0_c),
+        "iterations": int(res.iterations), "solve_s": float(res.solve_s),
         "build_s": float(res.build_s), "t_out_end_c": _float(res.t_out_end_c), "solver": res.solver,
         "message": res.message,
         "t_tank_end_c": _float(traj["t_avg_c"].iloc[-1]) if len(traj) else None,
@@ -361,7 +362,7 @@ def records_table(store: DayStore, days, strategies=STRATEGIES) -> pd.DataFrame:
     recs = recs.assign(_o=recs["strategy"].map(order)).sort_values(["date", "_o"]).drop(columns="_o")
     recs["operating"] = recs["operating"].fillna(False).astype(bool)
     for c in ("t0_c", "shortfall_k", "solve_s", "build_s", "t_tank_end_c", "t_out_end_c", "load_kwh",
-              "potential_planned_k", "violation_k", "t0_end_limit_c"):
+              "potential_planned_k", "violation_k", "t0_end_limit_c", "t0_fallback_c"):
         recs[c] = pd.to_numeric(recs[c], errors="coerce")
     return recs[cols].reset_index(drop=True)
 
