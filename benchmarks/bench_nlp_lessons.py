@@ -154,7 +154,7 @@ def main(argv=None):
     for p in profs:
         d = p.derived()
         t0_guess = min(max(closed_form_t0(p)[0], 5.0), 13.0)
-        x0 = problem_mod.scale_t(t0_guess + np.concatenate([[0.0], np.cumsum(d.q_tes_kw) * p.step_s / d.capacity_kj_k]))
+        x0 = problem_mod.scale_t(t0_guess + np.concatenate([[0.0], np.cumsum(d.q_tes_kw) * p.step_s / d.capacity_kj_per_k]))
         sp = form.parameters(prob.parameters(p))
         bounds = dict(zip(("lbx", "ubx", "lbg", "ubg"), form.bounds(prob.parameters(p))))
         xr = form.to_solver(prob.initial_guess(p, t0_guess))

@@ -85,6 +85,8 @@ __all__ = [
     "CP_VAPOR_KJ_PER_KGK",
     "H_FG_0C_KJ_PER_KG",
     "CP_WATER_KJ_PER_KGK",
+    "WATER_DENSITY_KG_M3",
+    "AIR_DENSITY_KG_M3",
     "MW_RATIO",
     "R_DRY_AIR_J_PER_KGK",
     "CPM_BLEND_HALF_WIDTH_K",
@@ -119,7 +121,11 @@ CP_VAPOR_KJ_PER_KGK = 1.86
 H_FG_0C_KJ_PER_KG = 2501.0
 """Latent heat of vaporisation of water at 0 °C [kJ/kg]."""
 CP_WATER_KJ_PER_KGK = 4.186
-"""Specific heat of liquid water [kJ/(kg K)]."""
+"""Specific heat of liquid water [kJ/(kg K)] (the one value of the package: plant, tank and submodels)."""
+WATER_DENSITY_KG_M3 = 999.7
+"""Density of chilled water at about 10 °C [kg/m3]."""
+AIR_DENSITY_KG_M3 = 1.2
+"""Standard air density, which turns rated volume flows into mass flows [kg/m3]."""
 MW_RATIO = 0.621945
 """Ratio of the molar masses of water and dry air, M_w/M_da [-]."""
 R_DRY_AIR_J_PER_KGK = 287.042

@@ -508,10 +508,10 @@ def test_refuses_bad_frames(coil_split, coil):
 
 
 def test_study_interface(coil, smooth, report, coil_split, tmp_path):
-    """The names the validation study calls: alias, positional coil, headline, Markdown, figures."""
+    """The names the validation study calls: positional coil, headline, Markdown, figures; one name per model."""
     from tescharge.surrogates import coil as coil_mod
 
-    assert coil_mod.CoilModel is HybridCoilModel
+    assert not hasattr(coil_mod, "CoilModel")
     s2 = SmoothCoilLimit(intervals=(8, 4, 4), residual_intervals=(4, 4, 8)).fit(coil)  # coil given positionally
     assert s2.coil_summary_["ua_ref_kw_k"] == coil.ua_ref_kw_k_
     head = report["headline"]

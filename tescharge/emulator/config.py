@@ -38,11 +38,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-AIR_DENSITY_KG_M3 = 1.2
-"""Standard air density used to turn the rated volume flows into mass flows [kg/m3]."""
-
-WATER_DENSITY_KG_M3 = 999.7
-"""Density of chilled water at about 10 C [kg/m3]."""
+from ..psychrometrics import AIR_DENSITY_KG_M3, WATER_DENSITY_KG_M3  # noqa: F401  (the plant's constants)
 
 
 @dataclass(frozen=True)

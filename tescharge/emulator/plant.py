@@ -6,8 +6,6 @@ import numpy as np
 from .. import psychrometrics as psy
 from .config import HeatExchangerConfig, HeatPumpConfig
 
-CP_WATER_KJ_KGK = 4.186
-
 
 def wet_bulb_c(t_c, rh_pct, p_pa=psy.P_ATM_PA):
     """Thermodynamic wet-bulb temperature [C], by the adiabatic-saturation enthalpy.
@@ -68,6 +66,6 @@ def heat_exchanger_effectiveness(m_kgs, cfg: HeatExchangerConfig):
     The primary (tank) pump tracks the secondary flow, so both streams carry
     the same capacity rate and ``eps = NTU / (1 + NTU)``.
     """
-    c = np.maximum(np.asarray(m_kgs, float), 1e-9) * CP_WATER_KJ_KGK
+    c = np.maximum(np.asarray(m_kgs, float), 1e-9) * psy.CP_WATER_KJ_PER_KGK
     ntu = cfg.ua_kw_k / c
     return ntu / (1.0 + ntu)

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import psychrometrics as psy
+
 TARGETS = {
     "building_daily_kwh": "1,800-3,800 kWh per operating day (Jul-Aug)",
     "peak_reference_demand_kw": "approaches the coil's 194 kW on the hottest days",
@@ -21,7 +23,7 @@ def season_figures(result) -> dict:
     potential = (bas["true_t_lim_c"] - bas["t_chws_c"]).to_numpy()[on]
     peak_ref = bas.groupby(bas.index.date)["true_q_demand_kw"].max()
     cfg = result.config
-    tank_kwh_per_k = cfg.tank.volume_m3 * 999.7 * 4.186 / 3600.0
+    tank_kwh_per_k = cfg.tank.volume_m3 * psy.WATER_DENSITY_KG_M3 * psy.CP_WATER_KJ_PER_KGK / 3600.0
     return {
         "days": int(len(daily)),
         "operating_days": int(len(op)),

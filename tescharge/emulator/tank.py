@@ -25,10 +25,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import isotonic_regression
 
+from .. import psychrometrics as psy
 from ..errors import InputError
 from .config import WATER_DENSITY_KG_M3, TankConfig
 
-CP_WATER_J_KGK = 4186.0
+CP_WATER_J_KGK = 1000.0 * psy.CP_WATER_KJ_PER_KGK
 
 
 @dataclass

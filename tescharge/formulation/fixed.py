@@ -66,7 +66,7 @@ def rise_k(profiles: DayProfiles, settings: Settings | None = None, backoffs: Ba
            derived: Derived | None = None) -> np.ndarray:
     """Rise of the tank average at the END of each step, ``sum_{j<=k} Q(j) Δt / C`` [K], shape (N,)."""
     d = derived or profiles.derived(settings, backoffs)
-    return np.cumsum(d.q_tes_kw) * (profiles.step_s / d.capacity_kj_k)
+    return np.cumsum(d.q_tes_kw) * (profiles.step_s / d.capacity_kj_per_k)
 
 
 def evaluate(profiles: DayProfiles, t0_c: float, settings: Settings | None = None,

@@ -387,7 +387,7 @@ class DayAheadProblem:
         import casadi as ca
 
         z0 = x[0]
-        dz = e["q_tes_kw"] * (self.step_s / (e["capacity_kj_k"] * T_SCALE_K))
+        dz = e["q_tes_kw"] * (self.step_s / (e["capacity_kj_per_k"] * T_SCALE_K))
         if self.condensed:
             zt = ca.vertcat(z0, z0 + ca.cumsum(dz))
         else:
@@ -409,7 +409,7 @@ class DayAheadProblem:
         """``end_s``: the end-of-day outlet at or below :data:`T_END_MAX_C` [K]; its load rate is
         ``(T(N) - T0) C / (N Δt)``, the mean discharge through the dynamics."""
         n = self.n_steps
-        lr = (t[n] - self._t0) * e["capacity_kj_k"] / (n * self.step_s)
+        lr = (t[n] - self._t0) * e["capacity_kj_per_k"] / (n * self.step_s)
         t0_end = self._t0_k[n - 1] if "t0_copy" in self.x_blocks else self._t0
         check = self.models.tes.end_check_c(t0_end, t[n], lr)
         rows.add(f"end_{s}", check + e["outlet_k"] - T_END_MAX_C - self._slack, "le")
@@ -494,7 +494,7 @@ class DayAheadProblem:
         for s, pr in enumerate(scen):
             d = pr.derived(settings, backoffs if self.spec.takes_backoffs else None)
             if f"t_tank_{s}" in self.x_blocks:
-                x[self.x_blocks[f"t_tank_{s}"]] = scale_t(t0_c + np.cumsum(d.q_tes_kw) * self.step_s / d.capacity_kj_k)
+                x[self.x_blocks[f"t_tank_{s}"]] = scale_t(t0_c + np.cumsum(d.q_tes_kw) * self.step_s / d.capacity_kj_per_k)
         if "t0_copy" in self.x_blocks:
             x[self.x_blocks["t0_copy"]] = x[0]
         if self.feasibility:

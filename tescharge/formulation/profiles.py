@@ -380,7 +380,7 @@ class Derived:
     t_lim_c: np.ndarray
     """The limit on the tank outlet: the coil limit less the back-off and the plate exchanger's approach [°C]."""
     outlet_backoff_k: float
-    capacity_kj_k: float
+    capacity_kj_per_k: float
     """Tank heat capacity ``V rho c_p`` [kJ/K]."""
     coil_in_envelope: np.ndarray
 
@@ -403,7 +403,7 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
     Returns
     -------
     dict
-        ``q_req_kw, q_coil_kw, q_coil_eq_kw, q_tes_kw, t_room_c, rh_pct, t_lim_c, capacity_kj_k,
+        ``q_req_kw, q_coil_kw, q_coil_eq_kw, q_tes_kw, t_room_c, rh_pct, t_lim_c, capacity_kj_per_k,
         outlet_k`` (plus ``t_room_fixed_c`` and ``q_req_fixed_kw``, the values without deviations, and
         ``t_coil_in_c``, ``rh_coil_in_pct``, the air state the coil limit is evaluated at, and
         ``q_coil_eq_fixed_kw``, the coil limit's duty input at the fixed trajectory).
@@ -445,7 +445,7 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
         t_lim = t_lim - models.plate_hx.approach_k(q_tes)
     return {"q_req_kw": q_req, "q_coil_kw": q_coil, "q_coil_eq_kw": q_eq,
             "q_tes_kw": q_tes, "t_room_c": t_room, "rh_pct": rh,
-            "t_lim_c": t_lim, "capacity_kj_k": models.tes.capacity_kj_per_k_ * volume / models.tes.volume_m3,
+            "t_lim_c": t_lim, "capacity_kj_per_k": models.tes.capacity_kj_per_k_ * volume / models.tes.volume_m3,
             "outlet_k": outlet_k, "t_room_fixed_c": t_fixed, "q_req_fixed_kw": q_fixed, "t_coil_in_c": t_in,
             "rh_coil_in_pct": rh_in, "q_coil_eq_fixed_kw": q_eq_fixed}
 
@@ -473,7 +473,7 @@ def derive(profiles: DayProfiles, settings: Settings, backoffs: Backoffs | None 
     base = {f: getattr(profiles, f) for f in PROFILE_FIELDS}
     e = profile_expressions(profiles.models, base, settings.vector(), backoff_values(backoffs))
     return Derived(e["q_req_kw"], e["q_coil_kw"], e["q_coil_eq_kw"], e["q_tes_kw"], e["t_room_c"], e["rh_pct"],
-                   e["t_lim_c"], float(e["outlet_k"]), float(e["capacity_kj_k"]),
+                   e["t_lim_c"], float(e["outlet_k"]), float(e["capacity_kj_per_k"]),
                    in_envelope(profiles.models, e["q_coil_eq_kw"], e["t_coil_in_c"], e["rh_coil_in_pct"]))
 
 

@@ -347,11 +347,11 @@ def energy_balance_average_c(frame: pd.DataFrame, capacity_kj_per_k: float) -> n
     ``dT/dt = (m c_p (T_ret - T_sup) [discharge] - q_hp) / C`` integrated step by step, reset each day to the
     tank outlet at its first discharge step; NaN before the first anchor.
     """
-    from ..surrogates.tes import CP_KJ_KGK
+    from ..psychrometrics import CP_WATER_KJ_PER_KGK
 
     dt_s = STEP_MIN * 60.0
     m = frame["m_tes_kgs"].fillna(0.0).to_numpy(float)
-    q_dis = np.where(m > 0, m * CP_KJ_KGK * (frame["t_tes_ret_c"].to_numpy(float)
+    q_dis = np.where(m > 0, m * CP_WATER_KJ_PER_KGK * (frame["t_tes_ret_c"].to_numpy(float)
                                              - frame["t_tes_sup_c"].to_numpy(float)), 0.0)
     q_hp = frame["q_hp_kw"].fillna(0.0).to_numpy(float)
     rate = np.nan_to_num(q_dis - q_hp) * dt_s / float(capacity_kj_per_k)
@@ -471,9 +471,10 @@ def check_bas(frame: pd.DataFrame, *, file: str | None = None, p_oa_pa: float | 
     if "occupied_on" not in frame.columns:
         notes.append("no occupied_on: the operating steps are the fan-on steps")
     if tank_capacity_kj_per_k is None:
-        from ..surrogates.tes import CP_KJ_KGK, DENSITY_KG_M3, VOLUME_M3
+        from ..psychrometrics import CP_WATER_KJ_PER_KGK, WATER_DENSITY_KG_M3
+        from ..surrogates.tes import VOLUME_M3
 
-        tank_capacity_kj_per_k = VOLUME_M3 * DENSITY_KG_M3 * CP_KJ_KGK
+        tank_capacity_kj_per_k = VOLUME_M3 * WATER_DENSITY_KG_M3 * CP_WATER_KJ_PER_KGK
     frame = _layers(frame, tank_capacity_kj_per_k, notes, warnings)
     fan = frame["fan_on"].fillna(0).to_numpy(float) > 0.5
     n_days = len(set(frame.index[fan].date))

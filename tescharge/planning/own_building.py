@@ -144,10 +144,10 @@ def calibrate(frame, weather=None, *, building=None, train=None, test=None, out=
     stage("checking the BAS data (%d rows)", len(frame))
     import pvlib
 
-    from ..surrogates.tes import CP_KJ_KGK, DENSITY_KG_M3
+    from ..psychrometrics import CP_WATER_KJ_PER_KGK, WATER_DENSITY_KG_M3
 
     bas, report = check_bas(frame, p_oa_pa=float(pvlib.atmosphere.alt2pres(plate.altitude_m)),
-                            tank_capacity_kj_per_k=plate.volume_m3 * DENSITY_KG_M3 * CP_KJ_KGK)
+                            tank_capacity_kj_per_k=plate.volume_m3 * WATER_DENSITY_KG_M3 * CP_WATER_KJ_PER_KGK)
     bas = _facades(bas, weather, plate, report["notes"])
     splits = _splits(bas, train, test)
     log.info("calibrating on %s..%s (%d operating days): %s", *report["period"], report["operating_days"],

@@ -157,7 +157,7 @@ def paper_style_bisection(profiles, settings=None, *, tol: float = 1e-4, max_ite
         raise InputError("paper_style_bisection: the submodels carry no hybrid coil model (Submodels.coil)")
     base = profiles.derived(settings)
     tes = models.tes
-    rise = np.cumsum(base.q_tes_kw) * profiles.step_s / base.capacity_kj_k
+    rise = np.cumsum(base.q_tes_kw) * profiles.step_s / base.capacity_kj_per_k
     lr = float(np.mean(base.q_tes_kw))
     trials = 0
 

@@ -215,7 +215,6 @@ __all__ = [
     "rated_mask",
     "LimitTemperature",
     "HybridCoilModel",
-    "CoilModel",
     "SmoothCoilLimit",
     "smooth_fidelity",
     "validation_metrics",
@@ -819,10 +818,6 @@ class HybridCoilModel(Surrogate):
         short = np.where(finite & ~met, q - cap_lo, 0.0)
         return LimitTemperature(t.reshape(shape), met.reshape(shape), above.reshape(shape),
                                 short.reshape(shape))
-
-
-CoilModel = HybridCoilModel
-"""Alias of :class:`HybridCoilModel` (the name the validation study uses)."""
 
 
 # --------------------------------------------------------------------------

@@ -10,14 +10,13 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
+from ..psychrometrics import AIR_DENSITY_KG_M3
 
 TRUTH_PREFIX = "true_"
 
 # What the modeller knows of the plant: its nameplate (paper Table 1, §4.1).
 SUPPLY_AIR_M3H = 32820.0
 """Constant supply air volume of the reference AHU [m3/h] (paper Table 1)."""
-AIR_DENSITY_KG_M3 = 1.2
-"""Air density that turns the rated volume flow into a mass flow [kg/m3]."""
 SUPPLY_AIR_KGS = SUPPLY_AIR_M3H * AIR_DENSITY_KG_M3 / 3600.0
 """Supply air mass flow with the fan on [kg/s] (10.94)."""
 SHR = 0.8

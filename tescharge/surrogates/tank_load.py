@@ -57,7 +57,6 @@ present, to leave out the days the plant did not keep up with)."""
 VALVE_OPEN_PCT = 99.0
 """A valve at or above this is fully open [%]."""
 
-CP_WATER_KJ_KGK = psy.CP_WATER_KJ_PER_KGK
 
 
 def oa_latent_kw(w_oa, t_coil_c: float, p_pa=psy.P_ATM_PA):
@@ -95,7 +94,7 @@ def tank_load_kw(coef, q_req_kw, t_oa_c, t_room_c, latent_kw):
             + c * latent_kw + d)
 
 
-def measured_tank_kw(frame: pd.DataFrame, cp_kj_kgk: float = CP_WATER_KJ_KGK) -> np.ndarray:
+def measured_tank_kw(frame: pd.DataFrame, cp_kj_kgk: float = psy.CP_WATER_KJ_PER_KGK) -> np.ndarray:
     """The BAS tank discharge ``m c_p (T_ret - T_sup)`` while the tank discharges, else 0 [kW]."""
     m = frame["m_tes_kgs"].to_numpy(float)
     dt = frame["t_tes_ret_c"].to_numpy(float) - frame["t_tes_sup_c"].to_numpy(float)

@@ -133,6 +133,7 @@ import time
 import numpy as np
 import pandas as pd
 
+from .. import psychrometrics as psy
 from ..errors import InputError, InputTypeError
 from ..metrics import guideline14
 from .base import Surrogate
@@ -143,10 +144,6 @@ from .data import iso_weeks, operating_mask, require_columns
 # ---------------------------------------------------------------------------------------------
 VOLUME_M3 = 273.0
 """Net water volume of the paper's tank [m3] (Table 3)."""
-DENSITY_KG_M3 = 999.7
-"""Water near 10 C [kg/m3]."""
-CP_KJ_KGK = 4.186
-"""Specific heat of water [kJ/(kg K)]."""
 
 LAYER_COLUMNS = tuple(f"t_tes_l{i:02d}_c" for i in range(1, 17))
 """The 16 BAS layer sensors, top to bottom."""
@@ -177,7 +174,7 @@ _END_RIDGE_GRID = (0.0, 1e-4, 1e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0)
 # ---------------------------------------------------------------------------------------------
 # physics: pure functions (numpy arrays or CasADi symbols)
 # ---------------------------------------------------------------------------------------------
-def heat_capacity_kj_per_k(volume_m3=VOLUME_M3, density_kg_m3=DENSITY_KG_M3, cp_kj_kgk=CP_KJ_KGK):
+def heat_capacity_kj_per_k(volume_m3=VOLUME_M3, density_kg_m3=psy.WATER_DENSITY_KG_M3, cp_kj_kgk=psy.CP_WATER_KJ_PER_KGK):
     """Heat capacity ``M c_p`` of the tank's water [kJ/K].
 
     Parameters
@@ -241,7 +238,7 @@ def tank_trajectory_c(t0_c, q_tes_kw, dt_s, capacity_kj_per_k):
     return float(t0_c) + np.concatenate([[0.0], np.cumsum(q)]) * (dt_s / capacity_kj_per_k)
 
 
-def discharge_kw(m_tes_kgs, t_ret_c, t_sup_c, cp_kj_kgk=CP_KJ_KGK):
+def discharge_kw(m_tes_kgs, t_ret_c, t_sup_c, cp_kj_kgk=psy.CP_WATER_KJ_PER_KGK):
     """Tank discharge from the primary flow and the pipe temperatures [kW].
 
     Parameters
@@ -557,7 +554,7 @@ def _step_s(index: pd.DatetimeIndex, what: str) -> float:
     return step
 
 
-def bas_steps(frame: pd.DataFrame, cp_kj_kgk: float = CP_KJ_KGK, what: str = "TESModel") -> pd.DataFrame:
+def bas_steps(frame: pd.DataFrame, cp_kj_kgk: float = psy.CP_WATER_KJ_PER_KGK, what: str = "TESModel") -> pd.DataFrame:
     """The per-step quantities of the TES model from a BAS frame.
 
     Returns
@@ -586,7 +583,7 @@ REAL_TANK_COLUMNS = tuple(f"t_l{i:02d}_c" for i in range(1, 17)) + (
 """Columns of :func:`tescharge.real_tank.read_real_tank` that :func:`fit_real_tank` reads."""
 
 
-def real_tank_steps(df: pd.DataFrame, density_kg_m3: float = DENSITY_KG_M3, cp_kj_kgk: float = CP_KJ_KGK,
+def real_tank_steps(df: pd.DataFrame, density_kg_m3: float = psy.WATER_DENSITY_KG_M3, cp_kj_kgk: float = psy.CP_WATER_KJ_PER_KGK,
                     flush_steps: int = REAL_TANK_FLUSH_STEPS) -> pd.DataFrame:
     """The per-step quantities of the TES model from the real tank's trend.
 
@@ -879,8 +876,8 @@ class TESModel(Surrogate):
                "dt_s_",
                "input_bounds_", "fit_points_used_", "closure_", "fit_info_")
 
-    def __init__(self, volume_m3: float = VOLUME_M3, density_kg_m3: float = DENSITY_KG_M3,
-                 cp_kj_kgk: float = CP_KJ_KGK, fit_points: str = "peak", exclude_collapsed: bool = False,
+    def __init__(self, volume_m3: float = VOLUME_M3, density_kg_m3: float = psy.WATER_DENSITY_KG_M3,
+                 cp_kj_kgk: float = psy.CP_WATER_KJ_PER_KGK, fit_points: str = "peak", exclude_collapsed: bool = False,
                  min_slope_k_per_k: float = 1e-3, end_ridge="loo", floor_at_start: bool = True,
                  peak_skip_min: float = 60.0, peak_window_min: float = 60.0, auto_holdout_days: int = 10,
                  outlet_form: str = "mixing"):
