@@ -1,29 +1,50 @@
-"""Writing outputs (plans, study summaries): values made fit for strict JSON."""
+"""Writing outputs (plans, study summaries, per-day records): values made fit for strict JSON."""
 from __future__ import annotations
 
 import math
+from datetime import date, datetime
+from pathlib import PurePath
 
 import numpy as np
 import pandas as pd
 
+from .errors import InputTypeError
 
-def json_ready(obj):
-    """``obj`` as plain JSON values: frames and series as dicts, numpy scalars as Python ones,
-    non-finite floats as null, timestamps as ISO text."""
-    if isinstance(obj, pd.DataFrame):
-        return {str(i): json_ready(r.to_dict()) for i, r in obj.iterrows()}
-    if isinstance(obj, pd.Series):
-        return {str(k): json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, dict):
-        return {str(k): json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_ready(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return None if not math.isfinite(float(obj)) else float(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (np.bool_,)):
+
+def json_ready(obj, *, strict: bool = False):
+    """``obj`` as strict-JSON values: the one converter of every file the package writes.
+
+    numpy scalars and arrays become Python numbers and lists; non-finite floats (NaN, inf), ``None``,
+    ``pd.NA`` and ``NaT`` become ``null``; timestamps, datetimes and dates ISO text; a ``Timedelta`` its
+    seconds; paths text; mappings and Series dicts with text keys; a DataFrame a dict of row dicts keyed by
+    its index (as text); lists, tuples and sets lists. Anything else becomes its text, or with ``strict``
+    (a record that must read back as it was written) is refused with a ``TypeError``.
+    """
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, np.bool_):
         return bool(obj)
-    if isinstance(obj, (pd.Timestamp,)):
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if obj is pd.NaT or obj is pd.NA:
+        return None
+    if isinstance(obj, (pd.Timestamp, datetime, date)):
         return obj.isoformat()
-    return obj if isinstance(obj, (int, str, bool, type(None))) else str(obj)
+    if isinstance(obj, pd.Timedelta):
+        return obj.total_seconds()
+    if isinstance(obj, PurePath):
+        return str(obj)
+    if isinstance(obj, pd.DataFrame):
+        return {str(i): json_ready(r.to_dict(), strict=strict) for i, r in obj.iterrows()}
+    if isinstance(obj, (dict, pd.Series)):
+        return {str(k): json_ready(v, strict=strict) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        return [json_ready(v, strict=strict) for v in obj.tolist()]
+    if isinstance(obj, (list, tuple, set, frozenset)):
+        return [json_ready(v, strict=strict) for v in obj]
+    if strict:
+        raise InputTypeError(f"cannot store a {type(obj).__name__} in a JSON record: {obj!r:.80}")
+    return str(obj)

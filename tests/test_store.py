@@ -15,7 +15,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tescharge.studies.store import DayStore, json_safe, run_days
+from tescharge.reporting import json_ready
+from tescharge.studies.store import DayStore, run_days
 
 DATES = [date(2025, 7, 1) + timedelta(days=i) for i in range(20)]
 
@@ -124,7 +125,7 @@ def test_numpy_nan_and_timestamps_round_trip(tmp_path):
     frame = store.records()
     assert frame["gap"].dtype == float and math.isnan(frame["gap"].iloc[0])
     with pytest.raises(TypeError, match="object"):
-        json_safe({"bad": object()})
+        json_ready({"bad": object()}, strict=True)
 
 
 def test_failures_are_recorded_and_the_loop_goes_on(tmp_path):

@@ -45,6 +45,7 @@ from .. import psychrometrics as psy
 from ..errors import InputError
 from ..formulation.profiles import PROFILE_FIELDS, Submodels, day_profiles, derive, in_envelope, profile_expressions
 from ..formulation.settings import Backoffs, Settings
+from ..reporting import json_ready
 from ..surrogates import humidity as hum_mod
 from ..surrogates import tank_load as tank_mod
 from ..surrogates import tes as tes_mod
@@ -392,7 +393,7 @@ def _write(folder: Path, fitted: dict, backoffs: Backoffs, meta: dict, building:
             fitted[name].save(tmp / fname)
         (tmp / "backoffs.json").write_text(json.dumps(backoffs.as_dict(), indent=1))
         (tmp / "building.json").write_text(json.dumps(building, indent=1))
-        (tmp / "meta.json").write_text(json.dumps(meta, indent=1, default=str))
+        (tmp / "meta.json").write_text(json.dumps(json_ready(meta), indent=1))
         try:
             os.rename(tmp, folder)
         except OSError:

@@ -25,10 +25,10 @@ import logging
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from ..formulation.profiles import Submodels
+from ..reporting import json_ready
 from ..surrogates.data import SPLIT_FRACTIONS, splits_for
 from .bas_import import FACADE_COLUMNS, BASError, check_bas, read_bas
 from .nameplate import Nameplate, load_nameplate
@@ -188,18 +188,10 @@ def write_models(out, fitted: dict, models: Submodels, meta: dict, building: dic
     for name, fname in zip(names, MODEL_FILES):
         fitted[name].save(out / fname)
     (out / "backoffs.json").write_text(json.dumps(models.backoffs.as_dict(), indent=1))
-    (out / "building.json").write_text(json.dumps(building, indent=1, default=str))
+    (out / "building.json").write_text(json.dumps(json_ready(building), indent=1))
     (out / NAMEPLATE_FILE).write_text(json.dumps(plate.as_dict(), indent=1))
-    (out / META_FILE).write_text(json.dumps(meta, indent=1, default=_json_default))
+    (out / META_FILE).write_text(json.dumps(json_ready(meta), indent=1))
     return out
-
-
-def _json_default(x):
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    return str(x)
 
 
 def load_models(folder, coil_form: str | None = None) -> Submodels:

@@ -227,7 +227,7 @@ def _plans(case: dict, cfg, days, folder: Path, season_dir, *, strategies=STRATE
         store = DayStore(shared)
     else:
         store = DayStore(folder / "plans" / digest)
-    (store.directory / "inputs.json").write_text(json.dumps(inputs, indent=1, default=str))
+    (store.directory / "inputs.json").write_text(json.dumps(json_ready(inputs), indent=1))
     counts = season_mod.plan_season(weather, days, cfg, store, strategies=strategies, progress=progress)
     return store, season_mod.records_table(store, days, strategies=strategies), digest, counts
 

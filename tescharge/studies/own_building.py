@@ -28,6 +28,7 @@ import pandas as pd
 
 from ..emulator import CONVENTIONAL_CHARGE_C
 from ..planning.datasets import emulated_season
+from ..reporting import json_ready
 from ..surrogates.data import TRUTH_PREFIX
 from ..surrogates.zone_load import FACADE_COLUMNS
 from .closed_loop import compare, day_metrics, run_strategy
@@ -124,7 +125,7 @@ def run(out_dir="results/own_building", *, quick: bool = False, **_ignored) -> d
            "closed_loop": {k: v for k, v in summary.items() if k != "worse_days" and not k.startswith("worse_days_")},
            "worse_days": {m: summary.get(f"worse_days_{m}", []) for m in MODES},
            "wall_s": time.perf_counter() - t_wall}
-    (out / "summary.json").write_text(json.dumps(doc, indent=1, default=str))
+    (out / "summary.json").write_text(json.dumps(json_ready(doc), indent=1))
     return doc
 
 

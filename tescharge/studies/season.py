@@ -157,7 +157,7 @@ def run_digest(weather: str, cfg, *, models_weather: str | None = None) -> tuple
     inputs = {"weather": str(weather), "models_weather": mw, "config": dict(cfg.values),
               "calibration_key": calibration_key(mw)[1], "sources": _sources_digest(),
               "strategies": list(STRATEGIES)}
-    return inputs, hashlib.sha256(json.dumps(inputs, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return inputs, hashlib.sha256(json.dumps(json_ready(inputs), sort_keys=True).encode()).hexdigest()[:16]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -668,7 +668,7 @@ def _run(out_dir="results/season", *, quick: bool = False, weather: str = "seoul
     timings["calibration_s"] = time.perf_counter() - t
     inputs, digest = run_digest(weather, cfg, models_weather=mw)
     store = DayStore(out / "records" / digest)
-    (store.directory / "inputs.json").write_text(json.dumps(inputs, indent=1, default=str))
+    (store.directory / "inputs.json").write_text(json.dumps(json_ready(inputs), indent=1))
     log.info("season %s %s..%s, %d days, records in %s", weather, days[0], days[-1], len(days), store.directory)
     t = time.perf_counter()
     workers = workers or (1 if quick else min(2, os.cpu_count() or 1))

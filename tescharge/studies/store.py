@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import os
 import re
 import tempfile
@@ -23,10 +22,10 @@ from collections.abc import Callable, Iterable
 from datetime import UTC, date, datetime
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from ..errors import InputError, InputTypeError, TeschargeError
+from ..reporting import json_ready
 
 log = logging.getLogger("tescharge.studies.store")
 
@@ -37,42 +36,6 @@ KEY_FIELDS = ("strategy", "date")
 
 class _UnreadableRecordError(ValueError):
     """A record file that does not hold a record of its key."""
-
-
-def json_safe(obj):
-    """``obj`` as strict-JSON values.
-
-    numpy scalars and arrays become Python numbers and lists, non-finite floats (NaN,
-    inf), ``None``, ``pd.NA`` and ``NaT`` become ``null``, timestamps, datetimes and dates
-    ISO text, mappings dicts with text keys, Series dicts, DataFrames lists of row dicts.
-    Anything else is refused (``TypeError``) rather than silently turned into text.
-    """
-    if obj is None or isinstance(obj, (bool, str)):
-        return obj
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    if obj is pd.NaT or obj is pd.NA:
-        return None
-    if isinstance(obj, (pd.Timestamp, datetime, date)):
-        return obj.isoformat()
-    if isinstance(obj, pd.Timedelta):
-        return obj.total_seconds()
-    if isinstance(obj, dict):
-        return {str(k): json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, pd.Series):
-        return {str(k): json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, pd.DataFrame):
-        return [json_safe(r) for r in obj.reset_index().to_dict(orient="records")]
-    if isinstance(obj, np.ndarray):
-        return [json_safe(v) for v in obj.tolist()]
-    if isinstance(obj, (list, tuple, set, frozenset)):
-        return [json_safe(v) for v in obj]
-    raise InputTypeError(f"cannot store a {type(obj).__name__} in a JSON record: {obj!r:.80}")
 
 
 def _as_date(d) -> date:
@@ -198,7 +161,7 @@ class DayStore:
         Raises
         ------
         TypeError
-            A value that has no JSON form (see :func:`json_safe`).
+            A value that has no JSON form (see :func:`tescharge.reporting.json_ready`, strict).
         ValueError
             ``record`` names a different ``strategy`` or ``date`` than its key.
         """
@@ -206,7 +169,7 @@ class DayStore:
         path = self.path(strategy, d)
         if not isinstance(record, dict):
             raise InputTypeError(f"a record is a dict, not {type(record).__name__}")
-        body = json_safe(record)
+        body = json_ready(record, strict=True)
         for k, v in (("strategy", strategy), ("date", d.isoformat())):
             if k in body and body[k] != v:
                 raise InputError(f"record field {k}={body[k]!r} contradicts its key {v!r}")
