@@ -85,6 +85,10 @@ class Submodels:
     plate_hx : PlateHXModel or None
         The plate exchanger's approach (:mod:`tescharge.surrogates.plate_hx`): the tank outlet is
         checked against the coil limit less the approach; None: no exchanger (approach 0).
+    optimal_start : OptimalStartModel or None
+        When the fans start before occupancy (:mod:`tescharge.surrogates.optimal_start`): a forecast day's
+        zone load is run with the fans from that start (:func:`tescharge.planning.plan.plan_profiles`); None:
+        from occupancy.
     """
 
     humidity: object
@@ -99,6 +103,7 @@ class Submodels:
     plate_hx: object = None
     coil_inputs: object = None
     charging: object = None
+    optimal_start: object = None
     nameplate: object = None
     """The building's :class:`~tescharge.planning.nameplate.Nameplate` (a models folder of ``tescharge calibrate``;
     None: the virtual building's)."""
@@ -117,6 +122,7 @@ class Submodels:
         from ..surrogates.charging import ChargingModel
         from ..surrogates.coil import HybridCoilModel
         from ..surrogates.coil_inputs import CoilLimitInputs
+        from ..surrogates.optimal_start import OptimalStartModel
         from ..surrogates.plate_hx import PlateHXModel
         from ..surrogates.tank_load import TankLoadModel
 
@@ -140,7 +146,8 @@ class Submodels:
                    coil, scale, tank,
                    PlateHXModel.load(d / "plate_hx.json") if (d / "plate_hx.json").exists() else None,
                    CoilLimitInputs.load(d / "coil_inputs.json") if (d / "coil_inputs.json").exists() else None,
-                   ChargingModel.load(d / "charging.json") if (d / "charging.json").exists() else None)
+                   ChargingModel.load(d / "charging.json") if (d / "charging.json").exists() else None,
+                   OptimalStartModel.load(d / "optimal_start.json") if (d / "optimal_start.json").exists() else None)
 
     @cached_property
     def coil_fn(self):

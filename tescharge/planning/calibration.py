@@ -63,6 +63,7 @@ from ..surrogates.data import (
     split,
     splits_for,
 )
+from ..surrogates.optimal_start import OptimalStartModel
 from ..surrogates.plate_hx import PlateHXModel
 from .datasets import cache_dir, emulated_season, emulation_key, files_digest, summer_period
 from .margins import conformal_backoffs
@@ -74,8 +75,10 @@ _PKG = Path(__file__).resolve().parents[1]
 COIL_FORMS = ("sx", "bspline")
 """Forms of the coil limit's CasADi function (:attr:`Submodels.coil_form`)."""
 
-MODEL_FILES = ("humidity.json", "zone_load.json", "smooth_coil.json", "tes.json", "coil.json", "tank_load.json",
-               "plate_hx.json", "coil_inputs.json", "charging.json")
+MODEL_NAMES = ("humidity", "zone_load", "smooth_coil", "tes", "coil", "tank_load", "plate_hx", "coil_inputs",
+               "charging", "optimal_start")
+"""The fitted submodels of a calibration (:func:`fit_submodels`), each saved as ``<name>.json``."""
+MODEL_FILES = tuple(f"{name}.json" for name in MODEL_NAMES)
 """The fitted submodels' files in a cache folder (the names :meth:`Submodels.load` reads)."""
 CACHE_FILES = MODEL_FILES + ("building.json", "backoffs.json", "meta.json")
 """Every file of a complete cache folder."""
@@ -112,8 +115,10 @@ def fit_submodels(frame: pd.DataFrame, splits: dict | None = None, *, tes=None) 
         ``split(bas, name)[0]``; ``coil_inputs``, ``coil`` and ``smooth_coil`` (the coil limit's
         chain on the mixed air, :func:`~tescharge.surrogates.coil_inputs.fit_coil_limit`, on the
         coil split); ``tank_load`` (:class:`~tescharge.surrogates.tank_load.TankLoadModel`, on the
-        TES split, with the zone-load model's forecasts) and ``plate_hx``
-        (:class:`~tescharge.surrogates.plate_hx.PlateHXModel`); ``seconds``: the fit time of each [s].
+        TES split, with the zone-load model's forecasts), ``plate_hx``
+        (:class:`~tescharge.surrogates.plate_hx.PlateHXModel`), ``charging`` and ``optimal_start``
+        (:class:`~tescharge.surrogates.optimal_start.OptimalStartModel`, on the TES split);
+        ``seconds``: the fit time of each [s].
     """
     bas = bas_view(frame)
     splits = splits or splits_for(*frame_period(bas))
@@ -136,6 +141,8 @@ def fit_submodels(frame: pd.DataFrame, splits: dict | None = None, *, tes=None) 
     log.info("fitted tank_load in %.1f s: %s", seconds["tank_load"], models["tank_load"].fit_info_)
     models["plate_hx"] = PlateHXModel().fit(split(bas, "tes", splits)[0])
     models["charging"] = ChargingModel().fit(split(bas, "tes", splits)[0])
+    models["optimal_start"] = OptimalStartModel().fit(split(bas, "tes", splits)[0])
+    log.info("fitted optimal_start: %s", models["optimal_start"].fit_info_)
     return models, seconds
 
 
@@ -388,8 +395,7 @@ def _write(folder: Path, fitted: dict, backoffs: Backoffs, meta: dict, building:
     tmp = Path(tempfile.mkdtemp(prefix=f"{folder.name}.tmp-", dir=root))
     try:
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; the cache is an ordinary folder
-        for name, fname in zip(("humidity", "zone_load", "smooth_coil", "tes", "coil", "tank_load", "plate_hx",
-                                "coil_inputs", "charging"), MODEL_FILES):
+        for name, fname in zip(MODEL_NAMES, MODEL_FILES):
             fitted[name].save(tmp / fname)
         (tmp / "backoffs.json").write_text(json.dumps(backoffs.as_dict(), indent=1))
         (tmp / "building.json").write_text(json.dumps(building, indent=1))
@@ -475,7 +481,8 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
     fitted, seconds = fit_submodels(frame)
     models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
                        coil_form=coil_form, coil=fitted["coil"], tank_load=fitted["tank_load"],
-                       plate_hx=fitted["plate_hx"], coil_inputs=fitted["coil_inputs"], charging=fitted["charging"])
+                       plate_hx=fitted["plate_hx"], coil_inputs=fitted["coil_inputs"], charging=fitted["charging"],
+                       optimal_start=fitted["optimal_start"])
     models.building_scale, building = fit_building_scale(models, frame)
     log.info("building scale (tank discharge / reference coil duty) %.3f", models.building_scale)
     t = time.perf_counter()

@@ -155,7 +155,8 @@ def calibrate(frame, weather=None, *, building=None, train=None, test=None, out=
     fitted, seconds = fit_submodels(bas, splits, tes=tes_mod.TESModel(volume_m3=plate.volume_m3))
     models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
                        coil_form=coil_form, coil=fitted["coil"], tank_load=fitted["tank_load"],
-                       plate_hx=fitted["plate_hx"], coil_inputs=fitted["coil_inputs"], charging=fitted["charging"])
+                       plate_hx=fitted["plate_hx"], coil_inputs=fitted["coil_inputs"], charging=fitted["charging"],
+                       optimal_start=fitted["optimal_start"])
     models.building_scale, building_info = fit_building_scale(models, bas, splits=splits)
     t = time.perf_counter()
     models.backoffs, backoff_info = measure_backoffs(models, bas, quantile, splits=splits)
@@ -179,13 +180,11 @@ def calibrate(frame, weather=None, *, building=None, train=None, test=None, out=
 
 def write_models(out, fitted: dict, models: Submodels, meta: dict, building: dict, plate: Nameplate) -> Path:
     """Write a models folder (module docstring); returns its path."""
-    from .calibration import MODEL_FILES
+    from .calibration import MODEL_FILES, MODEL_NAMES
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    names = ("humidity", "zone_load", "smooth_coil", "tes", "coil", "tank_load", "plate_hx", "coil_inputs",
-             "charging")
-    for name, fname in zip(names, MODEL_FILES):
+    for name, fname in zip(MODEL_NAMES, MODEL_FILES):
         fitted[name].save(out / fname)
     (out / "backoffs.json").write_text(json.dumps(models.backoffs.as_dict(), indent=1))
     (out / "building.json").write_text(json.dumps(json_ready(building), indent=1))

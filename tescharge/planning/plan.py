@@ -41,17 +41,37 @@ def day_frame(date, weather: str, cfg: PlanConfig, *, forecast=None, plate=None)
 
 
 def midnight_room_c(models, date, weather: str, cfg: PlanConfig, *, forecast=None) -> float:
-    """The room temperature the RC model starts the day from [°C]: the end of the previous day simulated from
-    its forecast (started at that day's mean outdoor temperature); the day's own mean outdoor temperature when
-    the weather file (or forecast file) has no previous day."""
+    """The room temperature the RC model starts the day from [°C] (:func:`day_start`)."""
+    return day_start(models, date, weather, cfg, forecast=forecast)[0]
+
+
+ROOM_HISTORY_DAYS = 3
+"""Days before a planned day that the RC model is run over to find the room's state at its midnight [-]: enough
+for a weekend's float to carry into the Monday."""
+
+
+def day_start(models, date, weather: str, cfg: PlanConfig, *, forecast=None) -> tuple[float, bool]:
+    """How the day starts: the room temperature the RC model starts it from [°C], and whether the day before had
+    no operation (a weekend, a holiday: the optimal start of a morning after a break).
+
+    The room's temperature is the end of the :data:`ROOM_HISTORY_DAYS` days before, simulated from their forecasts
+    in one run (started at the first one's mean outdoor temperature), so that a building that floated over a
+    weekend starts its Monday warm. With fewer days before it in the weather file (or forecast file) the run
+    starts at the first one there is; with none, the day's own mean outdoor temperature and False."""
     day = pd.Timestamp(date).normalize()
     plate = getattr(models, "nameplate", None)
-    try:
-        prev = day_frame((day - pd.Timedelta(days=1)).date(), weather, cfg, forecast=forecast, plate=plate)
-    except ValueError:
-        return float(day_frame(day.date(), weather, cfg, forecast=forecast, plate=plate)["t_oa_c"].mean())
-    sim = models.zone_load.predict(prev, t_room0=float(prev["t_oa_c"].mean()))
-    return float(sim["t_room_c"].iloc[-1])
+    frames = []
+    for back in range(1, ROOM_HISTORY_DAYS + 1):
+        try:
+            frames.append(day_frame((day - pd.Timedelta(days=back)).date(), weather, cfg, forecast=forecast,
+                                    plate=plate))
+        except ValueError:
+            break
+    if not frames:
+        return float(day_frame(day.date(), weather, cfg, forecast=forecast, plate=plate)["t_oa_c"].mean()), False
+    history = pd.concat(frames[::-1])
+    sim = models.zone_load.predict(history, t_room0=float(frames[-1]["t_oa_c"].mean()))
+    return float(sim["t_room_c"].iloc[-1]), not bool((frames[0]["fan_on"].to_numpy(float) > 0.5).any())
 
 
 def resolve_models(models, weather: str):
@@ -73,8 +93,19 @@ SCENARIO_SEED_BASE = 1_000_000
 a stream apart from every forecast's own."""
 
 
-def _profiles_of(models, frame, t_room0_c: float, cfg: PlanConfig):
-    prof = day_profiles(models, frame, t_room0_c=t_room0_c)
+def forecast_profiles(models, frame, t_room0_c: float, *, after_break: bool = False):
+    """The :class:`~tescharge.formulation.DayProfiles` of a forecast day (its ``fan_on`` is the occupancy
+    schedule): with the models' optimal start (:class:`~tescharge.surrogates.optimal_start.OptimalStartModel`),
+    the zone load runs with the fans from their predicted start, so the rooms are at the setpoint when
+    occupancy begins, as the plant's are."""
+    start = getattr(models, "optimal_start", None)
+    if start is not None:
+        frame = start.schedule(frame, models.zone_load, t_room0_c, after_break=after_break)
+    return day_profiles(models, frame, t_room0_c=t_room0_c)
+
+
+def _profiles_of(models, frame, t_room0_c: float, cfg: PlanConfig, *, after_break: bool = False):
+    prof = forecast_profiles(models, frame, t_room0_c, after_break=after_break)
     step_s = 60.0 * cfg.step_min
     if step_s != prof.step_s:
         try:
@@ -94,7 +125,8 @@ def plan_profiles(date, weather: str = "seoul-tmyx", config: PlanConfig | None =
     else:
         models = resolve_models(models, weather)
         frame = day_frame(date, weather, cfg, forecast=forecast, plate=getattr(models, "nameplate", None))
-    return _profiles_of(models, frame, midnight_room_c(models, date, weather, cfg, forecast=forecast), cfg), models
+    t_room0, after_break = day_start(models, date, weather, cfg, forecast=forecast)
+    return _profiles_of(models, frame, t_room0, cfg, after_break=after_break), models
 
 
 def scenario_profiles(date, weather: str, cfg: PlanConfig, models, n: int, *, forecast=None) -> list:
@@ -105,9 +137,10 @@ def scenario_profiles(date, weather: str, cfg: PlanConfig, models, n: int, *, fo
     from .forecast import perturbed_frame
 
     frame = day_frame(date, weather, cfg, forecast=forecast, plate=getattr(models, "nameplate", None))
-    t_room0 = midnight_room_c(models, date, weather, cfg, forecast=forecast)
+    t_room0, after_break = day_start(models, date, weather, cfg, forecast=forecast)
     base = SCENARIO_SEED_BASE + 1000 * int(cfg["forecast.seed"])
-    return [_profiles_of(models, perturbed_frame(frame, base + k), t_room0, cfg) for k in range(1, n + 1)]
+    return [_profiles_of(models, perturbed_frame(frame, base + k), t_room0, cfg, after_break=after_break)
+            for k in range(1, n + 1)]
 
 
 def plan(date, mode: str = "fixed", method: str = "ipopt", weather: str = "seoul-tmyx", overrides=None, *,

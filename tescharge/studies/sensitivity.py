@@ -155,10 +155,9 @@ def day_profiles_at(date: str, step_s: float, setpoint_shift_k: float = 0.0, wea
     A zero shift is :func:`plan_profiles` itself; otherwise its steps with the forecast frame's ``t_set_c`` raised
     by the shift on the ``fan_on`` steps (the midnight room temperature, from the previous day's forecast, is the
     unshifted one)."""
-    from ..formulation.profiles import day_profiles
     from ..planning.config import load_config
     from ..planning.forecast import forecast_day_frame
-    from ..planning.plan import midnight_room_c, plan_profiles
+    from ..planning.plan import day_start, forecast_profiles, plan_profiles
 
     cfg = load_config()
     models = _models(weather)
@@ -170,7 +169,8 @@ def day_profiles_at(date: str, step_s: float, setpoint_shift_k: float = 0.0, wea
         t_set = frame["t_set_c"].to_numpy(float).copy()
         t_set[on] += float(setpoint_shift_k)
         frame["t_set_c"] = t_set
-        prof = day_profiles(models, frame, t_room0_c=midnight_room_c(models, date, weather, cfg))
+        t_room0, after_break = day_start(models, date, weather, cfg)
+        prof = forecast_profiles(models, frame, t_room0, after_break=after_break)
         prof = prof.coarsen(60.0 * cfg.step_min)
     return prof.coarsen(float(step_s))
 
