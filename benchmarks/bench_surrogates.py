@@ -23,6 +23,7 @@ from tescharge.surrogates import coil as coil_mod
 from tescharge.surrogates import humidity as hum_mod
 from tescharge.surrogates import tes as tes_mod
 from tescharge.surrogates import zone_load as zone_mod
+from tescharge.surrogates.coil_limit import SmoothCoilLimit
 from tescharge.surrogates.data import bas_view, select_days
 
 FIT_TARGET_S = 60.0
@@ -51,7 +52,7 @@ def main(argv=None) -> int:
                        ("coil", coil_mod.HybridCoilModel), ("tes", tes_mod.TESModel)):
         models[name], fit_t[name] = _timed(lambda make=make: make().fit(train), args.repeats)
     models["smooth_coil"], fit_t["smooth_coil"] = _timed(
-        lambda: coil_mod.SmoothCoilLimit().fit(coil=models["coil"]), args.repeats)
+        lambda: SmoothCoilLimit().fit(coil=models["coil"]), args.repeats)
 
     on = day["fan_on"].to_numpy() == 1
     zone = models["zone_load"].predict(day)

@@ -140,7 +140,7 @@ The tank starts each discharge partly charged: before the run its bottom layer
 holds 4.3 C water on 11 of the 13 scored days while the layer mean ``T0`` is
 5.0-8.9 C, and the outlet pipe reads the bottom water plus about 0.5 K (4.7 C)
 until the thermocline arrives.  Measured, leave one day out, on the 13 days and
-peak steps of :func:`tescharge.surrogates.tes.real_tank_metrics` (eq. 12
+peak steps of :func:`tescharge.studies.validation.tes.real_tank_metrics` (eq. 12
 forecast from the measured ``T0`` and discharge; 1,069 valid steps):
 
 ===============================  =================  ===============  ====================
@@ -510,7 +510,7 @@ def mixing_outlet_metrics(df: pd.DataFrame | None = None, *, exclude_flow_gaps: 
     """Eq. 13 and the mixing outlet forms on the real tank, leave one day out.
 
     The days, the peak-load step and the flush steps are those of
-    :func:`tescharge.surrogates.tes.real_tank_metrics`: each calendar day's discharge
+    :func:`tescharge.studies.validation.tes.real_tank_metrics`: each calendar day's discharge
     (``mode == "discharge"``, days with at least ``min_steps`` such steps, the flow-gap day left
     out), ``T0`` = the layer mean of the step before the first discharge step, the peak = the
     largest one-hour centred mean of the discharge after the first hour
@@ -553,12 +553,13 @@ def mixing_outlet_metrics(df: pd.DataFrame | None = None, *, exclude_flow_gaps: 
     -------
     dict
         ``n_days``, ``dates`` (scored days), ``excluded_dates``; ``forms``: per form,
-        ``peak`` and ``all_steps`` (the eq. 12 forecast; :func:`~tescharge.surrogates.tes.table8_block`:
+        ``peak`` and ``all_steps`` (the eq. 12 forecast; :func:`~tescharge.studies.validation.tes.table8_block`:
         ``cvrmse_pct`` [%], ``nmbe_pct`` [%], ``rmse_c`` [K], ``mbe_c`` [K], ``r2`` [-], ``n``), and
         ``peak_static`` / ``all_steps_static`` (the form on the measured layer mean, the output
         equation alone); ``folds``: per held-out day ``held_out``, ``train_dates``, ``volume_m3``
         (eq. 12's effective volume) [m3] and ``coef`` per form.
     """
+    from .studies.validation.tes import table8_block
     from .surrogates import tes
 
     if df is None:
@@ -616,9 +617,9 @@ def mixing_outlet_metrics(df: pd.DataFrame | None = None, *, exclude_flow_gaps: 
                       "volume_m3": float(model.volume_m3),
                       "coef": {f: np.asarray(c, float).tolist() for f, c in coef.items()}})
     cat = {k: np.concatenate(v) for k, v in acc.items()}
-    forms = {f: {"peak": tes.table8_block(cat["peak_m"], cat[f"peak_f_{f}"]),
-                 "all_steps": tes.table8_block(cat["all_m"], cat[f"all_f_{f}"]),
-                 "peak_static": tes.table8_block(cat["peak_m"], cat[f"peak_s_{f}"]),
-                 "all_steps_static": tes.table8_block(cat["all_m"], cat[f"all_s_{f}"])} for f in MIXING_FORMS}
+    forms = {f: {"peak": table8_block(cat["peak_m"], cat[f"peak_f_{f}"]),
+                 "all_steps": table8_block(cat["all_m"], cat[f"all_f_{f}"]),
+                 "peak_static": table8_block(cat["peak_m"], cat[f"peak_s_{f}"]),
+                 "all_steps_static": table8_block(cat["all_m"], cat[f"all_s_{f}"])} for f in MIXING_FORMS}
     return {"n_days": len(targets), "dates": [str(x) for x in targets], "excluded_dates": [str(x) for x in excluded],
             "forms": forms, "folds": folds}

@@ -292,7 +292,7 @@ def test_garbling_the_held_out_day_leaves_its_fold_fit_unchanged(tank, outlet_sc
 @needs_data
 def test_eq13_figures_are_those_of_real_tank_metrics(tank, outlet_scores):
     # Same days, peak steps, flush steps and folds: the eq. 13 peak block is real_tank_metrics'.
-    from tescharge.surrogates.tes import real_tank_metrics
+    from tescharge.studies.validation.tes import real_tank_metrics
 
     ref = real_tank_metrics(tank)
     assert ref["dates"] == outlet_scores["dates"]

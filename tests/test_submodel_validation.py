@@ -7,7 +7,8 @@ import math
 import pytest
 
 from tescharge.studies.submodel_validation import LABELS, TARGETS, run
-from tescharge.surrogates.coil import HybridCoilModel, SmoothCoilLimit
+from tescharge.surrogates.coil import HybridCoilModel
+from tescharge.surrogates.coil_limit import SmoothCoilLimit
 from tescharge.surrogates.humidity import IndoorHumidityModel
 from tescharge.surrogates.tes import TESModel
 from tescharge.surrogates.zone_load import ZoneLoadModel

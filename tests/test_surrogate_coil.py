@@ -13,23 +13,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tescharge import psychrometrics as psy
+from tescharge.studies.validation.coil import metrics_table, validation_metrics
+from tescharge.studies.validation.paper import PAPER_TABLE7
 from tescharge.surrogates.base import NotFittedError
 from tescharge.surrogates.coil import (
     AIR_MASS_FLOW_KGS,
-    PAPER_TABLE7,
-    SMOOTH_INPUTS,
     T_W_GRID_RANGE_C,
     HybridCoilModel,
-    SmoothCoilLimit,
     air_specific_heat_kj_per_kgk,
     estimated_duty_kw,
-    metrics_table,
     physical_effectiveness,
     rated_mask,
     regime_specific_heat_kj_per_kgk,
-    smooth_fidelity,
     ua_from_effectiveness_kw_k,
-    validation_metrics,
 )
 from tescharge.surrogates.coil_inputs import (
     CoilLimitInputs,
@@ -38,6 +34,7 @@ from tescharge.surrogates.coil_inputs import (
     fit_outdoor_air_fraction,
     mixed_air_frame,
 )
+from tescharge.surrogates.coil_limit import SMOOTH_INPUTS, SmoothCoilLimit, smooth_fidelity
 from tescharge.surrogates.data import bas_view, split
 
 
@@ -509,6 +506,7 @@ def test_refuses_bad_frames(coil_split, coil):
 
 def test_study_interface(coil, smooth, report, coil_split, tmp_path):
     """The names the validation study calls: positional coil, headline, Markdown, figures; one name per model."""
+    from tescharge.studies.validation import coil as coil_val
     from tescharge.surrogates import coil as coil_mod
 
     assert not hasattr(coil_mod, "CoilModel")
@@ -520,11 +518,11 @@ def test_study_interface(coil, smooth, report, coil_split, tmp_path):
     assert {"t_lim_rmse_vs_truth_wet_only_k", "t_lim_rmse_vs_truth_smooth_k"} <= set(head)
     fid = smooth_fidelity(smooth, coil, n=50)
     assert fid["max_abs_err_k"] == fid["vs_smooth_hybrid"]["max_abs_k"]
-    lines = coil_mod.markdown_table(report, fid)
+    lines = coil_val.markdown_table(report, fid)
     assert lines[0].startswith("| rows") and any(line.startswith("| paper") for line in lines)
     assert any(line.startswith("| wet_only") for line in lines)
     week = coil_split[1].loc["2025-08-18":"2025-08-19"]
-    paths = coil_mod.validation_figures(coil, week, tmp_path, smooth=smooth)
+    paths = coil_val.validation_figures(coil, week, tmp_path, smooth=smooth)
     assert [p.name for p in paths] == ["coil_rated.png", "coil_t_lim.png"] and all(p.stat().st_size > 0 for p in paths)
 
 

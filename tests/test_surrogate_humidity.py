@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from tescharge import psychrometrics as psy
 from tescharge.planning.datasets import emulated_season
+from tescharge.studies.validation.humidity import metrics_table, validation_metrics
 from tescharge.surrogates.base import NotFittedError
 from tescharge.surrogates.data import bas_view, operating_days, split
 from tescharge.surrogates.humidity import (
@@ -17,9 +18,7 @@ from tescharge.surrogates.humidity import (
     IndoorHumidityModel,
     casadi_relative_humidity_function,
     humidity_features,
-    metrics_table,
     night_equilibrium_rh_pct,
-    validation_metrics,
 )
 
 

@@ -13,6 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tescharge import real_tank as rt
+from tescharge.studies.validation import tes as tes_val
+from tescharge.studies.validation.paper import TES_TARGET_PEAK_CVRMSE_PCT
 from tescharge.surrogates import tes
 from tescharge.surrogates.base import NotFittedError
 from tescharge.surrogates.data import bas_view, split
@@ -39,7 +41,7 @@ def fitted(tes_split):
 
 @pytest.fixture(scope="module")
 def report(fitted, tes_split):
-    return tes.validation_metrics(fitted, tes_split[1], real_tank=False)
+    return tes_val.validation_metrics(fitted, tes_split[1], real_tank=False)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -209,7 +211,7 @@ def test_end_outlet_least_squares_recovers_known_coefficients():
 def test_peak_outlet_meets_the_target_on_the_test_split(report):
     """Table 8 on the test split (12 Aug - 30 Sep, 35 operating days), forecast from T0.
 
-    Target: peak CV(RMSE) <= 2.8 % (``TARGET_PEAK_CVRMSE_PCT``, the paper's 2.78 %): MISSED on
+    Target: peak CV(RMSE) <= 2.8 % (``TES_TARGET_PEAK_CVRMSE_PCT``, the paper's 2.78 %): MISSED on
     the present building. Measured: peak 3.69 % (NMBE -0.56 %, R2 0.42), eq. 13 alone (no floor
     at T0) 3.10 % (R2 0.59); end of operation 8.56 % (R2 0.94), eq. 14 alone 18.88 % (R2 0.71);
     against the true outlet 3.58 %. (The old building measured 1.26 % / 2.22 % at the peak.)
@@ -227,7 +229,7 @@ def test_peak_outlet_meets_the_target_on_the_test_split(report):
     assert a["peak"]["cvrmse_pct"] <= 3.8
     assert report["unfloored"]["peak"]["cvrmse_pct"] <= 3.2
     assert abs(a["peak"]["nmbe_pct"]) < 1.0
-    assert report["meets_target"] == (a["peak"]["cvrmse_pct"] <= tes.TARGET_PEAK_CVRMSE_PCT)
+    assert report["meets_target"] == (a["peak"]["cvrmse_pct"] <= TES_TARGET_PEAK_CVRMSE_PCT)
     assert a["end"]["cvrmse_pct"] < 9.0 and a["end"]["r2"] > 0.9
     assert report["unfloored"]["end"]["cvrmse_pct"] < 20.0
     # and against the emulator's true outlet, not only the noisy BAS sensor
@@ -346,7 +348,7 @@ def test_refuses_bad_frames(tes_split):
 
 def test_validation_needs_the_truths(fitted, tes_split):
     with pytest.raises(ValueError, match="truth"):
-        tes.validation_metrics(fitted, bas_view(tes_split[1]), real_tank=False)
+        tes_val.validation_metrics(fitted, bas_view(tes_split[1]), real_tank=False)
 
 
 def test_peak_step_leaves_out_the_start_up():
@@ -381,7 +383,7 @@ def test_real_tank_table8():
     average temperatures where other days give 4.7 C: a curve in T_avg alone cannot tell
     them apart. The bounds sit just above the measured figures.
     """
-    rep = tes.real_tank_metrics()
+    rep = tes_val.real_tank_metrics()
     assert rep["n_days"] >= 12
     assert rep["excluded_dates"] == ["2025-04-14"]            # the day with the flow-log gap
     assert 0.8 * tes.REAL_TANK_VOLUME_M3 < rep["volume_inferred_m3"] < 1.05 * tes.REAL_TANK_VOLUME_M3

@@ -23,19 +23,19 @@ from scipy.integrate import solve_ivp
 
 from tescharge import psychrometrics as psy
 from tescharge.planning.datasets import emulated_season
+from tescharge.studies.validation.paper import ZONE_LOAD_TARGETS
+from tescharge.studies.validation.zone_load import validation_metrics
 from tescharge.surrogates.base import NotFittedError
 from tescharge.surrogates.data import bas_view, select_days, split
 from tescharge.surrogates.zone_load import (
     PHYSICAL,
     PHYSICAL_BOUNDS,
     SUPPLY_AIR_KGS,
-    TARGETS,
     ZoneLoadModel,
     building_load_kw,
     continuous_matrices,
     measured_sensible_load_kw,
     office_gain_fraction,
-    validation_metrics,
     zoh_discretise,
     zoh_discretise_2x2,
 )
@@ -258,10 +258,10 @@ def test_real_split_meets_targets(fitted_fast, real_split):
     # Issue targets: room temperature CV(RMSE) <= 2.4 %, cumulative load CV(RMSE) <= 17 %,
     # both as the paper's 'Ave' (mean of the test weeks) and pooled over the test split.
     # Measured: room 1.27 % (ave) / 1.19 % (pooled); cumulative 5.1 % / 6.4 %.
-    assert t5.loc["ave", "cvrmse_pct"] <= TARGETS["room_cvrmse_pct"]
-    assert t5.loc["pooled", "cvrmse_pct"] <= TARGETS["room_cvrmse_pct"]
-    assert cum.loc["ave", "cvrmse_pct"] <= TARGETS["cumulative_load_cvrmse_pct"]
-    assert cum.loc["pooled", "cvrmse_pct"] <= TARGETS["cumulative_load_cvrmse_pct"]
+    assert t5.loc["ave", "cvrmse_pct"] <= ZONE_LOAD_TARGETS["room_cvrmse_pct"]
+    assert t5.loc["pooled", "cvrmse_pct"] <= ZONE_LOAD_TARGETS["room_cvrmse_pct"]
+    assert cum.loc["ave", "cvrmse_pct"] <= ZONE_LOAD_TARGETS["cumulative_load_cvrmse_pct"]
+    assert cum.loc["pooled", "cvrmse_pct"] <= ZONE_LOAD_TARGETS["cumulative_load_cvrmse_pct"]
     # Per-step load: the paper reached 39.35 %; measured here 15.6 % (pooled).
     assert v["table6_instantaneous"].loc["pooled", "cvrmse_pct"] <= 39.35
     # Bias: the daily energy is within 5 % on average (measured NMBE of the daily sums -0.25 %).

@@ -5,6 +5,10 @@ Every submodel is fitted on its calibration split of the emulated summer
 (:data:`tescharge.surrogates.data.SPLITS`), seeing only the BAS view, and scored on
 its test split; the truths (``true_`` columns) enter only the scoring.
 
+The tables of each submodel are those of :mod:`tescharge.studies.validation` (one
+module per submodel); the paper's figures they are set against are
+:mod:`tescharge.studies.validation.paper`.
+
 Writes ``metrics.json`` (flat headline figures plus each submodel's full tables),
 ``metrics.md`` (the paper's table layout, per test week and average, next to the
 paper's figures and the targets), figures (time series, scatter, Bland-Altman) and
@@ -27,21 +31,17 @@ from ..planning.calibration import fit_building_scale, fit_submodels
 from ..planning.datasets import emulated_season
 from ..reporting import json_ready
 from ..surrogates import coil as coil_mod
-from ..surrogates import humidity as hum_mod
-from ..surrogates import tes as tes_mod
 from ..surrogates import zone_load as zone_mod
+from ..surrogates.coil_limit import smooth_fidelity
 from ..surrogates.data import SPLITS, bas_view, operating_days, operating_mask, select_days, split
 from .plots import comparison_figure
+from .validation import coil as coil_val
+from .validation import humidity as hum_val
+from .validation import tes as tes_val
+from .validation import zone_load as zone_val
+from .validation.paper import PAPER_HEADLINE
 
 log = logging.getLogger("tescharge.studies.submodel_validation")
-
-PAPER = {
-    "rh_cvrmse_pct": 7.22, "rh_r2": 0.78, "rh_r2_pooled": 0.78,
-    "room_t_cvrmse_pct": 2.36, "load_cvrmse_pct": 39.35, "load_cum_cvrmse_pct": 17.13,
-    "coil_sa_t_cvrmse_pct": 2.84, "coil_q_cvrmse_pct": 9.98,
-    "tes_peak_cvrmse_pct": 2.78, "tes_end_cvrmse_pct": 17.84,
-}
-"""The paper's figures on its building (Tables 4-8, averages)."""
 
 TARGETS = {
     "rh_cvrmse_pct": 7.2, "room_t_cvrmse_pct": 2.4, "load_cum_cvrmse_pct": 17.0,
@@ -128,12 +128,12 @@ def run(out_dir="results/submodel_validation", *, quick: bool = False) -> dict:
     test = {name: split(frame, name)[1] for name in ("humidity", "zone_load", "coil", "tes")}
     test["coil"] = models["coil_inputs"].training_frame(test["coil"])  # the coil in its own (mixed-air) terms
     v = {
-        "humidity": hum_mod.validation_metrics(models["humidity"], test["humidity"]),
-        "zone_load": zone_mod.validation_metrics(models["zone_load"], test["zone_load"]),
-        "coil": coil_mod.validation_metrics(models["coil"], test["coil"], wet_only=models["coil_wet_only"],
+        "humidity": hum_val.validation_metrics(models["humidity"], test["humidity"]),
+        "zone_load": zone_val.validation_metrics(models["zone_load"], test["zone_load"]),
+        "coil": coil_val.validation_metrics(models["coil"], test["coil"], wet_only=models["coil_wet_only"],
                                             smooth=models["smooth_coil"]),
-        "smooth_coil": coil_mod.smooth_fidelity(models["smooth_coil"], models["coil"]),
-        "tes": tes_mod.validation_metrics(models["tes"], test["tes"]),
+        "smooth_coil": smooth_fidelity(models["smooth_coil"], models["coil"]),
+        "tes": tes_val.validation_metrics(models["tes"], test["tes"]),
     }
     head = headline(v)
     checks = plan_checks(models, frame)
@@ -148,7 +148,7 @@ def run(out_dir="results/submodel_validation", *, quick: bool = False) -> dict:
     (out / "models" / "building.json").write_text(json.dumps(building, indent=1))
     doc = {
         **{k: json_ready(val) for k, val in head.items()},
-        "paper": PAPER,
+        "paper": PAPER_HEADLINE,
         "targets": TARGETS,
         "meets_target": {k: (None if head.get(k) is None else bool(head[k] <= lim)) for k, lim in TARGETS.items()},
         "fit_s": fit_s,
@@ -169,7 +169,7 @@ def _markdown(head: dict, v: dict, fit_s: dict) -> str:
              "| figure | tescharge | paper | target | meets |", "|---|---|---|---|---|"]
     for key, label in LABELS.items():
         val = head.get(key)
-        paper = PAPER.get(key)
+        paper = PAPER_HEADLINE.get(key)
         lim = TARGETS.get(key)
         meets = "" if lim is None or val is None else ("yes" if val <= lim else "**no**")
         lines.append(f"| {label} | {'n/a (data absent)' if val is None else f'{val:.3g}'} | "
@@ -199,15 +199,17 @@ def _markdown(head: dict, v: dict, fit_s: dict) -> str:
               f"CV(RMSE) {z['daily_building_total_vs_true_building']['cvrmse_pct']:.1f} % "
               f"(true mean {z['daily_true_building_kwh_mean']:.0f} kWh/day, model {z['daily_building_total_kwh_mean']:.0f}).",
               ""]
-    lines += ["## Table 7 - coil", ""] + coil_mod.markdown_table(v["coil"], v["smooth_coil"]) + [""]
+    lines += ["## Table 7 - coil", ""] + coil_val.markdown_table(v["coil"], v["smooth_coil"]) + [""]
     lines += ["## Table 8 - TES outlet", "", "| week | peak CV(RMSE) [%] | peak R² | end CV(RMSE) [%] | end R² |",
               "|---|---|---|---|---|"]
     for wk, m in v["tes"]["weeks"].items():
         lines.append(f"| {wk} | {m['peak']['cvrmse_pct']:.2f} | {m['peak']['r2']:.2f} | "
                      f"{m['end']['cvrmse_pct']:.2f} | {m['end']['r2']:.2f} |")
-    a = v["tes"]["average"]
+    a, p = v["tes"]["average"], v["tes"]["paper"]
     lines += [f"| ave | {a['peak']['cvrmse_pct']:.2f} | {a['peak']['r2']:.2f} | {a['end']['cvrmse_pct']:.2f} | "
-              f"{a['end']['r2']:.2f} |", "| paper | 2.78 | 0.91 | 17.84 | 0.79 |", ""]
+              f"{a['end']['r2']:.2f} |",
+              f"| paper | {p['peak']['cvrmse_pct']} | {p['peak']['r2']} | {p['end']['cvrmse_pct']} | {p['end']['r2']} |",
+              ""]
     real = v["tes"].get("real_tank") or {}
     if real.get("cv"):
         lines.append(f"Real stratified tank (leave-one-day-out over {real['cv']['peak'].get('n', '?')} days): "
@@ -241,7 +243,7 @@ def _figures(models: dict, test: dict, folder: Path, *, quick: bool) -> list[Pat
                                    quantity="load", unit="kW", path=folder / "load.png",
                                    measured_label="BAS estimate"))
     # Coil limit temperature against the truth.
-    paths += coil_mod.validation_figures(models["coil"], test["coil"], folder)
+    paths += coil_val.validation_figures(models["coil"], test["coil"], folder)
     # TES outlet at peak and at the end, one point per day.
     days = models["tes"].predict_days(test["tes"])
     for kind, meas_col, pred_col in (("peak", "t_out_peak_c", "t_out_peak_pred_c"),

@@ -346,14 +346,15 @@ def fit_coil_limit(frame: pd.DataFrame, *, air: str = "mixed", coil_params: dict
         ``"return"`` reproduces the paper's chain (HybridCoilModel(shr=0.8) on return air).
     coil_params, smooth_params : dict, optional
         Extra hyper-parameters of the :class:`~tescharge.surrogates.coil.HybridCoilModel` and
-        :class:`~tescharge.surrogates.coil.SmoothCoilLimit` (``shr`` is set by ``air``).
+        :class:`~tescharge.surrogates.coil_limit.SmoothCoilLimit` (``shr`` is set by ``air``).
 
     Returns
     -------
     (CoilLimitInputs, HybridCoilModel, SmoothCoilLimit)
         Save them as ``coil_inputs.json``, ``coil.json``, ``smooth_coil.json``.
     """
-    from .coil import HybridCoilModel, SmoothCoilLimit
+    from .coil import HybridCoilModel
+    from .coil_limit import SmoothCoilLimit
 
     inputs = CoilLimitInputs(air=air).fit(frame)
     params = dict(coil_params or {})

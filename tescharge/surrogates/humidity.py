@@ -60,7 +60,8 @@ weight in [0, 1] that minimises the mean squared error of those forecasts.
 Then, with ``refit=True`` (the default), A and B are refitted on the whole
 training frame and ``w`` is kept: six weeks of data instead of five, and the
 weight is a property of the recursion (how much to trust the autoregressive
-path), not of one week's trees.
+path), not of one week's trees. The paper's Table 4 on the test split is
+:func:`tescharge.studies.validation.humidity.validation_metrics`.
 
 Features
 --------
@@ -98,9 +99,8 @@ import pandas as pd
 
 from .. import psychrometrics as psy
 from ..errors import InputError
-from ..metrics import guideline14
 from .base import Surrogate, bounds_of
-from .data import SUPPLY_AIR_M3H, TRUTH_PREFIX, iso_weeks, require_columns
+from .data import SUPPLY_AIR_M3H, TRUTH_PREFIX, require_columns
 from .trees import TreeEnsemble
 
 __all__ = [
@@ -108,13 +108,10 @@ __all__ = [
     "INPUT_COLUMNS",
     "TARGET",
     "FEATURES_A",
-    "PAPER_TABLE4",
     "humidity_features",
     "night_equilibrium_rh_pct",
     "casadi_relative_humidity_function",
     "IndoorHumidityModel",
-    "validation_metrics",
-    "metrics_table",
 ]
 
 SUPPLY_AIRFLOW_M3S = SUPPLY_AIR_M3H / 3600.0
@@ -140,13 +137,6 @@ FEATURES_A = (
     "min_since_start", # minutes since the first fan-on step of the day [min]
 )
 """Features of Model A, in column order (:func:`humidity_features`)."""
-
-PAPER_TABLE4 = {
-    "week1": {"nmbe_pct": 2.89, "cvrmse_pct": 8.12, "r2": 0.82},
-    "week2": {"nmbe_pct": 2.94, "cvrmse_pct": 6.32, "r2": 0.74},
-    "ave": {"nmbe_pct": 2.92, "cvrmse_pct": 7.22, "r2": 0.78},
-}
-"""The paper's Table 4 (its building, its two test weeks), for side-by-side reports."""
 
 _WEIGHT_GRID = np.linspace(0.0, 1.0, 21)
 
@@ -648,76 +638,3 @@ class IndoorHumidityModel(Surrogate):
         out = np.full(len(frame), np.nan)
         out[frame["fan_on"].to_numpy(float) > 0.5] = fc["rh_ra_pct"].to_numpy()
         return out
-
-
-# --------------------------------------------------------------------------
-# Validation (paper Table 4)
-# --------------------------------------------------------------------------
-def validation_metrics(model: IndoorHumidityModel, test_frame: pd.DataFrame) -> dict:
-    """Table 4 of the paper on a test frame: NMBE, CVRMSE, R² per test week and on average.
-
-    Parameters
-    ----------
-    model : IndoorHumidityModel
-        A fitted model.
-    test_frame : DataFrame
-        Test days (BAS columns; hidden truths may be present, for judging only).
-
-    Returns
-    -------
-    dict
-        ``weight``: the ensemble weight; ``weeks``: ISO-week labels (:func:`iso_weeks`);
-        ``models``: for ``"model_a"``, ``"model_b"`` (recursive) and ``"ensemble"``, a dict
-        ``{week label: guideline14, "ave": mean of the weekly figures (the paper's "Ave"),
-        "all": guideline14 of all test steps pooled}`` of the fan-on rows' ``rh_ra_pct``;
-        ``w_room``: the ensemble's humidity ratio against ``true_w_room`` (pooled, if present);
-        ``paper``: :data:`PAPER_TABLE4`.
-    """
-    on = test_frame["fan_on"].to_numpy(float) > 0.5
-    measured = test_frame[TARGET].to_numpy(float)
-    runs = {"model_a": 1.0, "model_b": 0.0, "ensemble": float(model.weight_)}
-    preds, fcs = {}, {}
-    for name, w in runs.items():
-        fc = model.forecast(test_frame, weight=w)
-        fcs[name] = fc
-        p = np.full(len(test_frame), np.nan)
-        p[on] = fc["rh_ra_pct"].to_numpy()
-        preds[name] = p
-    labels = np.empty(len(test_frame), dtype=object)
-    weeks = []
-    pos = pd.Series(np.arange(len(test_frame)), index=test_frame.index)
-    for lab, part in iso_weeks(test_frame):
-        idx = pos.loc[part.index].to_numpy()
-        if on[idx].sum() >= 2:
-            labels[idx] = lab
-            weeks.append(lab)
-    models = {}
-    for name, p in preds.items():
-        res = {}
-        for lab in weeks:
-            sel = on & (labels == lab)
-            res[lab] = guideline14(measured[sel], p[sel])
-        res["ave"] = {k: float(np.mean([res[lab][k] for lab in weeks]))
-                      for k in ("nmbe_pct", "cvrmse_pct", "r2", "rmse")}
-        res["ave"]["n"] = int(sum(res[lab]["n"] for lab in weeks))
-        res["all"] = guideline14(measured[on], p[on])
-        models[name] = res
-    out = {"weight": float(model.weight_), "weeks": weeks, "models": models, "paper": PAPER_TABLE4}
-    if "true_w_room" in test_frame.columns:
-        out["w_room"] = guideline14(test_frame["true_w_room"].to_numpy(float)[on],
-                                    fcs["ensemble"]["w_room"].to_numpy())
-    return out
-
-
-def metrics_table(metrics: dict) -> pd.DataFrame:
-    """:func:`validation_metrics` as a Table 4-style frame: rows (model, week), columns NMBE, CVRMSE, R²."""
-    rows = []
-    for name, res in metrics["models"].items():
-        for lab in metrics["weeks"] + ["ave", "all"]:
-            r = res[lab]
-            rows.append({"model": name, "week": lab, "nmbe_pct": r["nmbe_pct"], "cvrmse_pct": r["cvrmse_pct"],
-                         "r2": r["r2"], "n": r["n"]})
-    for lab, r in metrics["paper"].items():
-        rows.append({"model": "paper", "week": lab, "nmbe_pct": r["nmbe_pct"], "cvrmse_pct": r["cvrmse_pct"],
-                     "r2": r["r2"], "n": np.nan})
-    return pd.DataFrame(rows).set_index(["model", "week"])

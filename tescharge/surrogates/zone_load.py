@@ -14,14 +14,16 @@ What is here
   :func:`zoh_discretise` (``expm``) and :func:`zoh_discretise_2x2` (its closed
   form), :func:`office_gain_fraction`, :func:`facade_solar_wm2`,
   :func:`measured_sensible_load_kw`, :func:`r_ahu_features`,
-  :func:`building_load_kw`, :func:`cumulative_daily_kwh`;
+  :func:`building_load_kw`;
 * :class:`ZoneLoadModel`, the calibrated surrogate (scikit-learn contract,
   :class:`~tescharge.surrogates.base.Surrogate`), with
   :meth:`~ZoneLoadModel.discrete_matrices` (what the day-ahead NLP embeds),
   :meth:`~ZoneLoadModel.simulate`, :meth:`~ZoneLoadModel.predict` and
-  :meth:`~ZoneLoadModel.casadi_dynamics`;
-* :func:`validation_metrics`: the paper's Tables 5 and 6 on a test frame,
-  plus the errors against the emulator's hidden truths.
+  :meth:`~ZoneLoadModel.casadi_dynamics`.
+
+The paper's Tables 5 and 6 on a test frame, plus the errors against the
+emulator's hidden truths, are
+:func:`tescharge.studies.validation.zone_load.validation_metrics`.
 
 Inputs and units
 ----------------
@@ -161,7 +163,7 @@ from .. import psychrometrics as psy
 from ..errors import InputError, InputTypeError
 from ..metrics import guideline14
 from .base import Surrogate, bounds_of
-from .data import SHR, SUPPLY_AIR_KGS, iso_weeks, require_columns
+from .data import SUPPLY_AIR_KGS, require_columns
 
 # ---------------------------------------------------------------------------
 # Constants
@@ -206,16 +208,6 @@ LOG_R_AHU_BOUNDS = (np.log(1e-7), np.log(1e-1))
 """Bounds of the intercept ``a`` = ln R_AHU at zero regressors [ln(K/W)]."""
 COEF_BOUND = 15.0
 """Bound on ``|b1|``, ``|b2|``, ``|c|`` (regressors are O(1)) [-]."""
-
-PAPER = {
-    "table5_room_temperature": {"nmbe_pct": -0.24, "cvrmse_pct": 2.36, "r2": 0.1},
-    "table6_load_per_step": {"nmbe_pct": 8.08, "cvrmse_pct": 39.35, "r2": 0.18},
-    "table6_load_cumulative": {"nmbe_pct": 7.75, "cvrmse_pct": 17.13, "r2": 0.92},
-}
-"""The paper's averages of Tables 5 and 6 (mean of its four test weeks)."""
-
-TARGETS = {"room_cvrmse_pct": 2.4, "cumulative_load_cvrmse_pct": 17.0}
-"""Accuracy targets of the issue."""
 
 # ---------------------------------------------------------------------------
 # Internal gains: an assumed office schedule (the BAS does not measure gains)
@@ -313,8 +305,8 @@ def building_load_kw(q_req_kw, scale: float = BUILDING_SCALE, shr: float = 1.0):
     scale : float
         Total rated coil capacity over the reference coil's [-]; 5 in the paper (§4.1).
     shr : float
-        Sensible heat ratio to divide by [-]: 1 keeps the sensible load, :data:`SHR`
-        (0.8) gives the total coil duty of paper eq. 5.
+        Sensible heat ratio to divide by [-]: 1 keeps the sensible load,
+        :data:`~tescharge.surrogates.data.SHR` (0.8) gives the total coil duty of paper eq. 5.
     """
     if scale <= 0 or not (0 < shr <= 1):
         raise InputError(f"scale must be > 0 and shr in (0, 1], got scale={scale}, shr={shr}")
@@ -907,134 +899,3 @@ class ZoneLoadModel(Surrogate):
         x_next = ca.mtimes(ca.DM(ol.A), x) + ca.mtimes(ca.DM(ol.B_q), q) + ca.mtimes(ca.DM(ol.B_d), d)
         t_mean = ca.mtimes(ca.DM(ol.C_mean), x) + ca.mtimes(ca.DM(ol.D_q_mean), q) + ca.mtimes(ca.DM(ol.D_d_mean), d)
         return ca.Function("zone_step", [x, q, d], [x_next, t_mean], ["x", "q_kw", "d"], ["x_next", "t_room_c"])
-
-
-# ---------------------------------------------------------------------------
-# Validation (paper Tables 5 and 6) and the errors against the hidden truths
-# ---------------------------------------------------------------------------
-def cumulative_daily_kwh(q_kw, index: pd.DatetimeIndex, fan_on, step_s: float = 300.0) -> np.ndarray:
-    """Running sum of the load within each calendar day, reset at midnight [kWh] (the series
-    the paper's 'cumulative cooling load' compares)."""
-    e = pd.Series(np.asarray(q_kw, float) * np.asarray(fan_on, float) * step_s / 3600.0, index=index)
-    return e.groupby(np.asarray(index.normalize().asi8)).cumsum().to_numpy()
-
-
-def _table(rows: dict) -> pd.DataFrame:
-    df = pd.DataFrame(rows).T
-    weeks = [k for k in df.index if k not in ("ave", "pooled")]
-    return df.loc[weeks + ["ave", "pooled"]] if weeks else df
-
-
-def _metric_rows(frame, pairs, min_n: int = 2):
-    """Per iso week: guideline14 of each (name -> (measured, predicted)) on the rows of a mask."""
-    out = {}
-    for name, (meas, pred, mask) in pairs.items():
-        rows = {}
-        s_meas = pd.Series(meas, index=frame.index)
-        s_pred = pd.Series(pred, index=frame.index)
-        s_mask = pd.Series(mask, index=frame.index)
-        for lab, wk in iso_weeks(frame):
-            m = s_mask.loc[wk.index].to_numpy()
-            if m.sum() < min_n:
-                continue
-            g = guideline14(s_meas.loc[wk.index].to_numpy()[m], s_pred.loc[wk.index].to_numpy()[m])
-            g["days"] = int(len(set(wk.index[m].date)))
-            rows[lab] = g
-        ave = {k: float(np.mean([r[k] for r in rows.values()])) for k in ("nmbe_pct", "cvrmse_pct", "r2", "rmse")}
-        ave["n"] = int(sum(r["n"] for r in rows.values()))
-        ave["days"] = int(sum(r["days"] for r in rows.values()))
-        rows["ave"] = ave
-        g = guideline14(np.asarray(meas)[mask], np.asarray(pred)[mask])
-        g["days"] = ave["days"]
-        rows["pooled"] = g
-        out[name] = _table(rows)
-    return out
-
-
-def validation_metrics(model: ZoneLoadModel, test_frame: pd.DataFrame, scale: float = BUILDING_SCALE) -> dict:
-    """The paper's Tables 5 and 6 on a test frame, and the errors against the emulator's truths.
-
-    Parameters
-    ----------
-    model : ZoneLoadModel
-        Fitted on the training split.
-    test_frame : DataFrame
-        The test split with BAS columns; ``true_`` columns, where present, are read
-        **for judging only** (never as inputs).
-    scale : float
-        Coil-capacity ratio for the building load [-].
-
-    Returns
-    -------
-    dict
-        ``table5`` room temperature vs ``t_ra_c`` on the operating steps, per iso week,
-        ``ave`` (mean of the weeks, the paper's 'Ave') and ``pooled`` (all test steps);
-        ``table6_instantaneous`` and ``table6_cumulative`` the sensible load vs the BAS
-        estimate :func:`measured_sensible_load_kw` per operating step and as the running
-        daily sum [kWh] (:func:`cumulative_daily_kwh`) on the operating steps;
-        ``room_all_steps`` the room temperature over all steps (nights too);
-        ``truth`` errors against ``true_t_room_c`` (the model is calibrated on the return
-        air, which runs above the room air while the fan runs: the mean gap is reported),
-        ``true_q_demand_kw`` (floor, total coil duty incl. latent and outdoor air: compared
-        with ``q_req`` and ``q_req/SHR``, and the BAS estimate ``Q_meas/SHR`` for scale) and
-        ``true_q_building_kw`` (compared with :func:`building_load_kw` with and without the
-        SHR), per operating step and in daily energy; ``daily`` the daily energies [kWh];
-        ``paper`` and ``targets`` for reference. Tables are DataFrames with rows per week
-        (``days`` counts the operating days in it; a partial week counts as one row).
-    """
-    model._check_fitted()
-    pred = model.predict(test_frame)
-    f = test_frame
-    on = f["fan_on"].to_numpy(float) > 0.5
-    allm = np.ones(len(f), bool)
-    t_ra = f["t_ra_c"].to_numpy(float)
-    q_meas = measured_sensible_load_kw(f["t_ra_c"], f["t_sa_c"], f["rh_ra_pct"], f["p_oa_pa"], f["fan_on"])
-    t_hat = pred["t_room_c"].to_numpy()
-    q_hat = pred["q_req_kw"].to_numpy()
-    cum_meas = cumulative_daily_kwh(q_meas, f.index, on, model.step_s)
-    cum_hat = cumulative_daily_kwh(q_hat, f.index, on, model.step_s)
-    out = _metric_rows(f, {
-        "table5": (t_ra, t_hat, on),
-        "room_all_steps": (t_ra, t_hat, allm),
-        "table6_instantaneous": (q_meas, q_hat, on),
-        "table6_cumulative": (cum_meas, cum_hat, on),
-    })
-    h = model.step_s / 3600.0
-    daily = pd.DataFrame({"q_meas_kwh": q_meas * on * h, "q_req_kwh": q_hat * on * h}, index=f.index)
-    truth = {}
-    if "true_t_room_c" in f.columns:
-        truth["room_vs_true_t_room_operating"] = guideline14(f["true_t_room_c"].to_numpy()[on], t_hat[on])
-        truth["t_ra_minus_true_room_operating_mean_k"] = float(np.mean(t_ra[on] - f["true_t_room_c"].to_numpy()[on]))
-    if "true_q_demand_kw" in f.columns:
-        dem = f["true_q_demand_kw"].to_numpy(float)
-        daily["true_q_demand_kwh"] = dem * h
-        truth["q_req_vs_true_demand_per_step"] = guideline14(dem[on], q_hat[on])
-        truth["q_req_over_shr_vs_true_demand_per_step"] = guideline14(dem[on], q_hat[on] / SHR)
-        truth["q_meas_over_shr_vs_true_demand_per_step"] = guideline14(dem[on], q_meas[on] / SHR)
-    if "true_q_building_kw" in f.columns:
-        qb = f["true_q_building_kw"].to_numpy(float)
-        b_s = building_load_kw(q_hat, scale)
-        b_t = building_load_kw(q_hat, scale, SHR)
-        daily["true_q_building_kwh"] = qb * h
-        daily["building_sensible_kwh"] = b_s * on * h
-        daily["building_total_kwh"] = b_t * on * h
-        truth["building_sensible_vs_true_building_per_step"] = guideline14(qb[on], b_s[on])
-        truth["building_total_vs_true_building_per_step"] = guideline14(qb[on], b_t[on])
-    d = daily.groupby(pd.Index(f.index.date, name="date")).sum()
-    d = d.loc[d["q_meas_kwh"] > 0]
-    truth["daily_q_req_vs_q_meas"] = guideline14(d["q_meas_kwh"], d["q_req_kwh"])
-    if "true_q_demand_kwh" in d:
-        truth["daily_q_req_over_shr_vs_true_demand"] = guideline14(d["true_q_demand_kwh"], d["q_req_kwh"] / SHR)
-        truth["daily_q_req_vs_true_demand"] = guideline14(d["true_q_demand_kwh"], d["q_req_kwh"])
-    if "true_q_building_kwh" in d:
-        truth["daily_building_sensible_vs_true_building"] = guideline14(d["true_q_building_kwh"],
-                                                                       d["building_sensible_kwh"])
-        truth["daily_building_total_vs_true_building"] = guideline14(d["true_q_building_kwh"], d["building_total_kwh"])
-        truth["daily_true_building_kwh_mean"] = float(d["true_q_building_kwh"].mean())
-        truth["daily_building_total_kwh_mean"] = float(d["building_total_kwh"].mean())
-        truth["daily_building_sensible_kwh_mean"] = float(d["building_sensible_kwh"].mean())
-    out["truth"] = truth
-    out["daily"] = d
-    out["paper"] = PAPER
-    out["targets"] = TARGETS
-    return out
