@@ -392,12 +392,20 @@ class SmoothCoilLimit(Surrogate):
         # inside the envelope the spline; beyond it its tangent plane at the nearest envelope point
         # (C1 across the boundary: the cubic end pieces turn back within a load range), then the value
         # held within the fitted grid's range
+        spline = ca.Function("t_lim_spline", [y], [inner])
         value_grad = ca.Function("t_lim_inner", [y], [inner, ca.gradient(inner, y)])
         args = [sym(n) for n in SMOOTH_INPUTS]
         bounds = [self.input_bounds_[k] for k in SMOOTH_INPUTS]
+        x = ca.vertcat(*args)
         near = ca.vertcat(*[ca.fmin(ca.fmax(a, float(b[0])), float(b[1])) for a, b in zip(args, bounds)])
         f_c, g_c = value_grad(near)
-        expr = f_c + ca.dot(g_c, ca.vertcat(*args) - near)
+        inside = 1
+        for a, b in zip(args, bounds):
+            inside = ca.logic_and(inside, ca.logic_and(a >= float(b[0]), a <= float(b[1])))
+        # the same value either way inside (near = x there); the branch keeps the tangent plane's derivatives,
+        # which carry the spline's third derivatives times zero, out of the envelope's Hessian (MX: evaluated
+        # only when taken)
+        expr = ca.if_else(inside, spline(x), f_c + ca.dot(g_c, x - near), True)
         lo, hi = (float(v) for v in self.limit_range_)
         expr = ca.fmin(ca.fmax(expr, lo), hi)
         f = ca.Function("t_lim", args, [expr], list(SMOOTH_INPUTS), ["t_lim_c"])
