@@ -9,13 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tescharge.planning.commissioning import (
-    COMMISSIONING,
-    SETPOINT_TEST,
-    commissioning_charges,
-    commissioning_setpoints,
-    stratified_charges,
-)
+from tescharge.planning.commissioning import COMMISSIONING, commissioning_charges, stratified_charges
 from tescharge.planning.margins import conformal_quantile
 
 
@@ -61,26 +55,6 @@ def test_commissioning_table_is_a_stratified_test_of_working_days():
     assert commissioning_charges(first, last, **COMMISSIONING) == table        # same seed, same table
     with pytest.raises(ValueError, match="ends after"):
         commissioning_charges(first, date(2025, 7, 31), weeks=3)
-
-
-def test_setpoint_test_varies_the_band_on_every_other_training_day():
-    """The zone setpoint test: every other working day of the first 14 (2, 4, 8, 10, 14 July 2025), each occupied
-    hour block at one offset from an evenly spaced grid over the comfort band; everything else at 26 °C."""
-    first, last = date(2025, 7, 1), date(2025, 9, 30)
-    sp = commissioning_setpoints(first, last, **SETPOINT_TEST)
-    assert str(sp.index.tz) == "Asia/Seoul" and sp.index[0].date() == first and sp.index[-1].date() == last
-    moved = sp[sp != 26.0]
-    assert sorted(set(moved.index.date)) <= [date(2025, 7, d) for d in (2, 4, 8, 10, 14)]
-    hours = moved.index.hour
-    assert hours.min() >= 8 and hours.max() < 18  # only the occupied hours
-    blocks = (sp[(sp.index.date >= first) & (sp.index.date <= date(2025, 7, 14))]
-              .loc[lambda s: (s.index.hour >= 8) & (s.index.hour < 18)])
-    test_days = [date(2025, 7, d) for d in (2, 4, 8, 10, 14)]
-    offsets = sorted(blocks[np.isin(blocks.index.date, test_days)].resample("2h").first().dropna().to_numpy() - 26.0)
-    np.testing.assert_allclose(offsets, np.round(np.linspace(-1.0, 0.5, 25), 3))  # 5 days x 5 blocks, each once
-    assert (commissioning_setpoints(first, last, **SETPOINT_TEST) == sp).all()  # same seed, same schedule
-    with pytest.raises(ValueError, match="above"):
-        commissioning_setpoints(first, last, low_k=1.0, high_k=0.0)
 
 
 def test_stratified_charges_spread_over_the_range():

@@ -714,7 +714,7 @@ def emulate(
 
 def emulate_period(weather: str, start, end, charge_setpoint_c=CONVENTIONAL_CHARGE_C, *,
                    spinup_days: int = 7, seed: int = 0, config: BuildingConfig | None = None,
-                   zone_setpoint_c=None, progress: bool = False) -> EmulationResult:
+                   progress: bool = False) -> EmulationResult:
     """Load ``weather`` at the emulator's step and run the building over ``start`` .. ``end``
     (inclusive days), simulating ``spinup_days`` before ``start`` unreported.
 
@@ -724,8 +724,6 @@ def emulate_period(weather: str, start, end, charge_setpoint_c=CONVENTIONAL_CHAR
         A :func:`tescharge.weather.load_weather` source.
     start, end : date-like
         First and last reported day.
-    zone_setpoint_c : float or Series, optional
-        The zone setpoint [°C], as :func:`emulate` takes it (a Series must cover the spin-up too).
 
     The run's settings go into ``result.meta`` (and so into the Parquet file's attributes).
     """
@@ -737,8 +735,7 @@ def emulate_period(weather: str, start, end, charge_setpoint_c=CONVENTIONAL_CHAR
     if step_min != int(step_min):
         raise EmulatorError(f"step_s={cfg.step_s:g} is not a whole number of minutes")
     w = load_weather(weather, step_min=int(step_min), start=start - pd.Timedelta(days=spinup_days), end=end)
-    result = emulate(w, charge_setpoint_c, config=cfg, zone_setpoint_c=zone_setpoint_c, seed=seed,
-                     spinup_days=spinup_days, progress=progress)
+    result = emulate(w, charge_setpoint_c, config=cfg, seed=seed, spinup_days=spinup_days, progress=progress)
     result.meta.update(weather=str(weather), start=str(start.date()), end=str(end.date()),
                        charge_setpoint_c=charge_setpoint_c if isinstance(charge_setpoint_c, (int, float))
                        else "per-day table")

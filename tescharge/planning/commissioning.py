@@ -14,33 +14,17 @@ training weeks stay conventional); on each working day a setpoint from an evenly
 over ``low_c .. high_c`` (as many values as test days), in a random order (a stratified design:
 every part of the range is visited once, none twice); every other day is charged
 conventionally. Same seed, same table.
-
-The zone-load model learns the building's thermal mass from how the rooms respond to the
-coil, and a summer held at one setpoint barely excites it: the mass that a shaping plan
-pre-cools is then fitted from nothing (on the emulated building the RC model fitted on
-constant-setpoint days put a shaping plan's morning pre-cool at 90 kW of coil duty where
-the plant needed 125-135 kW). So the test also varies the zone setpoint
-(:func:`commissioning_setpoints`, design :data:`SETPOINT_TEST`): on every other working day
-of the zone-load model's training weeks, the occupied hours are cut into blocks whose
-setpoints are spread over the comfort band the shaping mode may use (an evenly spaced grid
-of offsets from ``low_k`` to ``high_k``, in a seeded random order); every other day and hour
-keeps the occupants' setpoint.
 """
 from __future__ import annotations
 
 from datetime import date, timedelta
 
 import numpy as np
-import pandas as pd
 
 from ..errors import InputError
 
 COMMISSIONING = {"lead_days": 14, "weeks": 3, "low_c": 5.0, "high_c": 12.0, "seed": 2025}
 """The test's design (:func:`commissioning_charges`): lead [d], length [weeks], setpoint range [°C]."""
-SETPOINT_TEST = {"training_days": 14, "low_k": -1.0, "high_k": 0.5, "block_h": 2.0, "seed": 2026}
-"""The zone setpoint test's design (:func:`commissioning_setpoints`): the window it runs in (the zone-load model's
-training days) [d], the offsets from the occupants' setpoint [K] (the shaping mode's default comfort band), the
-length of a block [h]."""
 
 
 def commissioning_charges(first: date, last: date, *, conventional_c: float = 6.0, lead_days: int = 14,
@@ -101,66 +85,3 @@ def stratified_charges(days, low_c: float, high_c: float, seed: int) -> dict[dat
     grid = np.linspace(low_c, high_c, len(days)) if len(days) > 1 else np.array([0.5 * (low_c + high_c)])
     order = np.random.default_rng(seed).permutation(len(days))
     return {d: float(np.round(grid[i], 2)) for d, i in zip(days, order)}
-
-
-def commissioning_setpoints(first: date, last: date, *, setpoint_c: float = 26.0, start_hour: float = 8.0,
-                            stop_hour: float = 18.0, training_days: int = 14, low_k: float = -1.0,
-                            high_k: float = 0.5, block_h: float = 2.0, seed: int = 2026, working_day=None,
-                            tz: str = "Asia/Seoul", step_min: int = 5) -> pd.Series:
-    """The zone setpoint [°C] of every step from ``first`` 00:00 to ``last`` 24:00 with the setpoint test in it.
-
-    Parameters
-    ----------
-    first, last : date
-        The first and last day (inclusive); the test runs on every other working day (the 2nd, 4th, ...) of
-        the first ``training_days`` days [d].
-    setpoint_c : float
-        The occupants' setpoint, kept outside the test's blocks [°C].
-    start_hour, stop_hour : float
-        The occupied hours the blocks cut [h].
-    low_k, high_k : float
-        The range of the blocks' offsets from ``setpoint_c`` [K].
-    block_h : float
-        The length of a block [h] (the last block of a day may be shorter).
-    seed : int
-        Seeds the order of the offsets.
-    working_day : callable, optional
-        ``date -> bool``; default Monday to Friday.
-    tz : str
-        The time zone of the index.
-    step_min : int
-        The series' step [min].
-
-    Returns
-    -------
-    Series
-        ``t_set_c`` on a tz-aware ``step_min`` index.
-
-    Raises
-    ------
-    ValueError
-        An empty period, ``low_k > high_k``, or a block that is not positive.
-    """
-    if last < first:
-        raise InputError(f"commissioning_setpoints: the period {first}..{last} is empty")
-    if not low_k <= high_k:
-        raise InputError(f"commissioning_setpoints: low_k={low_k} is above high_k={high_k}")
-    if not block_h > 0.0:
-        raise InputError(f"commissioning_setpoints: block_h must be positive, got {block_h}")
-    works = working_day or (lambda d: d.weekday() < 5)
-    idx = pd.date_range(pd.Timestamp(first), pd.Timestamp(last) + pd.Timedelta(days=1), freq=f"{step_min}min",
-                        inclusive="left", tz=tz)
-    values = np.full(len(idx), float(setpoint_c))
-    window = [first + timedelta(days=i) for i in range(min(int(training_days), (last - first).days + 1))]
-    test = [d for d in window if works(d)][1::2]
-    edges = np.arange(start_hour, stop_hour, block_h)
-    blocks = [(d, h) for d in test for h in edges]
-    if blocks:
-        grid = np.linspace(low_k, high_k, len(blocks)) if len(blocks) > 1 else np.array([0.5 * (low_k + high_k)])
-        order = np.random.default_rng(seed).permutation(len(blocks))
-        hour = idx.hour + idx.minute / 60.0
-        day = np.asarray(idx.date)
-        for (d, h), i in zip(blocks, order):
-            sel = (day == d) & (hour >= h) & (hour < min(h + block_h, stop_hour))
-            values[sel] = float(setpoint_c) + float(np.round(grid[i], 3))
-    return pd.Series(values, index=idx, name="t_set_c")

@@ -87,10 +87,9 @@ def emulation_key(start: str = "2025-07-01", end: str = "2025-09-30", *, weather
     args = {"start": str(start), "end": str(end), "weather": str(weather), "charge": float(charge_setpoint_c),
             "seed": int(seed), "spinup": int(spinup_days), "src": _source_digest() + weather_file_digest(weather)}
     if commissioning:
-        from .commissioning import COMMISSIONING, SETPOINT_TEST
+        from .commissioning import COMMISSIONING
 
         args["commissioning"] = dict(COMMISSIONING)
-        args["setpoint_test"] = dict(SETPOINT_TEST)
         args["src"] += files_digest([_PKG / "planning" / "commissioning.py"])
     return args, hashlib.sha256(json.dumps(args, sort_keys=True).encode()).hexdigest()[:20]
 
@@ -104,10 +103,9 @@ def emulated_season(start: str = "2025-07-01", end: str = "2025-09-30", *, weath
     the paper's summer data. Cached as Parquet under :func:`cache_dir`, keyed by
     :func:`emulation_key`.
 
-    ``commissioning=True``: the season with the commissioning test in it (:mod:`tescharge.planning.commissioning`):
-    warm charges (:data:`~tescharge.planning.commissioning.COMMISSIONING`), the other days at
-    ``charge_setpoint_c``, and zone setpoints varied over the comfort band on some of the first two weeks' days
-    (:data:`~tescharge.planning.commissioning.SETPOINT_TEST`): the data the plans are calibrated on.
+    ``commissioning=True``: the season with the commissioning test of warm charges
+    (:mod:`tescharge.planning.commissioning`, design :data:`~tescharge.planning.commissioning.COMMISSIONING`)
+    in it, the other days at ``charge_setpoint_c``: the data the plans are calibrated on.
     """
     from ..emulator import emulate_period
 
@@ -126,26 +124,18 @@ def emulated_season(start: str = "2025-07-01", end: str = "2025-09-30", *, weath
           " with the commissioning test" if commissioning else "", max(5, round(0.45 * (
               (pd.Timestamp(end) - pd.Timestamp(start)).days + 1 + int(spinup_days)))))
     log.info("emulating %s..%s on %s (cache miss)", start, end, weather)
-    charges, zone = charge_setpoint_c, None
+    charges = charge_setpoint_c
     if commissioning:
-        from ..emulator import BuildingConfig
         from ..emulator.schedule import working_days
-        from .commissioning import COMMISSIONING, SETPOINT_TEST, commissioning_charges, commissioning_setpoints
+        from .commissioning import COMMISSIONING, commissioning_charges
 
         first, last = pd.Timestamp(start).date(), pd.Timestamp(end).date()
         spin = first - pd.Timedelta(days=int(spinup_days))
-        works = lambda d: bool(working_days(pd.DatetimeIndex([d]))[0])  # noqa: E731
-        charges = commissioning_charges(first, last, conventional_c=charge_setpoint_c, working_day=works,
+        charges = commissioning_charges(first, last, conventional_c=charge_setpoint_c,
+                                        working_day=lambda d: bool(working_days(pd.DatetimeIndex([d]))[0]),
                                         **COMMISSIONING)
         charges.update({spin + pd.Timedelta(days=i): float(charge_setpoint_c) for i in range(int(spinup_days))})
-        ctl = BuildingConfig().control
-        zone = commissioning_setpoints(first, last, setpoint_c=ctl.setpoint_c, start_hour=ctl.start_hour,
-                                       stop_hour=ctl.stop_hour, working_day=works, **SETPOINT_TEST)
-        head = pd.date_range(pd.Timestamp(spin), zone.index[0].tz_localize(None), freq="5min", inclusive="left",
-                             tz=zone.index.tz)
-        zone = pd.concat([pd.Series(float(ctl.setpoint_c), index=head), zone])
-    frame = emulate_period(weather, start, end, charges, seed=seed, spinup_days=spinup_days,
-                           zone_setpoint_c=zone).bas
+    frame = emulate_period(weather, start, end, charges, seed=seed, spinup_days=spinup_days).bas
     if use_cache:
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         try:
