@@ -53,7 +53,6 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..surrogates.tes import end_outlet_poly_c
 from .problem import T0_MAX_C, T0_MIN_C, T_END_MAX_C  # noqa: F401  (re-exported)
 from .profiles import DayProfiles, Derived, Submodels, coil_limit_c, day_profiles  # noqa: F401  (re-exported)
 from .settings import Backoffs, Settings
@@ -150,9 +149,9 @@ def closed_form_t0(profiles: DayProfiles, t0_max_c: float = T0_MAX_C, settings: 
     lr = float(np.mean(d.q_tes_kw))
     t_end_max = T_END_MAX_C - d.outlet_backoff_k
     u, binding, step = min(cands, key=lambda c: c[0])
-    if end_outlet_poly_c(u + r_n, r_n, lr, tes.end_coef_) <= t_end_max:
+    if tes.end_outlet_c(u + r_n, r_n, lr) <= t_end_max:
         return u, binding, step
-    return _eq14_start(tes, r_n, lr, t_end_max, u), "end", None
+    return tes.eq14_largest_start_c(r_n, lr, t_end_max, u), "end", None
 
 
 def fallback_t0(profiles, reference_c: float, settings: Settings | None = None, backoffs: Backoffs | None = None,
@@ -191,26 +190,9 @@ def _check_starts(profiles: DayProfiles, d: Derived) -> np.ndarray:
     if tes.outlet_form == "mixing":
         end = float(tes.largest_start_c(t_end_max, float(rise[-1])))
     else:
-        end = _eq14_start(tes, float(rise[-1]), float(np.mean(d.q_tes_kw)), t_end_max)
+        end = tes.eq14_largest_start_c(float(rise[-1]), float(np.mean(d.q_tes_kw)), t_end_max)
     parts.append(np.array([end]))
     return np.concatenate(parts)
-
-
-def _eq14_start(tes, r_n: float, lr: float, t_end_max: float, upper: float = np.inf) -> float:
-    """The largest ``T0 <= upper`` at which eq. 14 meets ``t_end_max`` at fixed rise and load rate: a root of
-    ``a (T0 + R)^2 + b (T0 + R) + c R + (d + e R) LR + f = t_end_max``; ``-inf`` if none."""
-    a, b, c, dd, e, f = (float(v) for v in tes.end_coef_)
-    const = c * r_n + (dd + e * r_n) * lr + f - t_end_max
-    coeffs = [a, 2 * a * r_n + b, a * r_n ** 2 + b * r_n + const]
-    roots = np.roots(coeffs) if abs(a) > 0 else np.roots(coeffs[1:])
-    best = -np.inf
-    for r in roots:
-        if abs(r.imag) > 1e-12 or r.real > upper:
-            continue
-        r = float(r.real)
-        if end_outlet_poly_c(r - 1e-6 + r_n, r_n, lr, tes.end_coef_) <= t_end_max:
-            best = max(best, r)
-    return best
 
 
 def end_limit_t0(profiles: DayProfiles, settings: Settings | None = None, backoffs: Backoffs | None = None,
@@ -227,4 +209,4 @@ def end_limit_t0(profiles: DayProfiles, settings: Settings | None = None, backof
     t_end_max = T_END_MAX_C - d.outlet_backoff_k
     if tes.outlet_form == "mixing":
         return float(tes.largest_start_c(t_end_max, r_n))
-    return _eq14_start(tes, r_n, float(np.mean(d.q_tes_kw)), t_end_max)
+    return tes.eq14_largest_start_c(r_n, float(np.mean(d.q_tes_kw)), t_end_max)

@@ -37,7 +37,6 @@ import pandas as pd
 from .. import psychrometrics as psy
 from ..errors import InputError
 from ..surrogates.data import SUPPLY_AIR_KGS, operating_mask
-from ..surrogates.tank_load import oa_latent_kw, tank_load_kw
 from ..surrogates.zone_load import BUILDING_SCALE
 from .settings import Backoffs, Settings
 
@@ -157,7 +156,7 @@ class Submodels:
     @cached_property
     def reference_ntu(self) -> float:
         """The coil's NTU at :data:`NTU_DESIGN_POINT` with its fitted ``UA_ref`` [-]."""
-        ua = float(self.coil_limit.coil_summary_["ua_ref_kw_k"])
+        ua = float(self.coil_limit.ua_ref_kw_k)
         pt = NTU_DESIGN_POINT
         w = psy.humidity_ratio(pt["t_air_c"], pt["rh_pct"])
         cpm = float(psy.effective_specific_heat_kj_per_kgk(pt["t_air_c"], w, pt["t_water_c"]))
@@ -444,7 +443,7 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
         q_eq, t_in, rh_in, t_room = (np.asarray(a, float) for a in (q_eq, t_in, rh_in, t_room))
         t_lim = coil_limit_c(models, q_eq, t_in, rh_in)
     if models.tank_load is not None:
-        q_tes = load_factor * tank_load_kw(models.tank_load.coef_, q_req, t_oa, t_room, base["oa_latent_kw"])
+        q_tes = load_factor * models.tank_load.discharge_kw(q_req, t_oa, t_room, base["oa_latent_kw"])
     else:
         q_tes = models.building_scale * q_coil * load_factor
     t_lim = t_lim - limit_k
@@ -527,7 +526,7 @@ def day_profiles(models: Submodels, day_frame: pd.DataFrame, t_room0_c: float | 
     w_oa = psy.humidity_ratio(t_oa, day_frame["rh_oa_pct"].to_numpy(float)[on], p_pa[on])
     latent = np.zeros(int(on.sum()))
     if models.tank_load is not None:
-        latent = oa_latent_kw(w_oa, models.tank_load.t_coil_c_, p_pa[on])
+        latent = models.tank_load.latent_kw(w_oa, p_pa[on])
     return DayProfiles(day_frame.index[on], step_s, q_req_kw=q[on],
                        dq_dbias_kw_k=(zone_b["q_req_kw"].to_numpy(float) - q)[on] / OA_BIAS_PROBE_K,
                        t_room_c=t[on], dt_room_dbias=(zone_b["t_room_c"].to_numpy(float) - t)[on] / OA_BIAS_PROBE_K,

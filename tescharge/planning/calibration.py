@@ -207,7 +207,7 @@ def _limit_at_measured(models: Submodels, steps: pd.DataFrame, settings: Setting
     w_oa = psy.humidity_ratio(t_oa, steps["rh_oa_pct"].to_numpy(float), p)
     latent = np.zeros(n)
     if models.tank_load is not None:
-        latent = tank_mod.oa_latent_kw(w_oa, models.tank_load.t_coil_c_, p)
+        latent = models.tank_load.latent_kw(w_oa, p)
     base.update(q_req_kw=_measured_load_kw(steps), t_room_c=t_ra, p_pa=p,
                 w_room=psy.humidity_ratio(t_ra, steps["rh_ra_pct"].to_numpy(float), p),
                 t_set_c=steps["t_set_c"].to_numpy(float), t_oa_c=t_oa, w_oa=w_oa, oa_latent_kw=latent)

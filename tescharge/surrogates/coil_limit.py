@@ -335,6 +335,12 @@ class SmoothCoilLimit(Surrogate):
             ok &= (v >= lo) & (v <= hi)
         return ok
 
+    @property
+    def ua_ref_kw_k(self) -> float:
+        """The reference conductance ``UA_ref`` of the hybrid coil this limit was fitted to [kW/K]."""
+        self._check_fitted()
+        return float(self.coil_summary_["ua_ref_kw_k"])
+
     def casadi_function(self, form: str = "sx"):
         r"""``casadi.Function("t_lim", [q_req_kw, t_ra_c, rh_ra_pct], [t_lim_c])`` (built once, cached).
 

@@ -207,12 +207,21 @@ class TankLoadModel(Surrogate):
                                                          - reg["t_room_c"].to_numpy(float))
         return np.column_stack([reg["q_req_kw"].to_numpy(float), oa, lat, np.ones(len(reg))])
 
+    def discharge_kw(self, q_req_kw, t_oa_c, t_room_c, latent_kw):
+        """The tank discharge [kW] (:func:`tank_load_kw` with the fitted coefficients; numpy or CasADi, linear in
+        every input): the form the day-ahead problem embeds."""
+        self._check_fitted()
+        return tank_load_kw(self.coef_, q_req_kw, t_oa_c, t_room_c, latent_kw)
+
+    def latent_kw(self, w_oa, p_pa):
+        """The outdoor air's latent regressor at the fitted coil leaving temperature (:func:`oa_latent_kw`) [kW]."""
+        self._check_fitted()
+        return oa_latent_kw(w_oa, self.t_coil_c_, p_pa)
+
     def predict_regressors(self, reg: pd.DataFrame) -> np.ndarray:
         """The tank discharge [kW] at :meth:`regressors` rows."""
-        self._check_fitted()
-        return tank_load_kw(self.coef_, reg["q_req_kw"].to_numpy(float), reg["t_oa_c"].to_numpy(float),
-                            reg["t_room_c"].to_numpy(float),
-                            oa_latent_kw(reg["w_oa"], self.t_coil_c_, reg["p_pa"]))
+        return self.discharge_kw(reg["q_req_kw"].to_numpy(float), reg["t_oa_c"].to_numpy(float),
+                                 reg["t_room_c"].to_numpy(float), self.latent_kw(reg["w_oa"], reg["p_pa"]))
 
     def scores(self, reg: pd.DataFrame) -> dict:
         """Per-step RMSE [kW] and CV(RMSE) [%], daily-energy CV(RMSE) and NMBE [%] at :meth:`regressors` rows."""

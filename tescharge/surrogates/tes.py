@@ -1168,6 +1168,24 @@ class TESModel(Surrogate):
         return end_outlet_poly_c(np.asarray(t_avg_end_c, float), np.asarray(rise_k, float),
                                  np.asarray(load_rate_kw, float), self.end_coef_)
 
+    def eq14_largest_start_c(self, rise_k: float, load_rate_kw: float, limit_c: float, upper_c: float = np.inf) -> float:
+        """The largest charge ``T0 <= upper_c`` [C] at which eq. 14 meets ``limit_c`` at a fixed rise [K] and load rate
+        [kW]: a root of ``a (T0 + R)^2 + b (T0 + R) + c R + (d + e R) LR + f = limit_c``; ``-inf`` if none."""
+        self._check_fitted()
+        r_n, lr = float(rise_k), float(load_rate_kw)
+        a, b, c, dd, e, f = (float(v) for v in self.end_coef_)
+        const = c * r_n + (dd + e * r_n) * lr + f - float(limit_c)
+        coeffs = [a, 2 * a * r_n + b, a * r_n ** 2 + b * r_n + const]
+        roots = np.roots(coeffs) if abs(a) > 0 else np.roots(coeffs[1:])
+        best = -np.inf
+        for r in roots:
+            if abs(r.imag) > 1e-12 or r.real > upper_c:
+                continue
+            r = float(r.real)
+            if end_outlet_poly_c(r - 1e-6 + r_n, r_n, lr, self.end_coef_) <= limit_c:
+                best = max(best, r)
+        return best
+
     # --- one day -------------------------------------------------------------------------------
     def simulate_day(self, t0_c: float, q_tes_kw, dt_s: float | None = None) -> dict:
         """Forecast one operating day from its start temperature and its discharge profile.
