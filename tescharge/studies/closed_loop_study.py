@@ -479,7 +479,6 @@ def frontier(case: dict, out, *, scales=FRONTIER_SCALES, quick: bool = False, me
     ValueError
         No scales, or a scale the configuration refuses (``robust.margin_scale`` outside 0-3).
     """
-    from ..planning.calibration import calibrated_submodels
     from ..planning.config import ConfigError
 
     if scales is None or not len(scales):
@@ -492,7 +491,7 @@ def frontier(case: dict, out, *, scales=FRONTIER_SCALES, quick: bool = False, me
     spinup = QUICK_SPINUP_DAYS if quick else SPINUP_DAYS
     emu_cache = emu_cache or (out / "emulations")
     metrics = dict(metrics or {})
-    models = calibrated_submodels(season_mod.PLANNING_WEATHER.get(weather, weather))
+    models = season_mod.planning_models(weather)
     runs, margins = {}, {}
     for k in scales:
         try:

@@ -66,6 +66,7 @@ from ..errors import InputError
 from ..planning.datasets import files_digest
 from ..reporting import json_ready
 from .store import DayStore, run_days, write_atomic
+from .validation.paper import PAPER_SEASON
 
 log = logging.getLogger("tescharge.studies.season")
 
@@ -74,13 +75,18 @@ STRATEGIES = ("conventional", "fixed", "shaping", "robust")
 OPTIMIZED = ("fixed", "shaping", "robust")
 """The strategies that solve the day-ahead problem (each the :func:`tescharge.solvers.solve` mode of that name)."""
 
-PAPER = {"days": 62, "mean_gain_k": 2.55, "mean_potential_k": 4.52, "collapse_days": 9,
-         "conventional_charge_c": 6.0}
-"""The paper's season figures (Oh, Kim & Kim 2026: 62 days of July-August, Figs. 15 and 18)."""
-
 PLANNING_WEATHER = {"seoul-2018": "seoul-tmyx"}
 """Weather whose emulated summer the planning models are calibrated on, where it differs (the
 2018 file is planned with the typical year's models: the building is the same)."""
+
+
+def planning_models(weather: str = "seoul-tmyx"):
+    """The calibrated submodels every study plans ``weather`` with (the one loader of the studies): those of the
+    emulated summer of :data:`PLANNING_WEATHER`'s weather for it, else of its own
+    (:func:`~tescharge.planning.calibration.calibrated_submodels`, cached)."""
+    from ..planning.calibration import calibrated_submodels
+
+    return calibrated_submodels(PLANNING_WEATHER.get(str(weather), str(weather)))
 
 QUICK_START, QUICK_END = "07-17", "07-21"
 """``--quick``: Thu 17 July - Mon 21 July (three operating days, a weekend between; on the emulated
@@ -290,14 +296,12 @@ def plan_season(weather: str, days, cfg, store: DayStore, *, models=None, strate
         ``solve_s`` (wall times [s]).
     """
     from ..formulation.fixed import end_limit_t0
-    from ..planning.calibration import calibrated_submodels
     from ..planning.plan import plan_day, plan_profiles
 
     todo_days = [d for d in days if any(not store.has(s, d) for s in strategies)]
     if workers > 1 and len(todo_days) >= 2 * workers:
         return _plan_parallel(weather, list(days), cfg, store, strategies, workers, progress)
-    mw = PLANNING_WEATHER.get(str(weather), str(weather))
-    models = models or calibrated_submodels(mw)
+    models = models or planning_models(weather)
     settings = cfg.settings()
     backoffs = cfg.robust_backoffs(models)  # the calibration's margins times robust.margin_scale
     op = operating_days(days)
@@ -537,7 +541,7 @@ def summarize(long: pd.DataFrame, *, potential_truth: pd.Series, daily: pd.DataF
     out["collapse_days"] = int(dd["collapsed"].sum())
     out["collapse_dates"] = [str(d) for d in dd.index[dd["collapsed"]]]
     out["emulated_operating_days"] = len(dd)
-    out["paper"] = PAPER
+    out["paper"] = PAPER_SEASON
     return out
 
 
@@ -604,7 +608,8 @@ def figure_potential(planned_steps: np.ndarray, truth: np.ndarray, path) -> Path
             label=f"emulator truth: T_lim - coil inlet, mean {np.nanmean(truth):.2f} K")
     ax.hist(planned_steps, bins=bins, alpha=0.55, density=True, color="tab:blue",
             label=f"planning models: T_lim - tank outlet, mean {np.nanmean(planned_steps):.2f} K")
-    ax.axvline(PAPER["mean_potential_k"], color="k", ls="--", lw=1, label=f"paper mean {PAPER['mean_potential_k']} K")
+    paper_k = PAPER_SEASON["mean_potential_k"]
+    ax.axvline(paper_k, color="k", ls="--", lw=1, label=f"paper mean {paper_k} K")
     ax.set_xlabel("potential under conventional 6 °C charging [K]")
     ax.set_ylabel("density [1/K]")
     ax.set_title("Potential per operating step (Fig. 15 analogue)")
@@ -649,8 +654,6 @@ def _run(out_dir="results/season", *, quick: bool = False, weather: str = "seoul
     t_wall = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    from ..planning.calibration import calibrated_submodels
-
     days = season_days(weather, quick=quick, start=start, end=end)
     cfg = run_config(quick=quick, overrides=overrides)
     from ..weather import load_weather
@@ -664,7 +667,7 @@ def _run(out_dir="results/season", *, quick: bool = False, weather: str = "seoul
     timings["emulation_s"] = time.perf_counter() - t
     t = time.perf_counter()
     mw = PLANNING_WEATHER.get(str(weather), str(weather))
-    models = calibrated_submodels(mw)
+    models = planning_models(weather)
     timings["calibration_s"] = time.perf_counter() - t
     inputs, digest = run_digest(weather, cfg, models_weather=mw)
     store = DayStore(out / "records" / digest)

@@ -142,9 +142,9 @@ STATUS_CODES = {"optimal": 0, "infeasible": 1, "failed": 2}
 # ---------------------------------------------------------------------------------------------
 @lru_cache(maxsize=4)
 def _models(weather: str):
-    from ..planning.calibration import calibrated_submodels
+    from .season import planning_models
 
-    return calibrated_submodels(weather)
+    return planning_models(weather)
 
 
 @lru_cache(maxsize=256)

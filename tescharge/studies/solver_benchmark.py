@@ -8,16 +8,16 @@ Two studies share this module:
   mode's season cold and warm, serial and on two forked workers (:func:`season_study`), the answers'
   agreement (:func:`answer_spread`), and solve time against N with the fitted exponent of
   ``solve_s ~ N^b``;
-* the **benchmark** (:func:`run`, ``experiments/solver_benchmark.py``, the future
-  ``tescharge study solver_benchmark``): failures first, then iterations and time, accuracy
+* the **benchmark** (:func:`run`, ``experiments/solver_benchmark.py``, ``tescharge study solver_benchmark``):
+  failures first, then iterations and time, accuracy
   against the best answer, solver versions and options, Dolan-Moré performance profiles
   (:func:`performance_profile`), warm against cold starts and the N sweep (the speed study's
   own functions).
 
 Times are ``time.perf_counter()`` around each ``solve`` call (``wall_s``: what a caller waits,
 verification included); ``Result.solve_s`` (the solver's own span) is recorded beside it. A
-method that raises (e.g. ``"sca"`` before :mod:`tescharge.solvers.sca` exists) is recorded as
-status ``"error"`` with the exception's text; nothing here stops on one solver's failure.
+method that raises is recorded as status ``"error"`` with the exception's text; nothing here stops
+on one solver's failure.
 
 References
 ----------
@@ -29,7 +29,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
 import platform
 import time
 from pathlib import Path
@@ -109,25 +108,11 @@ FAILED = ("failed", "error", "timeout")
 # data
 # ---------------------------------------------------------------------------------------------
 def load_models() -> tuple[Submodels, str]:
-    """The submodels: :func:`tescharge.planning.calibration.calibrated_submodels` when it imports,
-    else ``$TESCHARGE_MODELS_DIR`` (:meth:`Submodels.load`), else fitted here on the calibration
-    splits. Returns ``(models, source)``."""
-    try:
-        from ..planning.calibration import calibrated_submodels
+    """The submodels the benchmark solves with (:func:`~tescharge.studies.season.planning_models`) and where they
+    came from. Returns ``(models, source)``."""
+    from .season import planning_models
 
-        return calibrated_submodels(), "tescharge.planning.calibration.calibrated_submodels()"
-    except Exception as exc:  # noqa: BLE001 - another engineer's module; fall back, say why
-        log.warning("calibrated_submodels() unavailable (%s: %s); falling back", type(exc).__name__, exc)
-    path = os.environ.get("TESCHARGE_MODELS_DIR")
-    if path:
-        return Submodels.load(path, coil_form="bspline"), f"Submodels.load({path!r})"
-    from ..planning.calibration import fit_submodels
-
-    fitted, _ = fit_submodels(emulated_season(commissioning=True))
-    models = Submodels(fitted["humidity"], fitted["zone_load"], fitted["smooth_coil"], fitted["tes"],
-                       coil_form="bspline", coil=fitted["coil"], tank_load=fitted["tank_load"],
-                       plate_hx=fitted["plate_hx"], coil_inputs=fitted["coil_inputs"], charging=fitted["charging"])
-    return models, "fitted here on the calibration splits (no back-offs)"
+    return planning_models(), "tescharge.studies.season.planning_models()"
 
 
 def season_days(frame: pd.DataFrame, first: str = SEASON_WINDOW[0], last: str = SEASON_WINDOW[1]) -> list[str]:

@@ -79,6 +79,11 @@ PAPER_HEADLINE = {
 validation's ``metrics.json``. The paper gives no pooled R² for Table 4: ``rh_r2_pooled`` is its
 average."""
 
+PAPER_SEASON = {"days": 62, "mean_gain_k": 2.55, "mean_potential_k": 4.52, "collapse_days": 9,
+                "conventional_charge_c": 6.0}
+"""The paper's season figures (62 days of July-August, Figs. 15 and 18): the mean gain and the mean potential
+[K], the days of stratification collapse, the conventional charge [°C]."""
+
 # ---------------------------------------------------------------------------------------------
 # the targets the issues set against them (on the emulator's test weeks)
 # ---------------------------------------------------------------------------------------------
