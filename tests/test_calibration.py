@@ -170,8 +170,8 @@ def test_second_writer_keeps_the_first_folder(cold, tmp_path):
     models, folder, _ = cold
     fitted = {"humidity": models.humidity, "zone_load": models.zone_load, "smooth_coil": models.coil_limit,
               "tes": models.tes, "coil": models.coil, "tank_load": models.tank_load, "plate_hx": models.plate_hx,
-              "coil_inputs": models.coil_inputs,
-              "charging": models.charging}
+              "coil_inputs": models.coil_inputs, "charging": models.charging, "optimal_start": models.optimal_start}
+    assert set(fitted) == set(cal.MODEL_NAMES)
     target = tmp_path / folder.name
     building = {"building_scale": models.building_scale}
     cal._write(target, fitted, models.backoffs, {"key": "x", "writer": 1}, building)
