@@ -65,7 +65,8 @@ def test_recursion_conserves_energy(q, t0, dt, cap):
     scale = cap * (abs(t0) + np.abs(t).max()) + np.abs(q).sum() * dt
     # a cumulative sum of N terms and one subtraction: N + 4 roundings of the largest term
     # (subnormal loads are excluded: their relative rounding is not bounded by eps)
-    tol = (q.size + 4) * 4 * EPS * scale
+    # (and a result below the normal range is rounded to an absolute step of the smallest normal number)
+    tol = max((q.size + 4) * 4 * EPS * scale, np.finfo(float).tiny)
     assert abs(cap * (t[-1] - t[0]) - q.sum() * dt) <= tol
     # every step is eq. 12 (tank_step_c), and the tank warms exactly when it discharges
     steps = tes.tank_step_c(t[:-1], q, dt, cap) - t[1:]
