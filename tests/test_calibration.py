@@ -206,8 +206,8 @@ def test_missing_file_is_rebuilt(cold, caplog, monkeypatch):
     first, folder, _ = cold
     fitted = {"humidity": first.humidity, "zone_load": first.zone_load, "smooth_coil": first.coil_limit,
               "tes": first.tes, "coil": first.coil, "tank_load": first.tank_load, "plate_hx": first.plate_hx,
-              "coil_inputs": first.coil_inputs,
-              "charging": first.charging}
+              "coil_inputs": first.coil_inputs, "charging": first.charging, "optimal_start": first.optimal_start}
+    assert set(fitted) == set(cal.MODEL_NAMES)
     calls = []
     monkeypatch.setattr(cal, "fit_submodels", lambda frame, *a, **k: calls.append(len(frame)) or (fitted, {"stub": 0.0}))
     monkeypatch.setattr(cal, "measure_backoffs", lambda models, frame, q, **k: (first.backoffs, {"stub": True}))
