@@ -1,8 +1,14 @@
 """The calibrated submodels: disk cache (hit, miss, corrupted folder), memo, back-offs.
 
-The emulated season is not re-emulated: the real cache's ``emulation_*.parquet`` is
-linked into a temporary cache folder. One fit runs here (the miss, about 13-20 s); the
-rebuild of a folder missing a file is stubbed.
+The cache's handling is under test here, not the fit: the miss runs in a temporary cache folder
+with the fit and the two back-off measurements stubbed by what the real cache holds (the session's
+calibration, :func:`calibrated_submodels` under ``~/.cache/tescharge``, whose key digests every
+source the fit reads: it is what the current code fits, and the first test to ask for it after a
+source change fits it for real). Building it took 35-60 s per miss on the 2-core test machine; the
+same ``fit_submodels`` on the same season is run by the submodel validation study (slow) and on a
+user's CSV by the own-building study and the tutorial. The emulated seasons are not re-emulated:
+the real cache's ``emulation_*.parquet`` files (with and without the commissioning test) are linked
+into the temporary folder; the building scale is fitted for real on the linked season.
 """
 from __future__ import annotations
 
@@ -25,25 +31,61 @@ from tescharge.surrogates.data import MARGIN_PERIOD, bas_view, select_days
 LOGGER = "tescharge.planning"
 
 
+def _fitted(models) -> dict:
+    """The fitted submodels of a calibration by :data:`cal.MODEL_NAMES` (what ``fit_submodels`` returns)."""
+    return {name: getattr(models, "coil_limit" if name == "smooth_coil" else name) for name in cal.MODEL_NAMES}
+
+
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    """A temporary cache folder holding (a link to) the real cached emulated season."""
-    _, key = datasets.emulation_key()
-    real = datasets.cache_dir() / f"emulation_{key}.parquet"
-    if not real.exists():  # build it once in the real cache, where the other tests find it too
-        datasets.emulated_season()
+def real():
+    """The real cache's calibration (fitted for real if the sources changed since it was written) and its
+    ``meta.json``."""
+    models = cal.calibrated_submodels()
+    _, key = cal.calibration_key()
+    meta = json.loads((datasets.cache_dir() / f"surrogates_{key}" / "meta.json").read_text())
+    return models, meta
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory, real):
+    """A temporary cache folder holding links to the real cached emulated seasons (the calibration's, with the
+    commissioning test, and the plain one); the memo is put back as it was afterwards."""
     tmp = tmp_path_factory.mktemp("tescharge_cache")
-    os.symlink(real, tmp / real.name)
+    for commissioning in (False, True):
+        _, key = datasets.emulation_key(*datasets.summer_period("seoul-tmyx"), commissioning=commissioning)
+        src = datasets.cache_dir() / f"emulation_{key}.parquet"
+        if not src.exists():  # build it once in the real cache, where the other tests find it too
+            datasets.emulated_season(commissioning=commissioning)
+        os.symlink(src, tmp / src.name)
+    memo = dict(cal._MEMO)
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("TESCHARGE_CACHE_DIR", str(tmp))
         cal.clear_memo()
         yield tmp
     cal.clear_memo()
+    cal._MEMO.update(memo)  # the session's calibration (and the problems built for it) serves the later tests
 
 
 @pytest.fixture(scope="module")
-def cold(cache):
-    """The first call: a cache miss that fits and writes the folder."""
+def cold(cache, real):
+    """The first call: a cache miss that calibrates (the fit and the back-offs stubbed by the real cache's, the
+    building scale fitted) and writes the folder."""
+    models0, meta0 = real
+    bo = meta0["backoffs"]
+    calls = {}
+
+    def fit_submodels(frame, *a, **k):
+        calls["fit"] = frame
+        return _fitted(models0), dict(meta0["fit_s"])
+
+    def measure_backoffs(models, frame, quantile, **k):
+        calls["measure"] = quantile
+        return Backoffs.from_dict(bo["submodel_backoffs"]), {m: bo[m] for m in ("load_factor", "limit_k", "outlet_k")}
+
+    def conformal_backoffs(models, weather, **k):
+        calls["conformal"] = weather
+        return models0.backoffs, bo["conformal"]
+
     logger = logging.getLogger(LOGGER)
     records = []
     handler = logging.Handler(level=logging.INFO)
@@ -52,12 +94,28 @@ def cold(cache):
     logger.setLevel(logging.INFO)
     logger.addHandler(handler)
     try:
-        models = cal.calibrated_submodels()
+        with pytest.MonkeyPatch.context() as mp:
+            for fn in (fit_submodels, measure_backoffs, conformal_backoffs):
+                mp.setattr(cal, fn.__name__, fn)
+            models = cal.calibrated_submodels()
     finally:
         logger.removeHandler(handler)
         logger.setLevel(old)
+    # the miss read the linked calibration season (nothing emulated next to the links), fitted on it and
+    # measured both margins
+    assert sorted(p.is_symlink() for p in cache.glob("emulation_*")) == [True, True]
+    assert str(calls["fit"].index[0].date()) == datasets.summer_period("seoul-tmyx")[0]
+    assert calls["measure"] == 0.9 and calls["conformal"] == "seoul-tmyx"
     _, key = cal.calibration_key()
     return models, cache / f"surrogates_{key}", [r.getMessage() for r in records]
+
+
+def test_the_miss_fits_the_building_scale_the_real_calibration_fitted(cold, real):
+    """The one fit the miss runs for real (the tank discharge over the planned coil duty, on the linked season)
+    gives the real calibration's building scale; the models carry the closed-loop (conformal) margin, not the
+    submodel quantiles."""
+    assert cold[0].building_scale == pytest.approx(real[0].building_scale, rel=1e-12)
+    assert cold[0].backoffs == real[0].backoffs != Backoffs.from_dict(real[1]["backoffs"]["submodel_backoffs"])
 
 
 def _warm(caplog):
@@ -129,11 +187,13 @@ def test_backoffs_finite_and_signed(cold):
     assert "closed loop" in b.source and MARGIN_PERIOD[0] in b.source
 
 
-def test_backoffs_grow_with_the_quantile(cold):
+def test_backoffs_grow_with_the_quantile(cold, real):
+    """At 0.95 against the calibration's own measurement at 0.9 (``meta.json``: the same models, season and code)."""
     models = cold[0]
-    frame = datasets.emulated_season()
+    frame = datasets.emulated_season(commissioning=True)
     hi, info = cal.measure_backoffs(models, frame, 0.95)
-    lo, _ = cal.measure_backoffs(models, frame, 0.9)
+    lo = Backoffs.from_dict(real[1]["backoffs"]["submodel_backoffs"])
+    assert lo.quantile == 0.9
     assert hi.load_factor >= lo.load_factor and hi.limit_k >= lo.limit_k and hi.outlet_k >= lo.outlet_k
     assert info["limit_k"]["n_steps"] > 1000 and info["load_factor"]["n_days"] >= 15
     # the tank-load forecast is nearly unbiased on its test days (daily energy ratio)
@@ -202,7 +262,7 @@ def test_missing_file_is_rebuilt(cold, caplog, monkeypatch):
     """Delete one model file: the next call warns, calibrates again and restores the folder.
 
     The refit is stubbed with the first fit's models (the cache's handling is under test, not
-    the fit, which the miss above already ran)."""
+    the fit, which the real cache's calibration ran)."""
     first, folder, _ = cold
     fitted = {"humidity": first.humidity, "zone_load": first.zone_load, "smooth_coil": first.coil_limit,
               "tes": first.tes, "coil": first.coil, "tank_load": first.tank_load, "plate_hx": first.plate_hx,
