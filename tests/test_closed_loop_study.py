@@ -1,4 +1,4 @@
-"""Closed-loop study, quick mode (Tue 29 Jul - Fri 1 Aug 2025, 15-min plans, perfect forecast,
+"""Closed-loop study, quick mode (Tue 15 - Fri 18 Jul 2025, 15-min plans, perfect forecast,
 two spin-up days, a two-scale frontier) and the ``tescharge study`` dispatcher."""
 from __future__ import annotations
 
@@ -19,11 +19,11 @@ ORACLE_MODULE = "tescharge.studies.oracle"
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    """The quick study without the oracle (its own tests are in test_oracle.py; a stand-in is used below)."""
-    out = tmp_path_factory.mktemp("closed_loop_quick")
-    doc = cls.run(out, quick=True, progress=False, oracle=False)
-    return out, doc
+def quick(closed_loop_quick):
+    """The quick study without the oracle (its own tests are in test_oracle.py; a stand-in is used below): the
+    session's run (conftest.closed_loop_quick), which ``experiments/closed_loop.py --quick`` then resumes with the
+    oracle in tests/test_experiments.py."""
+    return closed_loop_quick
 
 
 def test_per_day_metrics_for_each_strategy(quick):

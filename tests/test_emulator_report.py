@@ -1,5 +1,6 @@
-"""The realism report in quick mode (one July week, 2 spin-up days), written into tmp_path
-through the library function; the experiment script's wiring is checked without re-running.
+"""The realism report in quick mode (one July week, 2 spin-up days): the session's run of
+``python experiments/emulator_report.py --quick`` (conftest.quick_experiment); the script's
+arguments are checked without re-running.
 
 Runtime: one quick emulation (about 5 s) and two report writes (about 3 s each).
 """
@@ -22,10 +23,11 @@ SCRIPT = Path(__file__).resolve().parents[1] / "experiments" / "emulator_report.
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    out = tmp_path_factory.mktemp("emulator_report")
-    result, outputs = er.run_report(out, quick=True, seed=0)
-    return result, outputs, out
+def quick(quick_experiment):
+    """``python experiments/emulator_report.py --quick`` (seed 0): the session's run (conftest.quick_experiment)."""
+    run = quick_experiment("emulator_report")
+    result, outputs = run.returned
+    return result, outputs, run.out
 
 
 def test_period_of_quick_and_full_runs():

@@ -1,15 +1,24 @@
-"""The oracle: the warmest charge the emulated building takes without a worse day than conventional."""
+"""The oracle: the warmest charge the emulated building takes without a worse day than conventional.
+
+The oracle over several working days is the one the closed-loop study's quick run computes (Tue 15 - Fri 18 July,
+two spin-up days, seed 0: ``experiments/closed_loop.py --quick``, the session's run of tests/test_experiments.py):
+its store is copied and read back here, and the resume is tried on the copy. The weekend block is searched here.
+"""
 from __future__ import annotations
+
+import shutil
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from tescharge.emulator import CONVENTIONAL_CHARGE_C, Building
+from tescharge.studies import closed_loop_study as cls
 from tescharge.studies.closed_loop import TOLERANCE_MIN
 from tescharge.studies.oracle import RESOLUTION_K, acceptable, oracle_metrics, search_day
 
-DAYS = list(pd.date_range("2025-07-14", "2025-07-16").date)  # Monday to Wednesday
+DAYS = cls.case_days(cls.CASES[0], quick=True)  # the closed-loop study's quick days: four working days
+SPINUP_DAYS = cls.QUICK_SPINUP_DAYS
 
 
 def _row(unmet, exceed, end):
@@ -28,10 +37,23 @@ def test_acceptable_is_no_worse_than_conventional_within_the_tolerance():
     assert not acceptable(_row(10.0, 3.0, 18.6), hot, tolerance_min=0.0, end_limit_c=17.0)
 
 
+def _oracle(store):
+    return oracle_metrics("seoul-tmyx", DAYS, seed=cls.SEED, spinup_days=SPINUP_DAYS, store_dir=store)
+
+
 @pytest.fixture(scope="module")
-def oracle(tmp_path_factory):
+def oracle(quick_experiment, tmp_path_factory):
+    """The closed-loop quick run's oracle, read back from a copy of its store (nothing recomputed)."""
+    run = quick_experiment("closed_loop")
+    assert run.rc == 0
     store = tmp_path_factory.mktemp("oracle")
-    return oracle_metrics("seoul-tmyx", DAYS, spinup_days=1, store_dir=store), store
+    shutil.copytree(run.out / "oracle", store, dirs_exist_ok=True)
+    m = _oracle(store)
+    assert m.attrs["days_reused"] == len(DAYS) and m.attrs["days_computed"] == 0
+    # the study's table is this one (its CSV keeps 6 significant digits)
+    study = cls._read_metrics(run.out / "tmy_perfect" / "metrics_oracle.csv")
+    np.testing.assert_allclose(study["charge_setpoint_c"].to_numpy(), m["charge_setpoint_c"].to_numpy(), rtol=1e-5)
+    return m, store
 
 
 def test_the_oracle_charge_is_acceptable_and_the_next_warmer_one_is_not(oracle):
@@ -48,9 +70,9 @@ def test_the_oracle_charge_is_acceptable_and_the_next_warmer_one_is_not(oracle):
     # the warmer end of the final bracket fails: replay the first day from its own start state
     from tescharge.weather import load_weather
 
-    w = load_weather("seoul-tmyx", step_min=1, start=pd.Timestamp(DAYS[0]) - pd.Timedelta(days=1),
+    w = load_weather("seoul-tmyx", step_min=1, start=pd.Timestamp(DAYS[0]) - pd.Timedelta(days=SPINUP_DAYS),
                      end=pd.Timestamp(DAYS[-1]))
-    b = Building(w)
+    b = Building(w, seed=cls.SEED)
     s = b.initial_state(CONVENTIONAL_CHARGE_C)
     while b.day_of(s) < DAYS[0]:
         _, s = b.run_day(s, CONVENTIONAL_CHARGE_C, keep_trace=False)
@@ -66,13 +88,13 @@ def test_the_oracle_resumes_from_its_last_finished_day(oracle):
     m, store = oracle
     folder = next(p for p in store.iterdir() if p.is_dir())
     (folder / "oracle" / f"{DAYS[-1].isoformat()}.json").unlink()
-    again = oracle_metrics("seoul-tmyx", DAYS, spinup_days=1, store_dir=store)
-    assert again.attrs["days_reused"] == 2 and again.attrs["days_computed"] == 1
+    again = _oracle(store)
+    assert again.attrs["days_reused"] == len(DAYS) - 1 and again.attrs["days_computed"] == 1
     pd.testing.assert_frame_equal(again, m)
     # an unreadable state file makes that day (and the ones after it) be redone, not an error
-    (folder / "states" / f"{DAYS[1].isoformat()}.npz").write_bytes(b"not a state")
-    third = oracle_metrics("seoul-tmyx", DAYS, spinup_days=1, store_dir=store)
-    assert third.attrs["days_reused"] == 1
+    (folder / "states" / f"{DAYS[-2].isoformat()}.npz").write_bytes(b"not a state")
+    third = _oracle(store)
+    assert third.attrs["days_reused"] == len(DAYS) - 2 and third.attrs["days_computed"] == 2
     pd.testing.assert_frame_equal(third, m)
 
 

@@ -1,7 +1,8 @@
 """Your own building: the BAS schema and its checks, the nameplate, a forecast file, and calibrate -> plan.
 
 The BAS checks are tried with generated faults (hypothesis) on a slice of the cached emulated season, the
-end-to-end path once through the command line on the emulated season written as a user's CSV.
+end-to-end path once (``python experiments/own_building.py --quick``, the session's run of tests/test_experiments.py)
+on the emulated season written as a user's CSV; ``tescharge study own_building`` is checked to call the same study.
 """
 from __future__ import annotations
 
@@ -266,15 +267,33 @@ def test_bad_forecast_named(forecast_csv, tmp_path, edit, match):
 
 # --- the 2018 summer as a new user's building: calibrate -> plan -> judged by the truth ------------------------
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
-    """``tescharge study own_building --quick``: the emulated June-July 2018 (with a commissioning test) written
-    as a user's CSV without truths or façades, calibrated, three August days planned from a forecast file and
-    judged in closed loop."""
+def study(quick_experiment):
+    """``python experiments/own_building.py --quick``: the emulated June-July 2018 (with a commissioning test)
+    written as a user's CSV without truths or façades, calibrated, three August days planned from a forecast file
+    and judged in closed loop (the session's run, conftest.quick_experiment)."""
+    run = quick_experiment("own_building")
+    assert run.rc == 0
+    return run.out, json.loads((run.out / "summary.json").read_text())
+
+
+def test_the_study_command_runs_the_same_study(study, tmp_path, monkeypatch, capsys):
+    """``tescharge study own_building --quick --out DIR`` calls the study the script calls, with the same
+    arguments, and prints its table (the study itself is not run again)."""
+    import tescharge.studies.own_building as ob
     from tescharge.cli import main
 
-    out = tmp_path_factory.mktemp("own")
-    assert main(["study", "own_building", "--quick", "--out", str(out)]) == 0
-    return out, json.loads((out / "summary.json").read_text())
+    _, doc = study
+    seen = {}
+
+    def fake_run(out_dir, **kw):
+        seen.update(out_dir=out_dir, **kw)
+        return doc
+
+    monkeypatch.setattr(ob, "run", fake_run)
+    assert main(["study", "own_building", "--quick", "--out", str(tmp_path / "own")]) == 0
+    assert seen["quick"] is True and str(seen["out_dir"]) == str(tmp_path / "own")
+    text = capsys.readouterr().out
+    assert ob.table_text(doc) in text and f"wrote {tmp_path / 'own'}/" in text
 
 
 def test_study_calibrates_from_the_users_csv(study):

@@ -1,23 +1,20 @@
 """Nothing silently wrong, nothing lost (issue 12): runs stopped by SIGINT, SIGTERM or SIGKILL and resumed.
 
 The quick form of ``experiments/reliability.py`` kills ``tescharge season --quick`` at three seeded points (one
-per signal) and resumes it; the other tests stop the CLI at a chosen moment: the interrupt says what was saved
-and how to resume, SIGTERM is handled as Ctrl-C is (also inside a CasADi solve, where it must not become the
-day's plan).
+per signal) and resumes it (behind the ``slow`` marker); the other tests stop the CLI at a chosen moment: the
+interrupt says what was saved and how to resume, SIGTERM is handled as Ctrl-C is (also inside a CasADi solve, where
+it must not become the day's plan).
 """
 from __future__ import annotations
 
-import importlib.util
 import json
 import signal
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
 LINUX = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals, process groups and /proc as on Linux")
 
 FAKE_SEASON = textwrap.dedent("""
@@ -158,19 +155,23 @@ def test_closed_loop_interrupt_text_counts_what_is_saved(tmp_path):
 
 
 @LINUX
-def test_quick_form_loses_nothing_duplicates_nothing_and_changes_nothing(tmp_path):
+@pytest.mark.slow
+def test_quick_form_loses_nothing_duplicates_nothing_and_changes_nothing(quick_experiment):
     """``experiments/reliability.py --quick``: season --quick killed at three seeded points (SIGINT to the group,
     SIGTERM, SIGKILL) and resumed; every resumed folder equals an uninterrupted run to 1e-9. (A signal that comes
     while Python still imports, before ``main()`` runs, is Python's to handle: such a point is only checked for
-    what the resume makes of it.)"""
-    spec = importlib.util.spec_from_file_location("reliability_script", ROOT / "experiments" / "reliability.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    assert mod.main(["--quick", "--out", str(tmp_path)]) == 0
-    doc = json.loads((tmp_path / "reliability_quick.json").read_text())
+    what the resume makes of it.)
+
+    Slow (eight ``tescharge season --quick`` subprocesses, 32-65 s on the 2-core test machine by the load beside
+    it): by default a SIGKILLed ``season --quick`` resumes to the uninterrupted run's records in test_season.py, and
+    the tests above check the SIGINT and SIGTERM exit codes and messages, also inside a solve. Only this run sends
+    a signal to a whole process group and looks for orphaned workers."""
+    run = quick_experiment("reliability")
+    assert run.rc == 0
+    doc = json.loads((run.out / "reliability_quick.json").read_text())
     (res,) = doc["results"]
     assert res["baseline"]["equal"], res["baseline"]
-    assert [r["signal"] for r in res["kills"]] == list(mod.SIGNALS)
+    assert [r["signal"] for r in res["kills"]] == list(run.script.SIGNALS)
     for r in res["kills"]:
         assert r["resume_rc"][-1] == 0, r
         assert r["days_lost"] == 0 and r["duplicated"] == 0, r

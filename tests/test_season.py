@@ -25,10 +25,10 @@ KEYS = ("days_operating", "days_infeasible", "mean_t0_conventional_c", "mean_t0_
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    out = tmp_path_factory.mktemp("season_quick")
-    doc = season.run(out, quick=True, progress=False)
-    return out, doc
+def quick(quick_experiment):
+    """``python experiments/season.py --quick``: the session's run (conftest.quick_experiment)."""
+    run = quick_experiment("season")
+    return run.out, run.returned
 
 
 def test_outputs_and_summary(quick):

@@ -13,9 +13,10 @@ from tescharge.studies import sensitivity as sens
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sensitivity")
-    return out, sens.run(out, quick=True)
+def quick(quick_experiment):
+    """``python experiments/sensitivity.py --quick``: the session's run (conftest.quick_experiment)."""
+    run = quick_experiment("sensitivity")
+    return run.out, run.returned
 
 
 def test_quick_run_writes_its_files(quick):

@@ -3,10 +3,8 @@ it (``python experiments/solver_benchmark.py --quick``), its files and its summa
 asserted: the figures depend on the machine and its load."""
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -22,7 +20,6 @@ from tescharge.studies.solver_benchmark import (
 )
 
 INF = math.inf
-ROOT = Path(__file__).resolve().parents[1]
 
 # Ratios r = t / best per problem (rows): p1 A 1, B 2, C 1 (A and C tie); p2 A 2, B 1, C 4; p3 A fails,
 # B 1, C 2; p4 A 1, B fails (NaN), C 2.
@@ -80,13 +77,11 @@ def test_fit_exponent_recovers_a_power_law():
 # the quick benchmark, run as a user runs it
 # ---------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def bench(tmp_path_factory):
-    out = tmp_path_factory.mktemp("solver_benchmark")
-    spec = importlib.util.spec_from_file_location("solver_benchmark_script", ROOT / "experiments" / "solver_benchmark.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    assert script.main(["--quick", "--out", str(out)]) == 0
-    return out, json.loads((out / "summary.json").read_text())
+def bench(quick_experiment):
+    """``python experiments/solver_benchmark.py --quick``: the session's run (conftest.quick_experiment)."""
+    run = quick_experiment("solver_benchmark")
+    assert run.rc == 0
+    return run.out, json.loads((run.out / "summary.json").read_text())
 
 
 def test_quick_benchmark_writes_its_files(bench):

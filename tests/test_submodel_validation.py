@@ -1,4 +1,12 @@
-"""The submodel validation study, run as a user runs it (quick mode), and its outputs checked."""
+"""The submodel validation study, run as a user runs it (``python experiments/submodel_validation.py --quick``,
+the session's run of tests/test_experiments.py), and its outputs checked.
+
+Behind the ``slow`` marker: the quick form fits every submodel, emulates the 58-day warm-water check and draws the
+figures (46-78 s measured on the 2-core test machine, by the load beside it). In the default run the same fits'
+Table 4-8 targets are checked by tests/test_surrogate_*.py, and the calibration (the same ``fit_submodels`` on the
+same season) is what every planning test uses; this study's own tables (metrics.json, metrics.md, the plan checks)
+are checked only here.
+"""
 from __future__ import annotations
 
 import json
@@ -6,12 +14,21 @@ import math
 
 import pytest
 
-from tescharge.studies.submodel_validation import LABELS, TARGETS, run
+from tescharge.studies.submodel_validation import LABELS, TARGETS
 from tescharge.surrogates.coil import HybridCoilModel
 from tescharge.surrogates.coil_limit import SmoothCoilLimit
 from tescharge.surrogates.humidity import IndoorHumidityModel
 from tescharge.surrogates.tes import TESModel
 from tescharge.surrogates.zone_load import ZoneLoadModel
+
+pytestmark = pytest.mark.slow
+
+T_LIM_RMSE_MAX_K = 3.0
+"""Bound on the planned coil limit's RMSE against the emulator's truth [K]. The study's target is 0.5 K (its verdict
+is ``meets_target``, checked against the figure below); the bound is the error the robust margins are sized to
+cover (the coil-limit back-off's plausible range, < 5 K in test_calibration.py, its measured 90 % quantile about
+2 K): past it the plans' limit is not what the margins assume. (Measured 2.08 K with the eq. 5 coil inputs, 1.04 K
+with the mixed-air chain of December 2026.)"""
 
 REQUIRED = ["rh_cvrmse_pct", "rh_r2", "room_t_cvrmse_pct", "load_cvrmse_pct", "load_cum_cvrmse_pct",
             "coil_sa_t_cvrmse_pct", "coil_q_cvrmse_pct", "tes_peak_cvrmse_pct", "tes_end_cvrmse_pct",
@@ -19,9 +36,10 @@ REQUIRED = ["rh_cvrmse_pct", "rh_r2", "room_t_cvrmse_pct", "load_cvrmse_pct", "l
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
-    out = tmp_path_factory.mktemp("submodel_validation")
-    return out, run(out, quick=True)
+def study(quick_experiment):
+    """``python experiments/submodel_validation.py --quick``: the session's run (conftest.quick_experiment)."""
+    r = quick_experiment("submodel_validation")
+    return r.out, r.returned
 
 
 def test_metrics_json_has_the_issue_keys_with_measured_values(study):
@@ -43,14 +61,10 @@ def test_headline_figures_are_plausible(study):
     assert 0 < doc["rh_cvrmse_pct"] < 20
     assert 0 < doc["room_t_cvrmse_pct"] < 5
     assert 0 < doc["load_cum_cvrmse_pct"] <= doc["load_cvrmse_pct"]
-    # plausibility ranges; measured (quick run): RH 4.60 %, room 1.78 %, cumulative load 6.07 %
-    # against 13.3 % per step, smooth limit max 0.083 K (2000 points, the study's seed)
+    # plausibility ranges; measured (quick run): RH 4.60-5.08 %, room 1.78-2.70 %, cumulative load 6.07-6.79 %
+    # against 13.3-15.9 % per step, smooth limit max 0.075-0.083 K (2000 points, the study's seed)
     assert 0 < doc["smooth_t_lim_max_err_k"] < 0.5
-    # Target 0.5 K MISSED: measured 2.08 K, the coil test's figure (eq. 5's SHR = 0.8 on the
-    # return air against the true duty on mixed air: the dense reference floor's latent load
-    # and 20 % outdoor air put the effective SHR near 0.70, and at 80-170 kW the limit comes
-    # out ~3 K low; see test_surrogate_coil.py). Bound just above what was measured.
-    assert 0 < doc["t_lim_rmse_vs_truth_k"] < 2.1
+    assert 0 < doc["t_lim_rmse_vs_truth_k"] < T_LIM_RMSE_MAX_K
 
 
 def test_markdown_and_figures_are_written(study):
