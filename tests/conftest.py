@@ -1,10 +1,13 @@
-"""Shared fixtures: emulations on the real default weather, the calibrated submodels and the experiment scripts'
-quick runs, each made once per test session."""
+"""Shared fixtures: emulations on the real default weather, the calibrated submodels, a constructed day of
+profiles and the experiment scripts' quick runs, each made once per test session."""
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
 import pytest
 
 from tescharge.emulator import emulate
@@ -55,6 +58,66 @@ def submodels():
     if path:
         return Submodels.load(path, coil_form="bspline")
     return calibrated_submodels(coil_form="bspline")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# a constructed day: the calibrated submodels with made-up forecast arrays, no date of the emulated season
+# ---------------------------------------------------------------------------------------------------------------
+SYNTHETIC_DATE = "2030-07-17"
+"""A Wednesday outside every emulated period: nothing about the constructed day comes from a calendar."""
+SYNTHETIC_LOADS = {"coil": 1.0, "end": 0.7, "upper": 0.4, "infeasible": 1.5}
+"""Load factors of :func:`synthetic_day` and the limit each day is meant to be bound by in the fixed mode (closed
+form): the coil limit in the afternoon at an interior charge, the end-of-day outlet, the 13 °C upper bound, and no
+charge >= 5 °C (the coil limit). With the calibrated submodels of December 2026 the factors give 7.8 °C (coil),
+11.3 °C (end), 13 °C and 0.2 °C; :func:`synthetic_days` checks the kinds, not the values."""
+
+
+def synthetic_day(models, load: float = 1.0, *, date: str = SYNTHETIC_DATE):
+    """A summer working day's base forecast built from formulas, for tests that need "a day" and not a date.
+
+    120 five-minute operating steps from 08:00 (Asia/Seoul, as the BAS frames); the reference floor's sensible
+    load ``load x (52 + 14 sin(pi (h - 8) / 10))`` kW (its peak at 13:00: 66 kW at ``load=1``, in the smooth
+    coil limit's fitted duty range), its response to an outdoor bias 1.1 kW/K; the room held at 26.1 °C (0.1 K
+    above the 26 °C setpoint, as the RC model's forecasts sit) at 60 % RH; outdoors 25 °C rising to 29 °C at
+    15:00 at 62 % RH, 99.5 kPa; the tank-load model's latent regressor from that outdoor air. Only the
+    submodels (``models``) are calibrated: no emulated day is read.
+    """
+    from tescharge import psychrometrics as psy
+    from tescharge.formulation.profiles import DayProfiles
+
+    n = 120
+    times = pd.date_range(f"{date} 08:00", periods=n, freq="5min", tz="Asia/Seoul")
+    hour = 8.0 + (np.arange(n) + 0.5) / 12.0  # step midpoints [h]
+    p_pa = np.full(n, 99_500.0)
+    t_oa = 25.0 + 4.0 * np.sin(np.pi * (hour - 8.0) / 14.0)
+    w_oa = psy.humidity_ratio(t_oa, 62.0, p_pa)
+    latent = models.tank_load.latent_kw(w_oa, p_pa) if models.tank_load is not None else np.zeros(n)
+    return DayProfiles(times, 300.0, q_req_kw=load * (52.0 + 14.0 * np.sin(np.pi * (hour - 8.0) / 10.0)),
+                       dq_dbias_kw_k=np.full(n, 1.1), t_room_c=np.full(n, 26.1), dt_room_dbias=np.full(n, 0.002),
+                       w_room=psy.humidity_ratio(np.full(n, 26.1), 60.0, p_pa), p_pa=p_pa, t_set_c=np.full(n, 26.0),
+                       t_oa_c=t_oa, w_oa=w_oa, oa_latent_kw=latent, models=models)
+
+
+@pytest.fixture(scope="session")
+def make_day(submodels):
+    """``make_day(load=1.0)``: :func:`synthetic_day` with the session's calibrated submodels."""
+    return functools.partial(synthetic_day, submodels)
+
+
+@pytest.fixture(scope="session")
+def synthetic_days(make_day):
+    """The constructed days of :data:`SYNTHETIC_LOADS` by the limit that binds them, checked to be so (a
+    calibration that moves a day to another limit fails here, by name, rather than in the tests that use it)."""
+    from tescharge.formulation import closed_form_t0
+
+    days = {kind: make_day(load) for kind, load in SYNTHETIC_LOADS.items()}
+    for kind, p in days.items():
+        t0, binding, _ = closed_form_t0(p)
+        assert p.coil_in_envelope.all(), f"the constructed {kind!r} day leaves the coil limit's envelope"
+        got = "infeasible" if t0 < 5.0 else ("upper" if t0 >= 13.0 else binding)
+        assert got == kind, (f"the constructed {kind!r} day (load x{SYNTHETIC_LOADS[kind]}) is {got!r} "
+                             f"(closed form {t0:.3f} °C, {binding}) with these submodels: revisit SYNTHETIC_LOADS")
+    return days
 
 
 @pytest.fixture(autouse=True)

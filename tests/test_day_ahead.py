@@ -1,6 +1,9 @@
 """The shaping and robust modes, the swept settings, the sensitivities and warm starts.
 
-Models: the session's fitted submodels (``conftest.submodels``), CasADi's B-spline coil form.
+Models: the session's fitted submodels (``conftest.submodels``), CasADi's B-spline coil form. The checks over the
+season's days keep their dates (a coil-bound, a low-load, an end-bound and an infeasible day of the emulated season);
+the tests that need "a coil-bound day" use the constructed one (``conftest.synthetic_days["coil"]``: made-up load,
+room and weather arrays through the calibrated submodels), which no change to the emulator moves.
 """
 from __future__ import annotations
 
@@ -40,6 +43,37 @@ def shaped(profiles):
     return {d: {m: solve(profiles[d], mode=m) for m in ("fixed", "shaping")} for d in DAYS}
 
 
+@pytest.fixture(scope="module")
+def day(synthetic_days):
+    """The constructed coil-bound day (fixed mode bound by the coil limit at an interior charge)."""
+    return synthetic_days["coil"]
+
+
+@pytest.fixture(scope="module")
+def day_shaped(day):
+    return {m: solve(day, mode=m) for m in ("fixed", "shaping")}
+
+
+SHAPING_GAIN_MIN_K = 1e-3
+"""What "shaping gains" means on a coil-bound day [K]: warmer than the fixed charge by far more than the solvers'
+tolerances (Ipopt 1e-6 K, bisection 1e-4 K). How much warmer is the models' (measured on the constructed day: 1.39 K;
+on the season's coil-bound days 0.16-1.98 K over recent calibrations), not the test's."""
+
+
+def test_the_constructed_days_are_bound_as_named(synthetic_days, season_bas):
+    """conftest.synthetic_days: the BAS step and operating window, on no day of the emulated season, and Ipopt binds
+    each day where the closed form does (the fixture checks the closed form)."""
+    names = {"coil": "coil", "end": "end", "upper": "upper bound"}
+    for kind, p in synthetic_days.items():
+        assert p.n_steps == 120 and p.step_s == 300.0 and p.times[0].hour == 8 and p.times[-1].hour == 17
+        assert p.date not in set(season_bas.index.date)
+        r = solve(p, mode="fixed")
+        if kind == "infeasible":
+            assert r.status == "infeasible" and r.binding == "coil", r.message
+        else:
+            assert r.status == "optimal" and r.binding == names[kind], (kind, r.binding, r.message)
+
+
 def test_rh_follows_the_room_at_the_forecast_moisture(profiles, models, season_bas):
     """At the base forecast, RH recomputed from the humidity ratio equals the humidity model's RH."""
     d = DAYS[0]
@@ -62,9 +96,11 @@ def test_shaping_is_never_below_fixed(shaped, day):
     assert s.t0_c >= f.t0_c - IPOPT_VS_CLOSED_K
 
 
-def test_shaping_gains_on_a_coil_bound_day(shaped):
-    gains = [shaped[d]["shaping"].t0_c - shaped[d]["fixed"].t0_c for d in DAYS]
-    assert max(gains) > 0.3  # measured: +0.93 K on 08-01
+def test_shaping_gains_on_a_coil_bound_day(day_shaped):
+    """The room may warm to the top of its band where the coil limit binds: less duty there, a warmer limit."""
+    f, s = day_shaped["fixed"], day_shaped["shaping"]
+    assert f.status == s.status == "optimal" and f.binding == "coil", (f.message, s.message)
+    assert s.t0_c > f.t0_c + SHAPING_GAIN_MIN_K
 
 
 @pytest.mark.parametrize("day", DAYS)
@@ -85,10 +121,10 @@ def test_shaping_trajectory_keeps_every_constraint(shaped, profiles, day):
     assert math.isclose(cap * (tr["t_avg_c"].iloc[-1] - r.t0_c), tr["q_tes_kw"].sum() * p.step_s, rel_tol=1e-9)
 
 
-def test_a_zero_band_keeps_shaping_between_fixed_and_the_default_band(profiles):
+def test_a_zero_band_keeps_shaping_between_fixed_and_the_default_band(day):
     """A zero-width band pins the room to the fixed trajectory where that lies inside the band: shaping can then
     only trade duty where the fixed room is outside the setpoint ± 0 band, never below fixed."""
-    p = profiles[DAYS[0]]
+    p = day
     s = Settings(comfort_lower_k=0.0, comfort_upper_k=0.0)
     r0 = solve(p, mode="shaping", settings=s)
     rf = solve(p, mode="fixed", settings=s)
@@ -96,10 +132,9 @@ def test_a_zero_band_keeps_shaping_between_fixed_and_the_default_band(profiles):
     assert rf.t0_c - 1e-6 <= r0.t0_c <= r1.t0_c + 1e-6
 
 
-def test_shaping_bisection_with_inner_feasibility_agrees_with_ipopt(shaped, profiles):
-    d = DAYS[0]
-    b = solve(profiles[d], mode="shaping", method="bisection")
-    ip = shaped[d]["shaping"]
+def test_shaping_bisection_with_inner_feasibility_agrees_with_ipopt(day, day_shaped):
+    b = solve(day, mode="shaping", method="bisection")
+    ip = day_shaped["shaping"]
     assert b.status == "optimal", b.message
     assert ip.t0_c - BISECTION_TOL_K - 1e-6 <= b.t0_c <= ip.t0_c + 1e-6
     assert b.stats["inner"].startswith("Ipopt feasibility")
@@ -113,9 +148,9 @@ def test_shaping_infeasible_day_is_reported(profiles):
     assert r.shortfall_k <= rf.shortfall_k + 1e-9  # shaping can only shrink the shortfall
 
 
-def test_closed_form_refused_in_shaping(profiles):
+def test_closed_form_refused_in_shaping(day):
     with pytest.raises(ValueError, match="closed form"):
-        solve(profiles[DAYS[0]], mode="shaping", method="closed-form")
+        solve(day, mode="shaping", method="closed-form")
 
 
 # ---------------------------------------------------------------------------------------------- robust
@@ -139,8 +174,8 @@ def test_robust_closed_form_ipopt_and_bisection_agree_and_never_exceed_fixed(pro
     assert np.all(tr["t_out_c"] <= tr["t_lim_c"] + CHECK_TOL_K)
 
 
-def test_robust_scenarios_share_one_charge(profiles):
-    p = profiles[DAYS[0]]
+def test_robust_scenarios_share_one_charge(day):
+    p = day
     scen = [p, p.scaled(1.05), p.with_(t_room_c=p.t_room_c - 0.3)]
     one = [solve(s, mode="robust", method="closed-form", backoffs=BACKOFFS).t0_c for s in scen]
     r = solve(scen, mode="robust", backoffs=BACKOFFS)
@@ -152,9 +187,9 @@ def test_robust_scenarios_share_one_charge(profiles):
         solve(scen, mode="fixed")
 
 
-def test_robust_uses_the_models_backoffs_by_default(profiles, models):
-    r = solve(profiles[DAYS[0]], mode="robust", method="closed-form")
-    expected = closed_form_t0(profiles[DAYS[0]], backoffs=models.backoffs or Backoffs())[0]
+def test_robust_uses_the_models_backoffs_by_default(day, models):
+    r = solve(day, mode="robust", method="closed-form")
+    expected = closed_form_t0(day, backoffs=models.backoffs or Backoffs())[0]
     assert r.t0_c == pytest.approx(min(max(expected, 5.0), 13.0), abs=1e-12)
 
 
@@ -186,8 +221,8 @@ def test_a_larger_tank_never_lowers_t0(profiles, day, vol, more):
 
 @settings(max_examples=4, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(up=st.floats(0.0, 1.0), more=st.floats(0.1, 1.0))
-def test_a_wider_band_never_lowers_shaping_t0(profiles, up, more):
-    p = profiles[DAYS[0]]
+def test_a_wider_band_never_lowers_shaping_t0(day, up, more):
+    p = day
     a = solve(p, mode="shaping", settings=Settings(comfort_upper_k=up))
     b = solve(p, mode="shaping", settings=Settings(comfort_upper_k=up + more))
     assert a.status == b.status == "optimal"
@@ -200,8 +235,8 @@ FD_STEPS = {"load_scale": 1e-4, "volume_m3": 0.1, "ua_scale": 1e-4, "shr": 1e-4,
 
 
 @pytest.mark.parametrize("mode", ["fixed", "shaping"])
-def test_sensitivities_match_finite_differences(profiles, mode):
-    p = profiles[DAYS[0]]
+def test_sensitivities_match_finite_differences(day, mode):
+    p = day
     base = Settings()
     r = solve(p, mode=mode)
     sens = sensitivities(r, p, base)
@@ -217,15 +252,17 @@ def test_sensitivities_match_finite_differences(profiles, mode):
 
 
 # ---------------------------------------------------------------------------------------------- warm starts
-def test_warm_start_gives_the_same_answer(profiles):
-    """The warm start (the previous solve's primal-dual point) against a cold start at the midpoint: the same
-    answer in both modes; fewer iterations in the fixed mode. In the shaping mode a warm start from another day
-    is not faster (measured from 08-19 to 08-22: 26 iterations warm, 22 cold): the previous day's duty schedule
-    and multipliers are no better a guess than the midpoint here (the season warm-starts anyway)."""
+def test_warm_start_gives_the_same_answer(day, make_day):
+    """The warm start (the previous solve's primal-dual point, here of the same constructed day at 1.1 x its load)
+    against a cold start at the midpoint: the same answer in both modes; fewer iterations in the fixed mode. In the
+    shaping mode a warm start from another day need not be faster (measured from 08-19 to 08-22: 26 iterations warm,
+    22 cold): the previous day's duty schedule and multipliers are no better a guess than the midpoint (the season
+    warm-starts anyway)."""
+    other = make_day(1.1)
     for mode in ("fixed", "shaping"):
-        prev = solve(profiles[DAYS[2]], mode=mode)
-        cold = solve(profiles[DAYS[0]], mode=mode, x0="midpoint")
-        warm = solve(profiles[DAYS[0]], mode=mode, warm_start=prev)
+        prev = solve(other, mode=mode)
+        cold = solve(day, mode=mode, x0="midpoint")
+        warm = solve(day, mode=mode, warm_start=prev)
         assert warm.status == cold.status == "optimal"
         assert warm.stats["warm_start"] and not cold.stats["warm_start"]
         assert abs(warm.t0_c - cold.t0_c) <= 1e-6
@@ -233,8 +270,8 @@ def test_warm_start_gives_the_same_answer(profiles):
             assert warm.iterations <= cold.iterations
 
 
-def test_fallback_answers_a_failed_solve(profiles, models):
-    p = profiles[DAYS[0]]
+def test_fallback_answers_a_failed_solve(day, models):
+    p = day
     one = DayAheadProblem("fixed", p.n_steps, p.step_s, models, solver_options={"max_iter": 1})
     assert solve(p, one, x0=5.0).status == "failed"
     r = solve(p, one, x0=5.0, fallback="bisection")

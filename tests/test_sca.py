@@ -1,8 +1,10 @@
 """The SCA method (cvxpy + Clarabel) against Ipopt in the fixed, robust and shaping modes.
 
-Models: fitted here on the emulated season's calibration splits (as ``tests/test_fixed_mode.py`` does), or
-loaded from ``$TESCHARGE_MODELS_DIR`` when that is set; CasADi's B-spline coil form (the SX form makes every
-shaping-mode Jacobian evaluation seconds long).
+Models: the session's calibrated submodels (``conftest.submodels``: the calibration cache, or
+``$TESCHARGE_MODELS_DIR`` when that is set); CasADi's B-spline coil form (the SX form makes every shaping-mode
+Jacobian evaluation seconds long). The fixed and robust modes are compared on the season's days of
+``tests/test_fixed_mode.py`` (each binding limit, and an infeasible day); the tests that need "a coil-bound day"
+use the constructed one (``conftest.synthetic_days["coil"]``).
 """
 from __future__ import annotations
 
@@ -21,6 +23,9 @@ DAYS = ("2025-08-22", "2025-08-13", "2025-08-19", "2025-09-03", "2025-08-26")
 INFEASIBLE_DAY = "2025-08-18"
 SCA_VS_IPOPT_K = 1e-5         # the target (measured: <= 2e-10 K in the fixed and robust modes)
 SHAPING_VS_IPOPT_K = 1e-6     # measured on 08-01: 5.3e-9 K (Ipopt's own tolerance)
+SHAPING_GAIN_MIN_K = 1e-3     # "shaping gains": far above both solvers' tolerances; how much is the models' (the
+                              # constructed coil-bound day: 1.39 K; once measured +0.93 K on 08-22, +0.16 K after a
+                              # recalibration: a gain, not a size, is what the test asks)
 BACKOFFS = Backoffs(load_factor=1.02, limit_k=0.1, outlet_k=0.05)
 
 
@@ -85,10 +90,17 @@ def test_robust_mode_with_scenarios_matches_ipopt(robust, day):
     assert scas[1].iterations > 1  # from 8 °C the SCA iterates (measured 4-6)
 
 
+@pytest.fixture(scope="module")
+def day(synthetic_days):
+    """The constructed coil-bound day, and its fixed-mode answers by Ipopt and the SCA."""
+    p = synthetic_days["coil"]
+    return p, _pair(p, "fixed")
+
+
 @pytest.mark.parametrize("x0", [5.0, 8.0, 13.0])
-def test_other_starts_converge_to_the_same_charge(profiles, fixed, x0):
-    ip, _ = fixed[DAYS[0]]
-    r = solve(profiles[DAYS[0]], mode="fixed", method="sca", x0=x0)
+def test_other_starts_converge_to_the_same_charge(day, x0):
+    p, (ip, _) = day
+    r = solve(p, mode="fixed", method="sca", x0=x0)
     assert r.status == "optimal", r.message
     assert abs(r.t0_c - ip.t0_c) <= SCA_VS_IPOPT_K
     assert r.iterations <= 20  # measured 6-8 (second-order correction on the rejected overshoots)
@@ -104,7 +116,7 @@ def test_infeasible_day_is_reported_infeasible(fixed, robust):
 
 
 def test_subproblem_is_dpp_and_compiled_once(profiles, fixed):
-    p = profiles[DAYS[0]]
+    p = profiles[DAYS[0]]  # every day here (the constructed one too) is the same problem: N = 120 at 5 min
     prob = problem_for("fixed", p.n_steps, p.step_s, p.models, n_scenarios=1)  # the one solve() uses
     model = sca_model(prob)
     assert model.cvx.is_dpp() and model.is_dpp
@@ -121,14 +133,14 @@ def test_subproblem_is_dpp_and_compiled_once(profiles, fixed):
     assert r.stats["compile_s_max_this_solve"] < r.stats["compile_s_first_build"]
 
 
-def test_shaping_on_a_coil_bound_day(profiles, fixed):
-    d = DAYS[0]
-    ip = solve(profiles[d], mode="shaping", method="ipopt")
-    sca = solve(profiles[d], mode="shaping", method="sca")
+def test_shaping_on_a_coil_bound_day(day):
+    p, (ip_fixed, sca_fixed) = day
+    assert ip_fixed.status == sca_fixed.status == "optimal" and sca_fixed.binding == "coil"
+    ip = solve(p, mode="shaping", method="ipopt")
+    sca = solve(p, mode="shaping", method="sca")
     assert ip.status == sca.status == "optimal", sca.message
     assert abs(sca.t0_c - ip.t0_c) <= SHAPING_VS_IPOPT_K
-    assert sca.t0_c >= fixed[d][1].t0_c - 1e-6
-    assert sca.t0_c > fixed[d][1].t0_c + 0.3  # shaping gains on this day (measured +0.93 K)
+    assert sca.t0_c > sca_fixed.t0_c + SHAPING_GAIN_MIN_K  # shaping gains on a coil-bound day
     assert sca.iterations <= 20  # measured 6
     tr = sca.trajectory
     assert np.all(tr["t_out_c"] <= tr["t_lim_c"] + 1e-7)
@@ -141,6 +153,6 @@ def test_shaping_infeasible_day(profiles):
     assert r.shortfall_k > 0 and np.isnan(r.t0_c)
 
 
-def test_unknown_option_is_refused(profiles):
+def test_unknown_option_is_refused(day):
     with pytest.raises(TypeError):
-        solve(profiles[DAYS[0]], mode="fixed", method="sca", tolerance=1e-3)
+        solve(day[0], mode="fixed", method="sca", tolerance=1e-3)

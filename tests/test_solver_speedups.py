@@ -4,7 +4,9 @@ answers bit for bit (and a missing or failing compiler costs the speed only), th
 submodels that own them, the solve-info record is strict, and a season over forked workers gives the serial
 answers. No timing is asserted (benchmarks/bench_nlp_lessons.py and experiments/solver_speed.py measure it).
 
-Models: the session's calibrated submodels (``conftest.submodels``, B-spline coil form).
+Models: the session's calibrated submodels (``conftest.submodels``, B-spline coil form); the days are constructed
+(``conftest.synthetic_day``: the same made-up forecast at three load levels, the first bound by the coil limit), not
+dates of the emulated season: none of these tests is about a date.
 """
 from __future__ import annotations
 
@@ -16,23 +18,26 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from tescharge.formulation import Settings, day_profiles, problem_for
+from tescharge.formulation import Settings, problem_for
 from tescharge.formulation.problem import MODE_SPECS, MODES, DayAheadProblem, ProblemCache, mode_spec, problems_of
 from tescharge.solvers import Result, SolveInfo, sensitivities, solve
 from tescharge.solvers import jit as jit_mod
 from tescharge.solvers.build import configure_solver, nlp_solver
 from tescharge.solvers.form import SolverForm
 from tescharge.solvers.pool import solve_days
-from tescharge.surrogates.data import select_days
 
-DAYS = ("2025-08-22", "2025-08-13", "2025-08-19")
+DAYS = (1.0, 1.1, 1.2)
+"""Load factors of the constructed days (conftest.synthetic_day): coil-bound at 1.0 and 1.1 (a colder charge), no
+charge >= 5 °C at 1.2 (with the calibration of December 2026)."""
 STATIONARITY_TOL = 1e-7   # Ipopt's tol 1e-10 on the scaled problem; the mapped multipliers add round-off
 SAME_ANSWER_K = 1e-7      # two equivalent forms: Ipopt's tolerance, far below the 1e-6 K the issue asks
 
 
 @pytest.fixture(scope="module")
-def profiles(submodels, season_bas):
-    return {d: day_profiles(submodels, select_days(season_bas, d, d)) for d in DAYS}
+def profiles(make_day, synthetic_days):
+    days = {load: make_day(load) for load in DAYS}
+    assert days[DAYS[0]].vector().tolist() == synthetic_days["coil"].vector().tolist()  # the coil-bound day
+    return days
 
 
 def _kkt(problem, res):
