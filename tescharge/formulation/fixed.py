@@ -186,13 +186,17 @@ def _check_starts(profiles: DayProfiles, d: Derived) -> np.ndarray:
     parts = [np.asarray(tes.largest_start_c(lim, rise), float)]
     if tes.start_floor:
         parts.append(lim)
+    parts.append(np.array([_end_start(tes, d, float(rise[-1]))]))
+    return np.concatenate(parts)
+
+
+def _end_start(tes, d: Derived, r_n: float) -> float:
+    """The largest charge whose end-of-operation check holds after the day's rise ``r_n`` [K] [°C] (mixing form:
+    the root at the last state; eq. 13 form: eq. 14's largest root); ``-inf`` if none."""
     t_end_max = T_END_MAX_C - d.outlet_backoff_k
     if tes.outlet_form == "mixing":
-        end = float(tes.largest_start_c(t_end_max, float(rise[-1])))
-    else:
-        end = tes.eq14_largest_start_c(float(rise[-1]), float(np.mean(d.q_tes_kw)), t_end_max)
-    parts.append(np.array([end]))
-    return np.concatenate(parts)
+        return float(tes.largest_start_c(t_end_max, r_n))
+    return tes.eq14_largest_start_c(r_n, float(np.mean(d.q_tes_kw)), t_end_max)
 
 
 def end_limit_t0(profiles: DayProfiles, settings: Settings | None = None, backoffs: Backoffs | None = None,
@@ -204,9 +208,4 @@ def end_limit_t0(profiles: DayProfiles, settings: Settings | None = None, backof
     eq. 13 form: eq. 14's quadratic, as in :func:`closed_form_t0`).
     """
     d = derived or profiles.derived(settings, backoffs)
-    tes = profiles.models.tes
-    r_n = float(rise_k(profiles, derived=d)[-1])
-    t_end_max = T_END_MAX_C - d.outlet_backoff_k
-    if tes.outlet_form == "mixing":
-        return float(tes.largest_start_c(t_end_max, r_n))
-    return tes.eq14_largest_start_c(r_n, float(np.mean(d.q_tes_kw)), t_end_max)
+    return _end_start(profiles.models.tes, d, float(rise_k(profiles, derived=d)[-1]))

@@ -40,11 +40,6 @@ def day_frame(date, weather: str, cfg: PlanConfig, *, forecast=None, plate=None)
     return forecast_day_frame(date, weather, error=cfg["forecast.error"], seed=cfg["forecast.seed"], plate=plate)
 
 
-def midnight_room_c(models, date, weather: str, cfg: PlanConfig, *, forecast=None) -> float:
-    """The room temperature the RC model starts the day from [°C] (:func:`day_start`)."""
-    return day_start(models, date, weather, cfg, forecast=forecast)[0]
-
-
 ROOM_HISTORY_DAYS = 3
 """Days before a planned day that the RC model is run over to find the room's state at its midnight [-]: enough
 for a weekend's float to carry into the Monday."""

@@ -26,9 +26,9 @@ What is applied
   (:func:`~tescharge.studies.closed_loop.zone_setpoint_schedule`).
 * A day planned *infeasible* (even 5 °C misses the coil limit somewhere) has no stable charge.
   :data:`INFEASIBLE_CHARGE` ``"planned"`` (the default) charges it at the plan's own fallback
-  (``t0_fallback_c``: with the default ``infeasible.charge``, the warmest charge that keeps every check
-  the conventional 6 °C keeps, :func:`~tescharge.formulation.fixed.fallback_t0`; 6 °C when the record has
-  none). ``"conventional"`` charges it as conventional operation does, 6 °C: the yardstick is
+  (``t0_fallback_c``: with the default ``infeasible.charge = "reference"`` the reference 6 °C; with
+  ``"keep_reference"`` the warmest charge, at most ``infeasible.max_warming_k`` warmer, that keeps every check
+  the reference keeps, :func:`~tescharge.formulation.fixed.fallback_t0`; 6 °C when the record has none). ``"conventional"`` charges it as conventional operation does, 6 °C: the yardstick is
   conventional operation, and a colder charge buys comfort with energy the comparison does not ask
   for. ``"coldest"`` charges those days at
   :attr:`TankConfig.min_charge_c` (5 °C, the least shortfall the tank can give; on the typical
