@@ -222,7 +222,8 @@ def plan_day(models, date, cfg: PlanConfig, *, mode: str = "fixed", method: str 
 
 
 def infeasible_charge(res: Result, profiles, cfg: PlanConfig, backoffs=None) -> Result:
-    """Give an infeasible ``res`` the charge to apply instead (``fallback_t0_c``, said in its message), as
+    """Give an infeasible ``res`` the charge to apply instead (``fallback_t0_c``, said in its message), with the
+    profiles and back-offs it was solved with (robust only: its back-offs and scenarios), as
     ``infeasible.charge`` asks: ``reference``, the reference charge ``infeasible.reference_c``;
     ``keep_reference``, the warmest charge up to ``infeasible.max_warming_k`` warmer that keeps every check the
     reference charge keeps, in the plan's own view (:func:`~tescharge.formulation.fixed.fallback_t0`; shaping: on
@@ -235,8 +236,7 @@ def infeasible_charge(res: Result, profiles, cfg: PlanConfig, backoffs=None) -> 
     if policy == "reference":
         res.fallback_t0_c, why = ref, "the reference charge"
     else:
-        scen = profiles[:1] if res.mode == "shaping" and isinstance(profiles, list) else profiles
-        res.fallback_t0_c = fallback_t0(scen, ref, cfg.settings(), backoffs if res.mode == "robust" else None,
+        res.fallback_t0_c = fallback_t0(profiles, ref, cfg.settings(), backoffs,
                                         max_warming_k=float(cfg["infeasible.max_warming_k"]))
         why = (f"the warmest, at most {cfg['infeasible.max_warming_k']:g} K warmer, that keeps every check the "
                f"reference {ref:g} °C keeps")
