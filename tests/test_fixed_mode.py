@@ -19,13 +19,13 @@ from tescharge.planning.datasets import emulated_season
 from tescharge.solvers import Result, solve
 from tescharge.surrogates.data import bas_view, select_days
 
-# August/September operating days of the emulated season (Seoul TMYx, 6 °C charging, seed 0), as the calibrated
-# submodels (mixing outlet form, tank-load model, mixed-air coil limit) plan them (closed form, measured):
-# 08-22 mid-load (8.42 °C, coil-bound at 16:25), 08-13 (5.99 °C), 08-19 the highest-load feasible day
-# (2,859 kWh, 6.58 °C), 09-03 the lowest load (1,127 kWh; bound by 13 °C), 08-26 bound by the end-of-day
-# outlet (12.13 °C). With the mixing form there is no floor check (T0 <= T_lim): the eq. 13 form's floor is
-# tested on its own (test_eq13_form_keeps_its_floor).
-DAYS = ("2025-08-22", "2025-08-13", "2025-08-19", "2025-09-03", "2025-08-26")
+# August/September operating days of the emulated season (Seoul TMYx, 6 °C charging, seed 0): 08-22 mid-load,
+# 08-13 and 08-19 high-load, 09-03 the lowest load (bound by 13 °C); the end-of-day limit is checked on the
+# constructed day bound by it (conftest.synthetic_days, "end"), which no recalibration moves to another limit
+# unnoticed. With the mixing form there is no floor check (T0 <= T_lim): the eq. 13 form's floor is tested on its
+# own (test_eq13_form_keeps_its_floor).
+DAYS = ("2025-08-22", "2025-08-13", "2025-08-19", "2025-09-03")
+END_DAY = "constructed end"
 INFEASIBLE_DAY = "2025-08-18"  # 3,854 kWh: no charge >= 5 °C meets the coil limit (closed form 1.61 °C)
 
 
@@ -40,7 +40,7 @@ def _pull_down(p, factor):
 # load (bound by 13 °C)
 CASES = {"2025-08-22 pull-down": ("2025-08-22", lambda p: _pull_down(p, 1.3)),
          "2025-09-03 x0.5": ("2025-09-03", lambda p: p.scaled(0.5))}
-CHECKED = DAYS + tuple(CASES)
+CHECKED = DAYS + tuple(CASES) + (END_DAY,)
 
 IPOPT_VS_CLOSED_K = 1e-6  # Ipopt runs with tol 1e-10 on O(1)-scaled variables: far below this
 BISECTION_TOL_K = 1e-4    # the bisection's bracket width; it returns the bracket's feasible end
@@ -59,9 +59,10 @@ def models(submodels):
 
 
 @pytest.fixture(scope="module")
-def profiles(models, frame):
+def profiles(models, frame, synthetic_days):
     out = {d: day_profiles(models, select_days(frame, d, d)) for d in DAYS + (INFEASIBLE_DAY,)}
     out.update({name: how(out[base]) for name, (base, how) in CASES.items()})
+    out[END_DAY] = dataclasses.replace(synthetic_days["end"], models=models)
     return out
 
 
@@ -225,9 +226,9 @@ def test_more_load_never_raises_t0(profiles, day, factor, extra):
 
 
 def test_end_limit_binding_agrees_across_methods(solved):
-    """08-26 is bound by the end-of-day outlet (the mixing form at the last state): every method agrees and
-    the outlet there sits on the 17 °C limit."""
-    r = solved["2025-08-26"]
+    """A day bound by the end-of-day outlet (the mixing form at the last state): every method agrees and the outlet
+    there sits on the 17 °C limit."""
+    r = solved[END_DAY]
     assert all(x.status == "optimal" and x.binding == "end" for x in r.values()), {m: x.binding for m, x in r.items()}
     assert r["ipopt"].t_out_end_c == pytest.approx(T_END_MAX_C, abs=1e-6)
     assert r["closed-form"].t_out_end_c == pytest.approx(T_END_MAX_C, abs=1e-6)

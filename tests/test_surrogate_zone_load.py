@@ -99,9 +99,11 @@ def _known_model(zoh_method="closed_form", terms=("startup", "startup_slow", "ho
 
 
 def _synthetic_frame(model, frame):
-    """BAS-like frame whose t_ra_c and t_sa_c are the model's own outputs (no noise)."""
+    """BAS-like frame whose t_ra_c and t_sa_c are the model's own outputs (no noise); the coil keeps up with that
+    load, so its valve is recorded at 50 % (the real plant's saturated steps say nothing about the model's)."""
     sim = model.simulate(frame, t_room0=float(frame["t_ra_c"].iloc[0]))
     out = frame.copy()
+    out["valve_pct"] = 50.0
     out["t_ra_c"] = sim["t_room_c"].to_numpy()
     w = psy.humidity_ratio(out["t_ra_c"].to_numpy(), out["rh_ra_pct"].to_numpy(), out["p_oa_pa"].to_numpy())
     cp = psy.CP_DRY_AIR_KJ_PER_KGK + psy.CP_VAPOR_KJ_PER_KGK * w
@@ -244,6 +246,36 @@ def test_recovers_known_parameters_from_noisy_data(synthetic):
         assert m.params_[name] == pytest.approx(TRUE_PARAMS[name], rel=rel), name
     for name in ("a", "b1", "b2", "c"):
         assert m.r_ahu_coef_[name] == pytest.approx(TRUE_COEF[name], abs=0.3), name
+
+
+def _starved(frame):
+    """``frame`` with the coil saturated (valve 100 %) from 15:00 to 18:00 of every operating day, delivering
+    60 % of the model's load there with the return air 0.4 K warm."""
+    out = frame.copy()
+    on = out["fan_on"].to_numpy(float) > 0.5
+    sat = on & np.isin(out.index.hour, (15, 16, 17))
+    out["valve_pct"] = np.where(sat, 100.0, out["valve_pct"].to_numpy(float))
+    t_ra, t_sa = out["t_ra_c"].to_numpy(), out["t_sa_c"].to_numpy()
+    out["t_sa_c"] = np.where(sat, t_ra + 0.4 - 0.6 * (t_ra - t_sa), t_sa)
+    out["t_ra_c"] = np.where(sat, t_ra + 0.4, t_ra)
+    return out, sat
+
+
+def test_saturated_steps_are_left_out_of_the_fit(synthetic):
+    # A coil at a full valve delivers what its water allows: those steps say nothing of the load the zone asks,
+    # so the fit leaves them out and recovers the structure exactly; fitting through them does not.
+    starved, sat = _starved(synthetic)
+    assert sat.sum() > 100
+    m = ZoneLoadModel().fit(starved)
+    assert m.fit_info_["n_saturated_left_out"] == int(sat.sum()) and m.fit_info_["valve_known"]
+    for name in PHYSICAL:
+        assert m.params_[name] == pytest.approx(TRUE_PARAMS[name], rel=1e-3), name
+    every = ZoneLoadModel(saturated_valve_pct=None).fit(starved)
+    assert every.fit_info_["n_saturated_left_out"] == 0
+    worst = max(abs(every.params_[k] / TRUE_PARAMS[k] - 1.0) for k in PHYSICAL)
+    assert worst > 0.05
+    blind = ZoneLoadModel().fit(starved.drop(columns="valve_pct"))  # no valve recorded: every step is used
+    assert not blind.fit_info_["valve_known"] and blind.fit_info_["n_saturated_left_out"] == 0
 
 
 # ---------------------------------------------------------------------------

@@ -21,6 +21,18 @@ SUPPLY_AIR_KGS = SUPPLY_AIR_M3H * AIR_DENSITY_KG_M3 / 3600.0
 """Supply air mass flow with the fan on [kg/s] (10.94)."""
 SHR = 0.8
 """Sensible heat ratio the paper fixes to turn sensible into total coil duty [-] (eq. 5)."""
+SATURATED_VALVE_PCT = 95.0
+"""A coil valve at or above this opening is saturated [%]: the coil delivers what its water allows, not what the
+zone asks, so the zone-load model leaves such steps out of its fit. On the emulated building the coil's duty
+follows the floor's holding duty closely below this opening and falls far short of it above."""
+
+
+def saturated_mask(frame: pd.DataFrame, valve_pct: float = SATURATED_VALVE_PCT) -> np.ndarray:
+    """Steps with the fan on and the coil valve at or above ``valve_pct`` [%] (all False without ``valve_pct``)."""
+    if "valve_pct" not in frame.columns:
+        return np.zeros(len(frame), bool)
+    valve = frame["valve_pct"].to_numpy(float)
+    return (frame["fan_on"].to_numpy(float) > 0.5) & np.isfinite(valve) & (valve >= float(valve_pct))
 
 
 def bas_view(frame: pd.DataFrame) -> pd.DataFrame:

@@ -124,17 +124,19 @@ standard deviation and length (see ``weight_t``, ``weight_q``). The room is
 simulated over the whole training frame, free-floating at nights and weekends
 (:math:`u = 0`), from the first ``t_ra_c`` with the envelope in balance.
 
-Limitations (measured on the emulator's ``zone_load`` split): the model is
-linear, so it cannot saturate. After a weekend the real coil runs flat out for
-about 1.5 h (valve 99 %, 100-137 kW sensible) while the model pulls the room
-down in about 20 min with a first-step peak of up to 226 kW; on ordinary
-mornings it under-predicts the pull-down peak (e.g. 91 against 114 kW). Daily
-energies are unaffected (daily CV(RMSE) 6 %). The fitted :math:`R_{AHU}`
-falls from 2e-5 K/W at start-up to 4e-7 K/W after two hours and rises to 2e-6
-K/W by the evening (room-setpoint offsets of 0.8, 0.015 and 0.08 K at 40 kW);
-the intercept ``a`` ends at its lower bound, ln 1e-7: the PI loop holds the
-return air about as tight as the data resolve. The load is sensible only;
-latent and outdoor-air loads are left to the SHR.
+Saturated steps: where the coil valve stands at or above
+:data:`~tescharge.surrogates.data.SATURATED_VALVE_PCT` the coil delivers what its
+water allows, not what the zone asks (late on a day whose tank has warmed, or in a
+pull-down after a weekend), and the return air rises. Those steps are left out of
+both residual blocks (``saturated_valve_pct``), so the model is the room under a
+coil that keeps up: the load it forecasts is the one the plan must cover. Fitted
+through them, the model learned the starved afternoons as a weaker AHU and the
+coil limit the plan derives from its load came out too warm late in the day.
+
+Limitations: the model is linear, so it cannot saturate; after a weekend the
+real coil runs flat out for over an hour while the model pulls the room down in
+about 20 minutes with a large first-step peak. The load is sensible only; latent
+and outdoor-air loads are left to the tank-load and coil-input models.
 
 References
 ----------
@@ -163,7 +165,7 @@ from .. import psychrometrics as psy
 from ..errors import InputError, InputTypeError
 from ..metrics import guideline14
 from .base import Surrogate, bounds_of
-from .data import SUPPLY_AIR_KGS, require_columns
+from .data import SATURATED_VALVE_PCT, SUPPLY_AIR_KGS, require_columns, saturated_mask
 
 # ---------------------------------------------------------------------------
 # Constants
@@ -596,6 +598,13 @@ class ZoneLoadModel(Surrogate):
         Time constant of the start-up regressor [h].
     max_nfev : int
         Evaluation budget of ``scipy.optimize.least_squares``.
+    saturated_valve_pct : float or None
+        Steps with the coil valve at or above this opening [%] are left out of both residual
+        blocks (the simulation still runs through them): a saturated coil delivers what its water
+        allows, so its duty is a lower bound of the load and the room it leaves is warmer than the
+        model's controlled room (:data:`~tescharge.surrogates.data.SATURATED_VALVE_PCT`). ``None``
+        keeps every step; a frame without ``valve_pct`` keeps every step too (``fit_info_`` says
+        which).
     zoh_method : {"expm", "closed_form"}
         How :meth:`discrete_matrices`, :meth:`simulate` and :meth:`predict` evaluate the
         exact discretisation: the closed form of the two-state matrix exponential
@@ -617,12 +626,13 @@ class ZoneLoadModel(Surrogate):
     """
 
     _params: ClassVar[tuple[str, ...]] = ("step_s", "weight_t", "weight_q", "r_ahu_terms", "startup_tau_h",
-                                          "max_nfev", "zoh_method")
+                                          "max_nfev", "zoh_method", "saturated_valve_pct")
     _fitted: ClassVar[tuple[str, ...]] = ("params_", "r_ahu_coef_", "input_bounds_", "fit_info_")
 
     def __init__(self, step_s: float = 300.0, weight_t: float = 1.0, weight_q: float = 1.0,
                  r_ahu_terms=("startup", "startup_slow", "hours_on"), startup_tau_h: float = 0.25,
-                 max_nfev: int = 300, zoh_method: str = "closed_form"):
+                 max_nfev: int = 300, zoh_method: str = "closed_form",
+                 saturated_valve_pct: float | None = SATURATED_VALVE_PCT):
         self.step_s = step_s
         self.weight_t = weight_t
         self.weight_q = weight_q
@@ -632,6 +642,7 @@ class ZoneLoadModel(Surrogate):
         if zoh_method not in ("expm", "closed_form"):
             raise InputError(f"zoh_method must be 'expm' or 'closed_form', got {zoh_method!r}")
         self.zoh_method = zoh_method
+        self.saturated_valve_pct = saturated_valve_pct
 
     # -- inputs ---------------------------------------------------------------
     def inputs(self, frame: pd.DataFrame) -> pd.DataFrame:
@@ -763,15 +774,21 @@ class ZoneLoadModel(Surrogate):
         t_meas = frame["t_ra_c"].to_numpy(float)
         q_meas = measured_sensible_load_kw(frame["t_ra_c"], frame["t_sa_c"], frame["rh_ra_pct"],
                                            frame["p_oa_pa"], frame["fan_on"])
-        s_t = float(np.std(t_meas)) * np.sqrt(len(t_meas)) / np.sqrt(self.weight_t)
-        s_q = float(np.std(q_meas[on])) * np.sqrt(on.sum()) / np.sqrt(self.weight_q)
+        sat = (np.zeros(len(frame), bool) if self.saturated_valve_pct is None
+               else saturated_mask(frame, self.saturated_valve_pct))
+        keep_t, keep_q = ~sat, on & ~sat
+        if keep_q.sum() < 12:
+            raise InputError(f"{what}: fewer than 12 operating steps with the coil valve below "
+                             f"{self.saturated_valve_pct:g} % to calibrate the load on")
+        s_t = float(np.std(t_meas[keep_t])) * np.sqrt(keep_t.sum()) / np.sqrt(self.weight_t)
+        s_q = float(np.std(q_meas[keep_q])) * np.sqrt(keep_q.sum()) / np.sqrt(self.weight_q)
         prep = self._prepare(inp)
         prep["x0_inputs"] = {c: inp[c].to_numpy()[:1] for c in ("t_oa_c", "solar_wm2", "gain_fraction")}
 
         def residuals(theta):
             p, coef = self._unpack(theta)
             _, t, q, _ = self._run(p, coef, prep, t_meas[0])
-            return np.concatenate([(t - t_meas) / s_t, (q[on] - q_meas[on]) / s_q])
+            return np.concatenate([(t[keep_t] - t_meas[keep_t]) / s_t, (q[keep_q] - q_meas[keep_q]) / s_q])
 
         lo = [np.log(PHYSICAL_BOUNDS[k][0]) for k in PHYSICAL] + [LOG_R_AHU_BOUNDS[0]] + [-COEF_BOUND] * 3
         hi = [np.log(PHYSICAL_BOUNDS[k][1]) for k in PHYSICAL] + [LOG_R_AHU_BOUNDS[1]] + [COEF_BOUND] * 3
@@ -788,6 +805,7 @@ class ZoneLoadModel(Surrogate):
             "success": bool(sol.success), "status": int(sol.status), "message": str(sol.message),
             "cost": float(sol.cost), "nfev": int(sol.nfev), "njev": int(sol.njev or 0),
             "fit_s": time.perf_counter() - t0, "n_steps": int(len(frame)), "n_operating": int(on.sum()),
+            "n_saturated_left_out": int(sat.sum()), "valve_known": "valve_pct" in frame.columns,
             "at_bound": at_bound,
             "train_room_all": guideline14(t_meas, t),
             "train_room_operating": guideline14(t_meas[on], t[on]),
