@@ -39,6 +39,7 @@ CASES = {
     "upper bound": ("2025-07-17", {"overrides": {"tes.volume_m3": 600.0}}),
     "infeasible": ("2025-07-17", {"overrides": {"building.load_scale": 3.0}}),
     "infeasible, no charge": ("2025-07-17", {"overrides": {"building.load_scale": 3.0, "infeasible.charge": "none"}}),
+    "infeasible, coldest": ("2025-07-17", {"overrides": {"building.load_scale": 3.0, "infeasible.charge": "coldest"}}),
     "robust scenarios": ("2025-08-26", {"mode": "robust", "overrides": {"robust.scenarios": 3}}),
     "infeasible shaping": ("2025-08-06", {"mode": "shaping"}),
 }
@@ -142,6 +143,15 @@ def test_infeasible_day_gets_the_reference_charge_by_default(results, tmp_path):
     assert row["charge_setpoint_c"] == 6.0 and row["status"] == "infeasible"
     assert "charge tonight to 6.00 °C (the reference charge)" in summary_text(r)
     assert math.isnan(results["infeasible, no charge"].fallback_t0_c)
+
+
+def test_infeasible_day_can_get_the_coldest_charge(results, tmp_path):
+    """``infeasible.charge = "coldest"``: the setpoint is the problem's lowest charge, said in the summary."""
+    r = results["infeasible, coldest"]
+    assert r.status == "infeasible" and r.fallback_t0_c == T0_MIN_C
+    row = _read_setpoint(write_setpoint_csv(r, tmp_path / "setpoint.csv"))
+    assert row["charge_setpoint_c"] == T0_MIN_C and row["status"] == "infeasible"
+    assert f"charge tonight to {T0_MIN_C:.2f} °C (the coldest charge allowed)" in summary_text(r)
 
 
 def test_charge_window_follows_the_constants():

@@ -25,7 +25,7 @@ SETTINGS_KEYS = {
 """Configuration keys that are the NLP's swept :class:`~tescharge.formulation.settings.Settings`."""
 
 CHOICES = {"forecast.error": ("perfect", "realistic"), "solver.fallback": ("bisection", "none"),
-           "infeasible.charge": ("keep_reference", "reference", "none")}
+           "infeasible.charge": ("keep_reference", "reference", "coldest", "none")}
 
 MARGIN_SCALE_RANGE = (0.0, 3.0)
 """The range of ``robust.margin_scale`` [-]."""

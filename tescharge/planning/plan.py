@@ -227,14 +227,18 @@ def infeasible_charge(res: Result, profiles, cfg: PlanConfig, backoffs=None) -> 
     ``infeasible.charge`` asks: ``reference``, the reference charge ``infeasible.reference_c``;
     ``keep_reference``, the warmest charge up to ``infeasible.max_warming_k`` warmer that keeps every check the
     reference charge keeps, in the plan's own view (:func:`~tescharge.formulation.fixed.fallback_t0`; shaping: on
-    the fixed setpoint schedule); ``none``, nothing."""
-    from ..formulation.fixed import fallback_t0
+    the fixed setpoint schedule); ``coldest``, the coldest charge the problem allows
+    (:data:`~tescharge.formulation.problem.T0_MIN_C`): the smallest shortfall, bought with heat-pump energy;
+    ``none``, nothing."""
+    from ..formulation.fixed import T0_MIN_C, fallback_t0
 
     policy, ref = cfg["infeasible.charge"], float(cfg["infeasible.reference_c"])
     if policy == "none":
         return res
     if policy == "reference":
         res.fallback_t0_c, why = ref, "the reference charge"
+    elif policy == "coldest":
+        res.fallback_t0_c, why = float(T0_MIN_C), "the coldest charge allowed"
     else:
         res.fallback_t0_c = fallback_t0(profiles, ref, cfg.settings(), backoffs,
                                         max_warming_k=float(cfg["infeasible.max_warming_k"]))

@@ -28,7 +28,8 @@ What is applied
   :data:`INFEASIBLE_CHARGE` ``"planned"`` (the default) charges it at the plan's own fallback
   (``t0_fallback_c``: with the default ``infeasible.charge = "reference"`` the reference 6 °C; with
   ``"keep_reference"`` the warmest charge, at most ``infeasible.max_warming_k`` warmer, that keeps every check
-  the reference keeps, :func:`~tescharge.formulation.fixed.fallback_t0`; 6 °C when the record has none). ``"conventional"`` charges it as conventional operation does, 6 °C: the yardstick is
+  the reference keeps, :func:`~tescharge.formulation.fixed.fallback_t0`; with ``"coldest"`` 5 °C; 6 °C when the
+  record has none). ``"conventional"`` charges it as conventional operation does, 6 °C: the yardstick is
   conventional operation, and a colder charge buys comfort with energy the comparison does not ask
   for. ``"coldest"`` charges those days at
   :attr:`TankConfig.min_charge_c` (5 °C, the least shortfall the tank can give; on the typical
