@@ -10,6 +10,7 @@ import pytest
 
 from tescharge.formulation import Settings
 from tescharge.studies import sensitivity as sens
+from tescharge.studies.workers import Executor
 
 
 @pytest.fixture(scope="module")
@@ -87,10 +88,10 @@ def test_dask_local_cluster_gives_identical_results():
     _, oat_rows = sens.oat_points()
     points = oat_rows[[0, 1, 2]]  # base (with derivatives), ua_scale low and high
     args = (sens.QUICK_DAYS, sens.QUICK_STEP_S)
-    with sens.Executor() as ex:
+    with Executor() as ex:
         ref = [sens.evaluate("closed-form", rows, *args, ex, chunk=2), sens.evaluate("shaping", points, *args, ex)]
     try:
-        ctx = sens.Executor(workers=2).__enter__()
+        ctx = Executor(2, dask=True).__enter__()
     except Exception as exc:  # noqa: BLE001 - a sandbox may forbid sockets or subprocesses
         pytest.skip(f"a local Dask cluster cannot start here: {type(exc).__name__}: {exc}")
     try:

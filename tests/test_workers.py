@@ -12,13 +12,11 @@ from pathlib import Path
 import pytest
 
 SCRIPT = textwrap.dedent("""
-    import multiprocessing as mp
     import os
     import sys
     import time
-    from concurrent.futures import ProcessPoolExecutor
 
-    from tescharge.studies.workers import pool_kwargs, stop_pool
+    from tescharge.studies.workers import Executor
 
 
     def task(folder):
@@ -27,15 +25,42 @@ SCRIPT = textwrap.dedent("""
 
 
     if __name__ == "__main__":
-        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn"), **pool_kwargs()) as pool:
-            try:
-                futs = [pool.submit(task, sys.argv[1]) for _ in range(2)]
-                time.sleep(120)
-            except KeyboardInterrupt:
-                stop_pool(pool)
-                print("interrupted", flush=True)
-                sys.exit(130)
+        try:
+            with Executor(2, spawn=True) as ex:  # the studies' executor, as the season runs it
+                ex.map(task, [(sys.argv[1],)] * 2)
+        except KeyboardInterrupt:
+            print("interrupted", flush=True)
+            sys.exit(130)
 """)
+
+
+def _square_plus(x, y):
+    return x * x + y
+
+
+@pytest.mark.parametrize("kw", [{}, {"workers": 2}, {"workers": 2, "spawn": True}])
+def test_executor_returns_results_in_task_order(kw):
+    from tescharge.studies.workers import Executor
+
+    tasks = [(i, 10 * i) for i in range(7)]
+    seen = []
+    with Executor(**kw) as ex:
+        got = ex.map(_square_plus, tasks, on_result=lambda i, v: seen.append((i, v)))
+        again = ex.map(_square_plus, tasks[:2])  # the executor serves several maps while it is open
+    want = [x * x + y for x, y in tasks]
+    assert got == want and again == want[:2]
+    assert sorted(seen) == list(enumerate(want))  # every result reached on_result once, with its task's index
+
+
+def test_executor_refuses_bad_arguments():
+    from tescharge.errors import InputError
+    from tescharge.studies.workers import Executor
+
+    with pytest.raises(InputError, match="workers must be >= 1"):
+        Executor(0)
+    with pytest.raises(InputError, match="not both"):
+        Executor(2, scheduler="tcp://127.0.0.1:8786", dask=True)
+    assert Executor().name == "in-process" and Executor(3).name == "3 local processes"
 
 
 def _alive(pid: int) -> bool:

@@ -71,7 +71,6 @@ import json
 import logging
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from datetime import date
 from pathlib import Path
 
@@ -85,6 +84,7 @@ from . import closed_loop as closed_loop_mod
 from . import season as season_mod
 from .closed_loop import BOOL_COLUMNS, DAY_COLUMNS, TOLERANCE_MIN, compare, day_metrics, run_strategy
 from .store import DayStore, write_atomic
+from .workers import Executor
 
 log = logging.getLogger("tescharge.studies.closed_loop_study")
 
@@ -272,20 +272,9 @@ def _emulate_all(runs: dict, weather: str, days, *, spinup: int, emu_cache: Path
         write_atomic(path, m.to_csv().encode("utf-8"))
         metrics[name] = _read_metrics(path)
 
-    if workers > 1 and len(todo) > 1:
-        from .workers import pool_kwargs, stop_pool
-
-        with ProcessPoolExecutor(max_workers=min(workers, len(todo)), **pool_kwargs()) as pool:
-            try:
-                futs = {pool.submit(_emulate_metrics, *a): s for s, (_, a) in todo.items()}
-                for f in as_completed(futs):
-                    keep(futs[f], f.result())
-            except KeyboardInterrupt:
-                stop_pool(pool)
-                raise
-    else:
-        for s, (_, a) in todo.items():
-            keep(s, _emulate_metrics(*a))
+    names = list(todo)
+    with Executor(max(1, min(workers, len(todo)))) as ex:
+        ex.map(_emulate_metrics, [todo[s][1] for s in names], on_result=lambda i, m: keep(names[i], m))
     return {name: metrics[name] for name in runs}
 
 

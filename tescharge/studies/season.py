@@ -244,9 +244,6 @@ def _plan_chunk(weather, days, cfg_values, directory, strategies):
 
 
 def _plan_parallel(weather, days, cfg, store, strategies, workers, progress) -> dict:
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
     chunks = [list(c) for c in np.array_split(np.array(days, dtype=object), workers) if len(c)]
     total = len(days) * len(strategies)
     bar = None
@@ -255,24 +252,20 @@ def _plan_parallel(weather, days, cfg, store, strategies, workers, progress) -> 
 
         bar = progress_bar(len(days), f"season {weather} ({len(chunks)} workers)")
     counts = {"computed": 0, "skipped": 0, "failed": 0, "profile_s": 0.0, "solve_s": 0.0}
-    from .workers import pool_kwargs, stop_pool
+    from .workers import Executor
 
-    with ProcessPoolExecutor(max_workers=len(chunks), mp_context=mp.get_context("spawn"), **pool_kwargs()) as pool:
-        try:
-            futs = [pool.submit(_plan_chunk, weather, c, dict(cfg.values), str(store.directory), tuple(strategies))
-                    for c in chunks]
-            while bar is not None and not all(f.done() for f in futs):
-                n = sum(1 for d in days if all((store.directory / s / f"{d.isoformat()}.json").exists()
-                                             for s in strategies))
-                bar.n = n
-                bar.refresh()
-                time.sleep(0.5)
-            for f in futs:
-                for k, v in f.result().items():
-                    counts[k] += v
-        except KeyboardInterrupt:
-            stop_pool(pool)  # the days in progress are not recorded; the finished ones are kept
-            raise
+    def poll():  # the days every strategy has recorded so far
+        bar.n = sum(1 for d in days if all((store.directory / s / f"{d.isoformat()}.json").exists()
+                                         for s in strategies))
+        bar.refresh()
+
+    tasks = [(weather, c, dict(cfg.values), str(store.directory), tuple(strategies)) for c in chunks]
+    # spawned workers: a forked one would inherit this process's open solvers and caches; an interrupt drops the
+    # days in progress (not recorded) and keeps the finished ones
+    with Executor(len(chunks), spawn=True) as ex:
+        for part in ex.map(_plan_chunk, tasks, poll=poll if bar is not None else None):
+            for k, v in part.items():
+                counts[k] += v
     if bar is not None:
         bar.n = len(days)
         bar.close()

@@ -65,6 +65,7 @@ from ..errors import InputError
 from ..formulation.problem import T0_MAX_C, T0_MIN_C
 from ..formulation.settings import Settings
 from ..reporting import json_ready
+from .workers import Executor
 
 log = logging.getLogger("tescharge.studies.sensitivity")
 
@@ -241,77 +242,6 @@ def evaluate_chunk(kind: str, dates: tuple, step_s: float, rows, weather: str = 
     return {"t0_c": t0, "status": status, "deriv": deriv}
 
 
-# ---------------------------------------------------------------------------------------------
-# executors
-# ---------------------------------------------------------------------------------------------
-class Executor:
-    """Runs :func:`evaluate_chunk` tasks in this process or on a Dask cluster, results in task order.
-
-    Parameters
-    ----------
-    scheduler : str, optional
-        Address of a running Dask scheduler (``tcp://HOST:PORT``).
-    workers : int, optional
-        Start a local cluster of this many single-threaded worker processes.
-    """
-
-    def __init__(self, scheduler: str | None = None, workers: int | None = None):
-        self.scheduler, self.workers = scheduler, workers
-        self.client = self.cluster = None
-        if scheduler and workers:
-            raise InputError("Executor: give scheduler or workers, not both")
-        if workers is not None and int(workers) < 1:
-            raise InputError(f"Executor: workers must be >= 1, got {workers}")
-
-    @property
-    def name(self) -> str:
-        if self.scheduler:
-            return f"dask scheduler {self.scheduler}"
-        if self.workers:
-            return f"dask LocalCluster ({int(self.workers)} processes x 1 thread)"
-        return "in-process"
-
-    def __enter__(self):
-        if self.scheduler:
-            from distributed import Client
-
-            self.client = Client(self.scheduler)
-        elif self.workers:
-            from distributed import Client, LocalCluster
-
-            self.cluster = LocalCluster(n_workers=int(self.workers), threads_per_worker=1, processes=True,
-                                        dashboard_address=None)
-            self.client = Client(self.cluster)
-        if self.client is not None:
-            log.info("executor: %s (%s)", self.name, self.client.dashboard_link if self.cluster is None else
-                     self.cluster.scheduler_address)
-        return self
-
-    def __exit__(self, *exc):
-        if self.client is not None:
-            self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
-        self.client = self.cluster = None
-        return False
-
-    def map(self, tasks: list[tuple], desc: str = "") -> list[dict]:
-        """``[evaluate_chunk(*t) for t in tasks]``, on the cluster when there is one."""
-        from tqdm.auto import tqdm
-
-        if self.client is None:
-            return [evaluate_chunk(*t) for t in tqdm(tasks, desc=desc, unit="task", disable=None, leave=False)]
-        from distributed import as_completed
-
-        futures = [self.client.submit(evaluate_chunk, *t, pure=False) for t in tasks]
-        index = {f.key: i for i, f in enumerate(futures)}
-        out = [None] * len(futures)
-        for fut in tqdm(as_completed(futures), total=len(futures), desc=desc, unit="task", disable=None,
-                        leave=False):
-            out[index[fut.key]] = fut.result()
-        return out
-
-
 def evaluate(kind: str, rows, dates, step_s: float, executor: Executor, *, weather: str = WEATHER,
              chunk: int | None = None) -> dict:
     """Evaluate ``rows`` (see :func:`evaluate_chunk`) on ``dates`` in chunks through ``executor``; the chunks'
@@ -321,7 +251,7 @@ def evaluate(kind: str, rows, dates, step_s: float, executor: Executor, *, weath
     if chunk is None:
         chunk = max(1, CHUNK_EVALUATIONS // len(dates)) if kind == "closed-form" else CHUNK_POINTS_NLP[kind]
     tasks = [(kind, dates, float(step_s), rows[i:i + chunk], weather) for i in range(0, len(rows), chunk)]
-    parts = executor.map(tasks, desc=f"{kind} ({len(rows)} points x {len(dates)} days)")
+    parts = executor.map(evaluate_chunk, tasks, desc=f"{kind} ({len(rows)} points x {len(dates)} days)")
     return {k: np.concatenate([p[k] for p in parts]) for k in ("t0_c", "status", "deriv")}
 
 
@@ -401,7 +331,9 @@ def run(out_dir="results/sensitivity", *, quick: bool = False, scheduler: str | 
     calibrated_submodels(WEATHER)  # make sure the on-disk cache exists before any worker reads it
     log.info("sensitivity: %d days at %g s, Sobol N = %d", len(dates), step_s, n_sobol)
     timings = {}
-    with Executor(scheduler, workers) as ex:
+    if workers is not None and int(workers) < 1:
+        raise InputError(f"sensitivity: workers must be >= 1, got {workers}")
+    with Executor(int(workers or 1), scheduler=scheduler, dask=bool(workers)) as ex:
         pts, rows = oat_points()
         oat = {}
         for mode in MODES:
