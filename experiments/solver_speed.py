@@ -13,7 +13,7 @@ day was solved against its serial cold Ipopt answer; solve time against N = 30 .
 the fitted exponent. Prints the table of the issue's targets (value, target, met) and writes
 speed.json, speed.md, CSV tables and figures/scaling.png into DIR (default
 results/solver_speed/). The compiled NLP functions are waited for before any clock starts
-(``TESCHARGE_JIT=wait`` unless set). The logic lives in :mod:`tescharge.studies.solver_benchmark`.
+(``TESCHARGE_JIT=wait`` unless set). The logic lives in :mod:`tescharge.studies.solver_speed`.
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ import math
 import os
 from pathlib import Path
 
-from tescharge.studies.solver_benchmark import run_speed, target_rows
+from tescharge.studies.solver_speed import run_speed, target_rows
 
 
 def _f(x, spec=".4g"):

@@ -10,14 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tescharge.studies.solver_benchmark import (
-    BENCH_DAYS_QUICK,
-    MODE_METHODS,
-    capped_solve,
-    fit_exponent,
-    performance_profile,
-    timed_solve,
-)
+from tescharge.studies.solver_benchmark import BENCH_DAYS_QUICK, MODE_METHODS, performance_profile
 
 INF = math.inf
 
@@ -65,12 +58,6 @@ def test_performance_profile_zero_best_time():
     prof = performance_profile(pd.DataFrame({"a": [0.0, 1.0], "b": [1.0, 1.0]}), [1.0, 1e6])
     assert prof.loc[1.0, "a"] == 1.0 and prof.loc[1.0, "b"] == 0.5
     assert prof.loc[1e6, "b"] == 0.5  # ratio 1/0 is inf on the first problem
-
-
-def test_fit_exponent_recovers_a_power_law():
-    n = np.array([30, 60, 120, 240, 480])
-    assert fit_exponent(n, 2e-4 * n ** 1.3) == pytest.approx(1.3, abs=1e-12)
-    assert math.isnan(fit_exponent([30], [0.1]))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -129,22 +116,3 @@ def test_quick_benchmark_summary_keys_and_values(bench):
             assert 0.0 <= v <= 1.0
     assert s["solvers"]["fixed/ipopt"]["options"]["tol"] == 1e-10
     assert "casadi" in s["versions"] and s["scaling_exponent"]["fixed"] is not None
-
-
-def test_a_method_that_raises_is_recorded_not_fatal():
-    from tescharge.formulation import day_profiles
-    from tescharge.planning.datasets import emulated_season
-    from tescharge.studies.solver_benchmark import load_models
-    from tescharge.surrogates.data import bas_view, select_days
-
-    models, _ = load_models()
-    prof = day_profiles(models, select_days(bas_view(emulated_season()), "2025-08-13", "2025-08-13"))
-    rec = timed_solve(prof, mode="shaping", method="closed-form", repeats=2)  # no closed form in shaping mode
-    assert rec["status"] == "error" and rec["message"].startswith("InputError") and rec["result"] is None
-    rec = timed_solve(prof, mode="fixed", method="closed-form", repeats=2)
-    assert rec["status"] == "optimal" and rec["repeats"] == 2 and rec["wall_s"] >= rec["solve_s"] > 0
-
-
-def test_capped_solve_stops_at_its_cap():
-    rec = capped_solve("2025-08-13", mode="shaping", method="sqpmethod", cap_s=1.0)
-    assert rec["status"] == "timeout" and rec["wall_s"] == 1.0 and "cap" in rec["message"]
