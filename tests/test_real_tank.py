@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 from tescharge import real_tank as rt
+from tescharge.studies.validation.tes import MIXING_FORMS, mixing_outlet_metrics, outlet_bottom_baseline_c
 
 needs_data = pytest.mark.skipif(
     not rt.available(),
@@ -229,7 +230,7 @@ def test_time_going_back_and_implausible_value(tmp_path):
 # ---------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def outlet_scores(tank):
-    return rt.mixing_outlet_metrics(tank)
+    return mixing_outlet_metrics(tank)
 
 
 def test_bottom_baseline_form_is_the_mixing_form_for_a_fully_charged_tank():
@@ -240,15 +241,15 @@ def test_bottom_baseline_form_is_the_mixing_form_for_a_fully_charged_tank():
     coef = (2.5, -0.8, -0.5, 0.3)
     t_avg = np.linspace(6.0, 14.0, 17)
     for t0 in (5.0, 6.0, 8.5):
-        np.testing.assert_allclose(rt.outlet_bottom_baseline_c(t0, t0, t_avg, coef), outlet_mixing_c(t0, t_avg, coef),
+        np.testing.assert_allclose(outlet_bottom_baseline_c(t0, t0, t_avg, coef), outlet_mixing_c(t0, t_avg, coef),
                                    rtol=0, atol=1e-12)
-    assert rt.outlet_bottom_baseline_c(8.0, 4.3, 8.0, coef) < outlet_mixing_c(8.0, 8.0, coef) - 3.0
+    assert outlet_bottom_baseline_c(8.0, 4.3, 8.0, coef) < outlet_mixing_c(8.0, 8.0, coef) - 3.0
 
 
 @needs_data
 def test_outlet_scores_are_finite_for_every_form(outlet_scores):
     r = outlet_scores
-    assert set(r["forms"]) == set(rt.MIXING_FORMS)
+    assert set(r["forms"]) == set(MIXING_FORMS)
     n_steps = {b["all_steps"]["n"] for b in r["forms"].values()}
     assert len(n_steps) == 1 and n_steps.pop() > 10 * r["n_days"]  # every form scored on the same steps
     for form, blocks in r["forms"].items():
@@ -278,12 +279,12 @@ def test_garbling_the_held_out_day_leaves_its_fold_fit_unchanged(tank, outlet_sc
     spoilt = tank.copy()
     on_day = spoilt.index.date == pd.Timestamp(day).date()
     spoilt.loc[on_day, ["t_supply_c", "t_return_c"]] += 5.0
-    r = rt.mixing_outlet_metrics(spoilt, held_out=[day])
+    r = mixing_outlet_metrics(spoilt, held_out=[day])
     clean = next(f for f in outlet_scores["folds"] if f["held_out"] == day)
     fold = r["folds"][0]
     assert fold["held_out"] == day and fold["train_dates"] == clean["train_dates"]
     assert fold["volume_m3"] == pytest.approx(clean["volume_m3"], rel=1e-12)
-    for form in rt.MIXING_FORMS:
+    for form in MIXING_FORMS:
         # deterministic fits on identical data; 1e-6 allows the solvers' last digits
         np.testing.assert_allclose(fold["coef"][form], clean["coef"][form], rtol=1e-6, atol=1e-9)
     assert r["forms"]["eq13"]["all_steps"]["mbe_c"] > 3.0  # the held-out outlet did change (+5 K)

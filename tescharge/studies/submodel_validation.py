@@ -375,8 +375,9 @@ def plan_checks(models: dict, frame: pd.DataFrame, weather: str = "seoul-tmyx") 
 def _real_tank_mixing():
     """The mixing form's peak CV(RMSE) on the real tank, leave one day out (None without the data)."""
     from .. import real_tank
+    from .validation.tes import mixing_outlet_metrics
 
     if not real_tank.available():
         return None
-    forms = real_tank.mixing_outlet_metrics()["forms"]
+    forms = mixing_outlet_metrics()["forms"]
     return float(forms["mixing_bottom_baseline"]["peak"]["cvrmse_pct"])

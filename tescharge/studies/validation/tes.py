@@ -12,11 +12,37 @@ ISO week, on average (the paper's Table 8 [1]_) and pooled, in ASHRAE Guideline 
 * :func:`error_by_t_avg` — where eq. 13 errs: the outlet residual binned by the average
   temperature [K];
 * :func:`real_tank_metrics` — Table 8 on the real stratified tank of
-  :mod:`tescharge.real_tank`, leave-one-day-out and in-sample.
+  :mod:`tescharge.real_tank`, leave-one-day-out and in-sample;
+* :func:`mixing_outlet_metrics` — eq. 13 and the mixing outlet forms on the same tank, leave one
+  day out (:data:`MIXING_FORMS`).
 
 The paper's figures and the target are
 :data:`~tescharge.studies.validation.paper.PAPER_TABLE8` and
 :data:`~tescharge.studies.validation.paper.TES_TARGET_PEAK_CVRMSE_PCT`.
+
+The TES outlet forms on the real tank (:func:`mixing_outlet_metrics`)
+---------------------------------------------------------------------
+The tank starts each discharge partly charged: before the run its bottom layer
+holds 4.3 C water on 11 of the 13 scored days while the layer mean ``T0`` is
+5.0-8.9 C, and the outlet pipe reads the bottom water plus about 0.5 K (4.7 C)
+until the thermocline arrives.  Measured, leave one day out, on the 13 days and
+peak steps of :func:`real_tank_metrics` (eq. 12
+forecast from the measured ``T0`` and discharge; 1,069 valid steps):
+
+===============================  =================  ===============  ====================
+form                             peak CV(RMSE) [%]  peak NMBE [%]    all-step RMSE [K]
+===============================  =================  ===============  ====================
+eq. 13                           7.75               +0.26            1.04 (1.03 static)
+mixing, ``T0`` = layer mean      32.7               -1.01            1.54 (1.53 static)
+mixing, charge = bottom layer    3.60               -2.77            0.92 (0.48 static)
+bottom baseline, rise from T0    3.75               -2.57            1.00 (0.74 static)
+===============================  =================  ===============  ====================
+
+(static: the output equation on the measured layer mean instead of the eq. 12
+forecast; on it the peak CV(RMSE) is 7.75, 33.3, 8.75 and 4.31 %.)  The mixing
+form with the layer mean as its charge fails here because its pre-breakthrough outlet is ``T0 + c0`` and the
+outlet does not follow ``T0``; both variants give the outlet the cold water's
+temperature instead.
 
 References
 ----------
@@ -34,6 +60,7 @@ import pandas as pd
 
 from ...errors import InputError
 from ...metrics import guideline14
+from ...real_tank import flow_gaps, read_real_plant, read_real_tank
 from ...surrogates.data import iso_weeks
 from ...surrogates.tes import (
     REAL_TANK_VOLUME_M3,
@@ -50,6 +77,9 @@ __all__ = [
     "error_by_t_avg",
     "validation_metrics",
     "real_tank_metrics",
+    "MIXING_FORMS",
+    "outlet_bottom_baseline_c",
+    "mixing_outlet_metrics",
 ]
 
 
@@ -282,3 +312,194 @@ def real_tank_metrics(df: pd.DataFrame | None = None, *, exclude_flow_gaps: bool
                  "t_avg_range_c": list(full.input_bounds_["t_avg_c"])},
         "fit_s": full.fit_info_["fit_s"],
     }
+
+
+MIXING_FORMS = ("eq13", "mixing", "mixing_t0_bottom", "mixing_bottom_baseline")
+"""Outlet forms scored by :func:`mixing_outlet_metrics` (its docstring says what each is)."""
+
+
+def outlet_bottom_baseline_c(t0_c, t_bot0_c, t_avg_c, coef, t0_ref_c: float | None = None):
+    r"""The mixing form with the cold water, not the layer mean, as the outlet before breakthrough [C].
+
+    .. math::
+
+        T_{out} = T_{b,0} + c_0 + (T_{avg} - T_{b,0})\,\sigma\!\left(
+            \frac{T_{avg} - T_0 - \mu_0 - \mu_1 (T_0 - T_{ref})}{w}\right)
+
+    ``T0`` is the layer mean before the run and ``T_b0`` the bottom layer before the run (the
+    coldest water, which leaves first). For a fully charged tank (``T_b0 = T0``) this is exactly
+    :func:`tescharge.surrogates.tes.outlet_mixing_c`; for a partly charged one the outlet stays near
+    the cold water until the thermocline arrives and then tends to the average, as before.
+
+    Parameters
+    ----------
+    t0_c, t_bot0_c : float or array_like
+        Layer mean and bottom layer at the step before the run [C].
+    t_avg_c : array_like
+        Layer mean now (measured, or the eq. 12 forecast) [C].
+    coef : sequence of 4 floats
+        ``(mu0 [K], mu1 [K/K], log_w [log K], c0 [K])``.
+    t0_ref_c : float, optional
+        ``T_ref`` [C]; default :data:`tescharge.surrogates.tes.MIXING_T0_REF_C`.
+    """
+    from ...surrogates.tes import MIXING_T0_REF_C
+
+    ref = MIXING_T0_REF_C if t0_ref_c is None else float(t0_ref_c)
+    mu0, mu1, log_w, c0 = (float(v) for v in coef)
+    t0, tb, ta = (np.asarray(v, float) for v in (t0_c, t_bot0_c, t_avg_c))
+    u = (ta - t0 - mu0 - mu1 * (t0 - ref)) * np.exp(-log_w)
+    return tb + c0 + (ta - tb) / (1.0 + np.exp(-u))
+
+
+def _fit_bottom_baseline(t0, tb, ta, y) -> np.ndarray:
+    """Least squares of :func:`outlet_bottom_baseline_c` within ``MIXING_BOUNDS``, best of three starts."""
+    from scipy.optimize import least_squares
+
+    from ...surrogates.tes import MIXING_BOUNDS
+
+    lo, hi = (np.asarray(b, float) for b in MIXING_BOUNDS)
+    best = None
+    for mu0 in (1.0, 2.5, 4.0):  # [K] of rise: before, at and after the typical breakthrough
+        x0 = np.clip([mu0, -0.5, 0.0, 0.0], lo + 1e-9, hi - 1e-9)
+        sol = least_squares(lambda p: outlet_bottom_baseline_c(t0, tb, ta, p) - y, x0, bounds=(lo, hi),
+                            x_scale="jac")
+        if best is None or sol.cost < best.cost:
+            best = sol
+    return np.asarray(best.x, float)
+
+
+def _with_bottom(days: list[dict], tank: pd.DataFrame) -> list[dict]:
+    """Add ``t_bot0_c``, the bottom layer at the step before each day's first discharge step [C]."""
+    bot = tank["t_l16_c"].to_numpy(float)
+    for d in days:
+        i0 = int(tank.index.get_loc(d["index"][0]))
+        d["t_bot0_c"] = float(bot[i0 - 1 if i0 > 0 else i0])
+    return days
+
+
+def _stack(days: list[dict]):
+    """Per valid (non-flush, flowing) step of ``days``: T0, T_b0, layer mean, outlet [C]."""
+    t0 = np.concatenate([np.full(int(d["valid"].sum()), d["t0_c"]) for d in days])
+    tb = np.concatenate([np.full(int(d["valid"].sum()), d["t_bot0_c"]) for d in days])
+    ta = np.concatenate([d["t_avg_c"][d["valid"]] for d in days])
+    y = np.concatenate([d["t_out_c"][d["valid"]] for d in days])
+    return t0, tb, ta, y
+
+
+def mixing_outlet_metrics(df: pd.DataFrame | None = None, *, exclude_flow_gaps: bool = True,
+                          min_steps: int = 24, held_out=None) -> dict:
+    """Eq. 13 and the mixing outlet forms on the real tank, leave one day out.
+
+    The days, the peak-load step and the flush steps are those of
+    :func:`real_tank_metrics`: each calendar day's discharge
+    (``mode == "discharge"``, days with at least ``min_steps`` such steps, the flow-gap day left
+    out), ``T0`` = the layer mean of the step before the first discharge step, the peak = the
+    largest one-hour centred mean of the discharge after the first hour
+    (:func:`~tescharge.surrogates.tes.peak_step`), moved to the nearest valid step; the first
+    :data:`~tescharge.surrogates.tes.REAL_TANK_FLUSH_STEPS` steps of each run (pipe sensors still
+    reading stagnant water) are never fitted or scored.
+
+    For each held-out day ``d`` the tank model is fitted on the other days only
+    (:func:`~tescharge.surrogates.tes.fit_real_tank` with ``d`` excluded: eq. 12's effective
+    volume, eq. 13 on the peak steps, the mixing form on every valid step), every other outlet
+    form is fitted on the valid steps of those same days, and the held-out day is forecast from
+    its measured ``T0`` (and ``T_b0``) and its measured discharge, eq. 12 giving the layer mean.
+    The pooled forecasts give the figures (measured minus forecast, ASHRAE Guideline 14).
+
+    The forms (:data:`MIXING_FORMS`):
+
+    * ``"eq13"`` - the monotone cubic in the layer mean, as ``real_tank_metrics`` scores it (its
+      ``cv`` peak block is reproduced);
+    * ``"mixing"`` - :func:`~tescharge.surrogates.tes.outlet_mixing_c` as it is, with ``T0`` = the
+      layer mean, fitted by :func:`~tescharge.surrogates.tes.fit_mixing_outlet`;
+    * ``"mixing_t0_bottom"`` - the same function and fitter, with the bottom layer before the run,
+      ``T_b0``, passed as the charge (the real tank starts partly charged: its coldest water, not its
+      mean, is what leaves first);
+    * ``"mixing_bottom_baseline"`` - :func:`outlet_bottom_baseline_c`: ``T_b0`` as the baseline,
+      the rise and breakthrough shift still measured from the layer mean ``T0``.
+
+    Parameters
+    ----------
+    df : DataFrame, optional
+        :func:`~tescharge.real_tank.read_real_tank` output; default: read it.
+    exclude_flow_gaps : bool
+        Leave out days whose flow log has a gap (:func:`~tescharge.real_tank.flow_gaps`; needs the chiller file).
+    min_steps : int
+        Discharge days with fewer steps are left out [-].
+    held_out : iterable of dates, optional
+        Hold out (and score) only these days; default every day. Training always uses all the
+        other days.
+
+    Returns
+    -------
+    dict
+        ``n_days``, ``dates`` (scored days), ``excluded_dates``; ``forms``: per form,
+        ``peak`` and ``all_steps`` (the eq. 12 forecast; :func:`table8_block`:
+        ``cvrmse_pct`` [%], ``nmbe_pct`` [%], ``rmse_c`` [K], ``mbe_c`` [K], ``r2`` [-], ``n``), and
+        ``peak_static`` / ``all_steps_static`` (the form on the measured layer mean, the output
+        equation alone); ``folds``: per held-out day ``held_out``, ``train_dates``, ``volume_m3``
+        (eq. 12's effective volume) [m3] and ``coef`` per form.
+    """
+    from ...surrogates import tes
+
+    if df is None:
+        df = read_real_tank()
+    excluded = []
+    if exclude_flow_gaps:
+        try:
+            gaps = flow_gaps(df, read_real_plant())
+            excluded = sorted(set(gaps.index[gaps.to_numpy()].date))
+        except FileNotFoundError:
+            excluded = []
+    model0 = tes.TESModel(volume_m3=tes.REAL_TANK_VOLUME_M3)
+    all_dates = [d["date"] for d in tes.real_tank_days(df, model0, excluded, min_steps)]
+    targets = all_dates if held_out is None else [pd.Timestamp(x).date() for x in held_out]
+    missing = [str(x) for x in targets if x not in all_dates]
+    if missing:
+        raise InputError(f"mixing_outlet_metrics: {missing} are not discharge days of the data")
+    keys = ("peak_m", "all_m") + tuple(f"{k}_{f}" for f in MIXING_FORMS
+                                       for k in ("peak_f", "peak_s", "all_f", "all_s"))
+    acc = {k: [] for k in keys}
+    folds = []
+    for d_out in targets:
+        model = tes.fit_real_tank(df, exclude_dates=list(excluded) + [d_out], min_steps=min_steps)
+        train = _with_bottom(tes.real_tank_days(df, model, list(excluded) + [d_out], min_steps), df)
+        train_dates = [d["date"] for d in train]
+        if d_out in train_dates:  # the guarantee the figures rest on
+            raise AssertionError(f"mixing_outlet_metrics: held-out {d_out} among the training days")
+        day = [x for x in tes.real_tank_days(df, model, excluded, min_steps) if x["date"] == d_out]
+        day = _with_bottom(day, df)[0]
+        t0, tb, ta, y = _stack(train)
+        coef = {"eq13": model.outlet_coef_,
+                "mixing": tes.fit_mixing_outlet(t0, ta, y)[0],
+                "mixing_t0_bottom": tes.fit_mixing_outlet(tb, ta, y)[0],
+                "mixing_bottom_baseline": _fit_bottom_baseline(t0, tb, ta, y)}
+        t_sim = tes.tank_trajectory_c(day["t0_c"], day["q_kw"], day["dt_s"], model.capacity_kj_per_k_)[:-1]
+        sim = model.simulate_day(day["t0_c"], day["q_kw"], day["dt_s"])
+        preds = {
+            "eq13": (sim["t_out_c"], np.asarray(model.outlet_c(day["t_avg_c"]), float)),
+            "mixing": tuple(tes.outlet_mixing_c(day["t0_c"], t, coef["mixing"]) for t in (t_sim, day["t_avg_c"])),
+            "mixing_t0_bottom": tuple(tes.outlet_mixing_c(day["t_bot0_c"], t, coef["mixing_t0_bottom"])
+                                      for t in (t_sim, day["t_avg_c"])),
+            "mixing_bottom_baseline": tuple(outlet_bottom_baseline_c(day["t0_c"], day["t_bot0_c"], t,
+                                                                     coef["mixing_bottom_baseline"])
+                                            for t in (t_sim, day["t_avg_c"])),
+        }
+        k, v = day["peak"], day["valid"]
+        acc["peak_m"].append([day["t_out_c"][k]])
+        acc["all_m"].append(day["t_out_c"][v])
+        for form, (fc, st) in preds.items():
+            acc[f"peak_f_{form}"].append([fc[k]])
+            acc[f"peak_s_{form}"].append([st[k]])
+            acc[f"all_f_{form}"].append(np.asarray(fc)[v])
+            acc[f"all_s_{form}"].append(np.asarray(st)[v])
+        folds.append({"held_out": str(d_out), "train_dates": [str(x) for x in train_dates],
+                      "volume_m3": float(model.volume_m3),
+                      "coef": {f: np.asarray(c, float).tolist() for f, c in coef.items()}})
+    cat = {k: np.concatenate(v) for k, v in acc.items()}
+    forms = {f: {"peak": table8_block(cat["peak_m"], cat[f"peak_f_{f}"]),
+                 "all_steps": table8_block(cat["all_m"], cat[f"all_f_{f}"]),
+                 "peak_static": table8_block(cat["peak_m"], cat[f"peak_s_{f}"]),
+                 "all_steps_static": table8_block(cat["all_m"], cat[f"all_s_{f}"])} for f in MIXING_FORMS}
+    return {"n_days": len(targets), "dates": [str(x) for x in targets], "excluded_dates": [str(x) for x in excluded],
+            "forms": forms, "folds": folds}
