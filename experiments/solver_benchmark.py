@@ -14,11 +14,8 @@ import argparse
 import logging
 from pathlib import Path
 
+from tescharge.reporting import number
 from tescharge.studies.solver_benchmark import run
-
-
-def _f(x, spec=".3g"):
-    return "n/a" if x is None else format(x, spec)
 
 
 def main(argv=None) -> int:
@@ -38,11 +35,11 @@ def main(argv=None) -> int:
     for k, m in s["methods"].items():
         wall = None if m["wall_s_median"] is None else m["wall_s_median"] * 1e3
         print(f"{k:<22} {m['optimal']:>4} {m['infeasible']:>4} {m['failed']:>4} "
-              f"{m['correct']:>4}/{m['problems']:<3} {_f(m['iterations_median'], '.0f'):>5} {_f(wall, '.2f'):>10} "
-              f"{_f(m['abs_dt0_k_max'], '.2e'):>13}")
+              f"{m['correct']:>4}/{m['problems']:<3} {number(m['iterations_median'], '.0f'):>5} {number(wall, '.2f'):>10} "
+              f"{number(m['abs_dt0_k_max'], '.2e'):>13}")
     print("\nwarm vs cold (Ipopt): " + "; ".join(f"{k} sum solve_s {v['solve_s_sum']:.3f} s"
                                               for k, v in s["warm_cold"].items()))
-    print("exponent b (solve_s ~ N^b): " + ", ".join(f"{k} {_f(v)}" for k, v in s["scaling_exponent"].items()))
+    print("exponent b (solve_s ~ N^b): " + ", ".join(f"{k} {number(v, '.3g')}" for k, v in s["scaling_exponent"].items()))
     print(f"\nwrote {args.out}/summary.json, summary.md, tables and figures/ in {s['wall_s']:.1f} s")
     return 0
 

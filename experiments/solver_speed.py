@@ -23,11 +23,8 @@ import math
 import os
 from pathlib import Path
 
+from tescharge.reporting import number
 from tescharge.studies.solver_speed import run_speed, target_rows
-
-
-def _f(x, spec=".4g"):
-    return "n/a" if x is None or math.isnan(x) else format(x, spec)
 
 
 def main(argv=None) -> int:
@@ -44,25 +41,25 @@ def main(argv=None) -> int:
           f"(shaping bisection: {s['slow_repeats']}); models: {s['models']}; compiled functions: {s['jit']}")
     print(f"\n{'mode':<8} {'variant':<26} {'wall [ms]':>10} {'solve_s [ms]':>12} {'iter':>5}  statuses")
     for _, r in study["variants"].iterrows():
-        print(f"{r['mode']:<8} {r['variant']:<26} {_f(r['wall_s'] * 1e3, '.2f'):>10} {_f(r['solve_s'] * 1e3, '.2f'):>12} "
-              f"{_f(r['iterations'], '.0f'):>5}  {r['statuses']}"
+        print(f"{r['mode']:<8} {r['variant']:<26} {number(r['wall_s'] * 1e3, '.2f'):>10} {number(r['solve_s'] * 1e3, '.2f'):>12} "
+              f"{number(r['iterations'], '.0f'):>5}  {r['statuses']}"
               + (f"  ({str(r['message'])[:90]})" if r["message"] else ""))
     print(f"\nseasons ({len(s['season'])} operating days of July-August, date order, Ipopt; wall time of the solves)")
     print(f"{'mode':<8} {'start':<5} {'workers':>7} {'wall [s]':>9} {'solve_s [s]':>12} {'iter':>6}  "
           f"optimal/infeasible/failed")
     for _, r in study["seasons"].iterrows():
-        print(f"{r['mode']:<8} {'warm' if r['warm'] else 'cold':<5} {r['workers']:>7} {_f(r['wall_s'], '.3f'):>9} "
-              f"{_f(r['solve_s_sum'], '.3f'):>12} {r['iterations']:>6}  {r['optimal']}/{r['infeasible']}/{r['failed']}")
-    print(f"\nhorizon N = 40 -> 120 (median over the days): shaping {_f(s.get('shaping_N40_solve_s_median', math.nan) * 1e3, '.1f')}"
-          f" -> {_f(s.get('shaping_N120_solve_s_median', math.nan) * 1e3, '.1f')} ms "
-          f"({_f(s.get('shaping_N40_iterations_median'), '.0f')} -> {_f(s.get('shaping_N120_iterations_median'), '.0f')} "
-          f"iterations), fixed exponent {_f(s.get('exponent_fixed_40_120'), '.3f')}")
+        print(f"{r['mode']:<8} {'warm' if r['warm'] else 'cold':<5} {r['workers']:>7} {number(r['wall_s'], '.3f'):>9} "
+              f"{number(r['solve_s_sum'], '.3f'):>12} {r['iterations']:>6}  {r['optimal']}/{r['infeasible']}/{r['failed']}")
+    print(f"\nhorizon N = 40 -> 120 (median over the days): shaping {number(s.get('shaping_N40_solve_s_median', math.nan) * 1e3, '.1f')}"
+          f" -> {number(s.get('shaping_N120_solve_s_median', math.nan) * 1e3, '.1f')} ms "
+          f"({number(s.get('shaping_N40_iterations_median'), '.0f')} -> {number(s.get('shaping_N120_iterations_median'), '.0f')} "
+          f"iterations), fixed exponent {number(s.get('exponent_fixed_40_120'), '.3f')}")
     print(f"\n{'mode':<8} {'N':>5} {'build [s]':>10} {'solve_s [s]':>12} {'iter':>5} {'rep':>4}  status")
     for _, r in study["scaling"].iterrows():
-        print(f"{r['mode']:<8} {r['n_steps']:>5} {r['problem_build_s']:>10.3f} {_f(r['solve_s']):>12} "
-              f"{_f(r['iterations'], '.0f'):>5} {r['repeats']:>4}  {r['status']}")
-    print(f"\nfitted exponent b (solve_s ~ N^b, N = 30 ...): fixed {_f(s['exponent_fixed'], '.3f')}, shaping "
-          f"{_f(s['exponent_shaping'], '.3f')}")
+        print(f"{r['mode']:<8} {r['n_steps']:>5} {r['problem_build_s']:>10.3f} {number(r['solve_s'], '.4g'):>12} "
+              f"{number(r['iterations'], '.0f'):>5} {r['repeats']:>4}  {r['status']}")
+    print(f"\nfitted exponent b (solve_s ~ N^b, N = 30 ...): fixed {number(s['exponent_fixed'], '.3f')}, shaping "
+          f"{number(s['exponent_shaping'], '.3f')}")
     rows = target_rows(s)
     width = max(len(r[0]) for r in rows)
     print(f"\n{'figure':<{width}}  {'value':>9}  target")

@@ -1,4 +1,5 @@
-"""Writing outputs (plans, study summaries, per-day records): values made fit for strict JSON."""
+"""Writing outputs (plans, study summaries, per-day records): values made fit for strict JSON, and the studies' one
+number formatter and text-table layout."""
 from __future__ import annotations
 
 import math
@@ -48,3 +49,41 @@ def json_ready(obj, *, strict: bool = False):
     if strict:
         raise InputTypeError(f"cannot store a {type(obj).__name__} in a JSON record: {obj!r:.80}")
     return str(obj)
+
+
+def number(value, spec: str = ".4g", missing: str = "n/a") -> str:
+    """``value`` formatted with ``spec`` (:func:`format`), or ``missing`` for None and a non-finite float: the one
+    number formatter of the studies' tables."""
+    if value is None or (isinstance(value, (float, np.floating)) and not math.isfinite(value)):
+        return missing
+    return format(value, spec)
+
+
+def text_table(columns, rows, *, indent: str = "", rule: str | None = None) -> list[str]:
+    """A fixed-width text table, the one layout of the studies' printed tables: a header line, an optional rule,
+    then one line per row.
+
+    Parameters
+    ----------
+    columns : sequence of (str, str)
+        Each column's title and its alignment and width as a format spec (``"<13"``, ``">7"``).
+    rows : iterable of sequences
+        The cells, one per column: strings as they are (format numbers with :func:`number`), anything else
+        through :class:`str`.
+    indent : str
+        Put before every line.
+    rule : str, optional
+        A character to draw a rule of the table's width with, under the header.
+    """
+    specs = [spec for _, spec in columns]
+
+    def line(cells) -> str:
+        if len(cells) != len(specs):
+            raise ValueError(f"text_table: a row of {len(cells)} cells for {len(specs)} columns")
+        return indent + "".join(f"{c if isinstance(c, str) else str(c):{s}}" for c, s in zip(cells, specs))
+
+    head = line([title for title, _ in columns])
+    out = [head]
+    if rule:
+        out.append(indent + rule * (len(head) - len(indent)))
+    return out + [line(list(r)) for r in rows]

@@ -79,7 +79,7 @@ import pandas as pd
 
 from ..emulator import CONVENTIONAL_CHARGE_C, BuildingConfig
 from ..errors import InputError
-from ..reporting import json_ready
+from ..reporting import json_ready, number, text_table
 from . import closed_loop as closed_loop_mod
 from . import season as season_mod
 from .closed_loop import BOOL_COLUMNS, DAY_COLUMNS, TOLERANCE_MIN, compare, day_metrics, run_strategy
@@ -672,48 +672,46 @@ def saved_text(out_dir, *, quick: bool = False, cases=None, season_dir="results/
             "the same command resumes from them")
 
 
-def _f(v, spec=".1f"):
-    return "n/a" if v is None else format(v, spec)
-
-
 def _pct(v):
     return "n/a" if v is None else f"{100 * v:.0f}%"
 
 
-def _strategy_line(s: dict, st: str) -> str:
+def _strategy_columns(tol: float) -> list[tuple[str, str]]:
+    return [("strategy", "<13"), ("T0 °C", ">7"), ("unmet all", ">10"), ("exceed", ">8"), (f"ok ≤{tol:g}", ">7"),
+            ("strict", ">7"), ("ok brk", ">7"), ("collapse", ">9"), ("end>lim", ">8"), ("HP kWh", ">8"),
+            ("saving", ">8"), ("vs orc", ">7"), ("T0-orc", ">7"), (">orc", ">5"), ("target", ">8")]
+
+
+def _strategy_cells(s: dict, st: str) -> list:
     tm = s.get(f"target_met_{st}")
     sv = s.get(f"hp_saving_pct_{st}")
     above = s.get(f"days_above_oracle_{st}")
-    cells = [
-        f"{st:<13}", f"{_f(s.get(f'mean_t0_applied_{st}'), '.2f'):>7}",
-        f"{_f(s[f'unmet_minutes_all_floors_{st}'], '.0f'):>10}", f"{_f(s[f'exceed_minutes_{st}'], '.0f'):>8}",
-        f"{s[f'days_no_worse_{st}']:>7}", f"{s[f'days_no_worse_strict_{st}']:>7}",
-        f"{str(s[f'days_no_worse_after_break_{st}']) + '/' + str(s[f'days_after_break_{st}']):>7}",
-        f"{s[f'collapse_days_{st}']:>9}", f"{s[f'end_limit_violations_{st}']:>8}",
-        f"{_f(s[f'hp_electricity_kwh_{st}'], '.0f'):>8}", f"{'n/a' if sv is None else _f(sv) + '%':>8}",
-        f"{_pct(s.get(f'saving_vs_oracle_{st}')):>7}", f"{_f(s.get(f'median_abs_t0_gap_to_oracle_k_{st}'), '.2f'):>7}",
-        f"{'n/a' if above is None else above:>5}", f"{'-' if tm is None else ('met' if tm else 'MISSED'):>8}"]
-    return "".join(cells)
+    return [st, number(s.get(f"mean_t0_applied_{st}"), ".2f"), number(s[f"unmet_minutes_all_floors_{st}"], ".0f"),
+            number(s[f"exceed_minutes_{st}"], ".0f"), s[f"days_no_worse_{st}"], s[f"days_no_worse_strict_{st}"],
+            f"{s[f'days_no_worse_after_break_{st}']}/{s[f'days_after_break_{st}']}", s[f"collapse_days_{st}"],
+            s[f"end_limit_violations_{st}"], number(s[f"hp_electricity_kwh_{st}"], ".0f"),
+            "n/a" if sv is None else number(sv, ".1f") + "%", _pct(s.get(f"saving_vs_oracle_{st}")),
+            number(s.get(f"median_abs_t0_gap_to_oracle_k_{st}"), ".2f"), "n/a" if above is None else above,
+            "-" if tm is None else ("met" if tm else "MISSED")]
 
 
 def _worse_text(w: dict) -> str:
-    return (f"{w['date']} unmet {_f(w['unmet_min_all_floors'], '.0f')} vs "
-            f"{_f(w['unmet_min_all_floors_baseline'], '.0f')} min, exceed {_f(w['limit_exceed_min'], '.0f')} vs "
-            f"{_f(w['limit_exceed_min_baseline'], '.0f')} min, T0 {_f(w['charge_setpoint_c'], '.2f')} °C"
+    return (f"{w['date']} unmet {number(w['unmet_min_all_floors'], '.0f')} vs "
+            f"{number(w['unmet_min_all_floors_baseline'], '.0f')} min, exceed {number(w['limit_exceed_min'], '.0f')} vs "
+            f"{number(w['limit_exceed_min_baseline'], '.0f')} min, T0 {number(w['charge_setpoint_c'], '.2f')} °C"
             + (", after a break" if w.get("after_break") else "") + (", collapse" if w["collapse"] else ""))
 
 
+_FRONTIER_TABLE = [("", "<13"), ("scale", ">6"), ("T0 °C", ">7"), ("saving %", ">9"), ("exceed", ">8"),
+                     ("unmet all", ">10"), ("ok", ">4"), ("strict", ">7"), ("vs orc", ">7")]
+
+
 def _frontier_lines(fr: dict) -> list[str]:
-    lines = [f"  frontier ({fr['figure']}): robust margins scaled",
-             (f"  {'':<13}{'scale':>6}{'T0 °C':>7}{'saving %':>9}{'exceed':>8}{'unmet all':>10}{'ok':>4}"
-              f"{'strict':>7}{'vs orc':>7}")]
-    for r in fr["rows"]:
-        scale = "" if r["margin_scale"] is None else _f(r["margin_scale"], "g")
-        lines.append(f"  {r['strategy']:<13}{scale:>6}{_f(r['mean_t0_applied_c'], '.2f'):>7}"
-                     f"{_f(r['hp_saving_pct']):>9}{_f(r['exceed_min'], '.0f'):>8}"
-                     f"{_f(r['unmet_min_all_floors'], '.0f'):>10}{r['days_no_worse']:>4}"
-                     f"{r['days_no_worse_strict']:>7}{_pct(r['saving_vs_oracle']):>7}")
-    return lines + [""]
+    rows = [[r["strategy"], "" if r["margin_scale"] is None else number(r["margin_scale"], "g"),
+             number(r["mean_t0_applied_c"], ".2f"), number(r["hp_saving_pct"], ".1f"), number(r["exceed_min"], ".0f"),
+             number(r["unmet_min_all_floors"], ".0f"), r["days_no_worse"], r["days_no_worse_strict"],
+             _pct(r["saving_vs_oracle"])] for r in fr["rows"]]
+    return [f"  frontier ({fr['figure']}): robust margins scaled"] + text_table(_FRONTIER_TABLE, rows, indent="  ") + [""]
 
 
 def table_text(doc: dict) -> str:
@@ -726,11 +724,9 @@ def table_text(doc: dict) -> str:
         lines += [(f"{name}: {s['weather']} {s['first_day']}..{s['last_day']}, forecast {s['forecast_error']}, "
                    f"{s['step_min']}-min plans, {s['days_operating']} operating days "
                    f"({s.get('days_after_break_conventional', 0)} after a weekend or holiday)"),
-                  (f"{'strategy':<13}{'T0 °C':>7}{'unmet all':>10}{'exceed':>8}{f'ok ≤{tol:g}':>7}{'strict':>7}"
-                   f"{'ok brk':>7}{'collapse':>9}{'end>lim':>8}{'HP kWh':>8}{'saving':>8}{'vs orc':>7}"
-                   f"{'T0-orc':>7}{'>orc':>5}{'target':>8}"),
-                  "-" * 121]
-        lines += [_strategy_line(s, st) for st in doc.get("strategies", STRATEGIES) if f"days_no_worse_{st}" in s]
+                  ]
+        lines += text_table(_strategy_columns(tol), [_strategy_cells(s, st) for st in doc.get("strategies", STRATEGIES)
+                                                     if f"days_no_worse_{st}" in s], rule="-")
         for st in PROPOSED:
             worse = s.get(f"worse_days_{st}") or []
             if worse:

@@ -28,7 +28,7 @@ import pandas as pd
 
 from ..emulator import CONVENTIONAL_CHARGE_C
 from ..planning.datasets import emulated_season
-from ..reporting import json_ready
+from ..reporting import json_ready, number, text_table
 from ..surrogates.data import TRUTH_PREFIX
 from ..surrogates.zone_load import FACADE_COLUMNS
 from .closed_loop import compare, day_metrics, run_strategy
@@ -133,15 +133,14 @@ def table_text(doc: dict) -> str:
     """The study at a glance."""
     cl = doc["closed_loop"]
     lines = [f"own building: calibrated from {doc['history'][0]}..{doc['history'][1]} BAS CSV in "
-             f"{doc['calibration_s']:.1f} s; planned {doc['planned'][0]}..{doc['planned'][1]} from a forecast file",
-             f"{'strategy':<13}{'mean T0':>9}{'optimal':>9}{'infeas.':>9}{'no worse':>10}{'exceed min':>12}"
-             f"{'unmet min':>11}{'HP saving':>11}"]
+             f"{doc['calibration_s']:.1f} s; planned {doc['planned'][0]}..{doc['planned'][1]} from a forecast file"]
+    rows = []
     for s in ("conventional",) + MODES:
         p = doc["plans"].get(s, {})
-        t0 = p.get("mean_t0_optimal_c", CONVENTIONAL_CHARGE_C)
-        lines.append(f"{s:<13}{t0:>9.2f}{p.get('optimal', '-'):>9}{p.get('infeasible', '-'):>9}"
-                     f"{cl.get(f'days_no_worse_{s}', 0):>6}/{cl.get(f'days_{s}', 0):<3}"
-                     f"{cl.get(f'exceed_minutes_{s}', float('nan')):>12.0f}"
-                     f"{cl.get(f'unmet_minutes_all_floors_{s}', float('nan')):>11.0f}"
-                     f"{cl.get(f'hp_saving_pct_{s}', float('nan')):>10.2f}%")
+        rows.append([s, number(p.get("mean_t0_optimal_c", CONVENTIONAL_CHARGE_C), ".2f"), p.get("optimal", "-"),
+                     p.get("infeasible", "-"), f"{cl.get(f'days_no_worse_{s}', 0):>6}/{cl.get(f'days_{s}', 0):<3}",
+                     number(cl.get(f"exceed_minutes_{s}"), ".0f"), number(cl.get(f"unmet_minutes_all_floors_{s}"), ".0f"),
+                     number(cl.get(f"hp_saving_pct_{s}"), ".2f") + "%"])
+    lines += text_table([("strategy", "<13"), ("mean T0", ">9"), ("optimal", ">9"), ("infeas.", ">9"),
+                         ("no worse", ">10"), ("exceed min", ">12"), ("unmet min", ">11"), ("HP saving", ">11")], rows)
     return "\n".join(lines)

@@ -64,7 +64,7 @@ import pandas as pd
 from ..emulator.config import CONVENTIONAL_CHARGE_C
 from ..errors import InputError
 from ..planning.datasets import files_digest
-from ..reporting import json_ready
+from ..reporting import json_ready, number, text_table
 from .store import DayStore, run_days, write_atomic
 from .validation.paper import PAPER_SEASON
 
@@ -699,46 +699,44 @@ def _run(out_dir="results/season", *, quick: bool = False, weather: str = "seoul
     return doc
 
 
-def _fmt(v, spec=".2f"):
-    return "n/a" if v is None else format(v, spec)
-
-
 def table_text(s: dict) -> str:
     """The season at a glance: one line per strategy, then the potential and collapse next to the paper."""
     lines = [(f"Season {s['first_day']}..{s['last_day']} ({s['weather']}, models of {s['models_weather']}, "
              f"{s['step_min']}-min step, forecast {s['forecast_error']}): {s['days_operating']} operating days, "
              f"{s['days_no_operation']} without operation"), "",
-             (f"{'strategy':<13}{'mean T0 [°C]':>13}{'gain [K]':>10}{'optimal':>9}{'infeas.':>9}{'failed':>8}"
-             f"{'end tank [°C]':>15}{'solve [ms]':>12}"),
-             "-" * 89]
-    lines.append(f"{'conventional':<13}{_fmt(s['mean_t0_conventional_c']):>13}{'-':>10}{s['days_operating']:>9}"
-                 f"{'-':>9}{'-':>8}{_fmt(s['mean_t_tank_end_conventional_c']):>15}{'-':>12}")
+             ]
+    rows = [["conventional", number(s["mean_t0_conventional_c"], ".2f"), "-", s["days_operating"], "-", "-",
+             number(s["mean_t_tank_end_conventional_c"], ".2f"), "-"]]
     for st in OPTIMIZED:
         ms = s.get(f"mean_solve_s_{st}")
-        lines.append(f"{st:<13}{_fmt(s[f'mean_t0_{st}_c']):>13}{_fmt(s[f'mean_gain_{st}_k'], '+.2f'):>10}"
-                     f"{s[f'days_optimal_{st}']:>9}{s[f'days_infeasible_{st}']:>9}{s[f'days_failed_{st}']:>8}"
-                     f"{_fmt(s[f'mean_t_tank_end_{st}_c']):>15}{_fmt(None if ms is None else 1e3 * ms, '.0f'):>12}")
+        rows.append([st, number(s[f"mean_t0_{st}_c"], ".2f"), number(s[f"mean_gain_{st}_k"], "+.2f"),
+                     s[f"days_optimal_{st}"], s[f"days_infeasible_{st}"], s[f"days_failed_{st}"],
+                     number(s[f"mean_t_tank_end_{st}_c"], ".2f"), number(None if ms is None else 1e3 * ms, ".0f")])
+    lines += text_table([("strategy", "<13"), ("mean T0 [°C]", ">13"), ("gain [K]", ">10"), ("optimal", ">9"),
+                         ("infeas.", ">9"), ("failed", ">8"), ("end tank [°C]", ">15"), ("solve [ms]", ">12")],
+                        rows, rule="-")
     p = s["paper"]
-    lines += ["", f"{'figure':<58}{'tescharge':>12}{'paper':>9}", "-" * 79,
-              f"{'mean gain over conventional, fixed [K]':<58}{_fmt(s['mean_gain_fixed_k']):>12}{p['mean_gain_k']:>9}",
-              (f"{'mean potential, emulator truth (headline) [K]':<58}{_fmt(s['mean_potential_truth_k']):>12}"
-              f"{p['mean_potential_k']:>9}"),
-              f"{'mean potential, planning models [K]':<58}{_fmt(s['mean_potential_planned_k']):>12}{'':>9}",
-              (f"{'collapse days (emulated conventional season)':<58}"
-              f"{str(s['collapse_days']) + ' of ' + str(s['emulated_operating_days']):>12}{p['collapse_days']:>9}"),
-              f"{'operating days':<58}{s['days_operating']:>12}{'':>9}"]
+    lines.append("")
+    lines += text_table([("figure", "<58"), ("tescharge", ">12"), ("paper", ">9")], [
+        ["mean gain over conventional, fixed [K]", number(s["mean_gain_fixed_k"], ".2f"), p["mean_gain_k"]],
+        ["mean potential, emulator truth (headline) [K]", number(s["mean_potential_truth_k"], ".2f"),
+         p["mean_potential_k"]],
+        ["mean potential, planning models [K]", number(s["mean_potential_planned_k"], ".2f"), ""],
+        ["collapse days (emulated conventional season)", f"{s['collapse_days']} of {s['emulated_operating_days']}",
+         p["collapse_days"]],
+        ["operating days", s["days_operating"], ""]], rule="-")
     if s["infeasible_fixed"]:
         lines += ["", "infeasible days (fixed): " + ", ".join(
-            f"{r['date']} ({r['binding']}, short {_fmt(r['shortfall_k'])} K)" for r in s["infeasible_fixed"])]
+            f"{r['date']} ({r['binding']}, short {number(r['shortfall_k'], '.2f')} K)" for r in s["infeasible_fixed"])]
     for st in STRATEGIES[1:]:
         if s.get(f"unrealisable_{st}"):
             lines.append(f"beyond the heat pump's night ({st}): " + ", ".join(
-                f"{r['date']} (planned {_fmt(r['t0_c'])}, reachable {_fmt(r['t0_reachable_c'])} °C)"
+                f"{r['date']} (planned {number(r['t0_c'], '.2f')}, reachable {number(r['t0_reachable_c'], '.2f')} °C)"
                 for r in s[f"unrealisable_{st}"]))
     for st in ("shaping", "robust"):
         if s[f"infeasible_{st}"]:
             lines.append(f"infeasible days ({st}): " + ", ".join(
-                f"{r['date']} (short {_fmt(r['shortfall_k'])} K)" for r in s[f"infeasible_{st}"]))
+                f"{r['date']} (short {number(r['shortfall_k'], '.2f')} K)" for r in s[f"infeasible_{st}"]))
     for st in OPTIMIZED:
         days = s.get(f"binding_outside_envelope_{st}") or []
         if days:

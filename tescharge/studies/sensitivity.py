@@ -51,7 +51,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import time
 from dataclasses import dataclass
 from functools import lru_cache
@@ -64,7 +63,7 @@ from ..emulator.config import CONVENTIONAL_CHARGE_C
 from ..errors import InputError
 from ..formulation.problem import T0_MAX_C, T0_MIN_C
 from ..formulation.settings import Settings
-from ..reporting import json_ready
+from ..reporting import json_ready, number
 from .workers import Executor
 
 log = logging.getLogger("tescharge.studies.sensitivity")
@@ -560,10 +559,6 @@ def sobol_figure(table: pd.DataFrame, path) -> Path:
     return path
 
 
-def _fmt(v, spec=".4g"):
-    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
-
-
 def _markdown(doc: dict, oat: pd.DataFrame, deriv: pd.DataFrame, sobol: pd.DataFrame) -> str:
     lines = ["# Sensitivity of the warmest feasible charge T0*", "",
              f"Days ({len(doc['days'])}, step {doc['step_s']:g} s): {', '.join(doc['days'])}; weather "
@@ -589,11 +584,11 @@ def _markdown(doc: dict, oat: pd.DataFrame, deriv: pd.DataFrame, sobol: pd.DataF
     for _, r in deriv.iterrows():
         lines.append(f"| {r['parameter']} | {r['mode']} | {r['t0_low_c']:.4f} | {r['t0_high_c']:.4f} | "
                      f"{r['gain_low_k']:+.4f} | {r['gain_base_k']:+.4f} | {r['gain_high_k']:+.4f} | "
-                     f"{_fmt(r['derivative'], '.6g')} | {_fmt(r['fd_slope'], '.6g')} | {_fmt(r['rel_diff'], '.2e')} |")
+                     f"{number(r['derivative'], '.6g')} | {number(r['fd_slope'], '.6g')} | {number(r['rel_diff'], '.2e')} |")
     for mode in MODES:
         a = doc["derivative_agreement"][mode]
         lines.append(f"\n{mode} mode: largest relative difference over the {a['n_compared']} Settings fields "
-                     f"{_fmt(a['max_rel_diff'], '.2e')}.")
+                     f"{number(a['max_rel_diff'], '.2e')}.")
     n_inf = oat.groupby("mode")["n_infeasible"].sum().to_dict()
     n_fail = oat.groupby("mode")["n_failed"].sum().to_dict()
     lines.append(f"\nInfeasible day-evaluations in the sweeps: {n_inf}; failed: {n_fail}.")
@@ -604,7 +599,7 @@ def _markdown(doc: dict, oat: pd.DataFrame, deriv: pd.DataFrame, sobol: pd.DataF
               f"resamples, 95 % intervals). Response mean {s['response_mean_c']:.4f} °C, sd {s['response_sd_k']:.4f} K; "
               f"{s['infeasible_day_evaluations']} infeasible day evaluations (counted as 5 °C) in "
               f"{s['samples_with_an_infeasible_day']} samples. Closed form against Ipopt on the first "
-              f"{s['ipopt_check']['n_samples']} samples: max |diff| {_fmt(s['ipopt_check']['max_abs_diff_k'], '.2e')} K "
+              f"{s['ipopt_check']['n_samples']} samples: max |diff| {number(s['ipopt_check']['max_abs_diff_k'], '.2e')} K "
               f"({s['ipopt_check']['n_failed']} Ipopt failures).", "",
               "| parameter | range | S1 | ± | ST | ± |", "|---|---|---|---|---|---|"]
     for _, r in sobol.sort_values("ST", ascending=False).iterrows():

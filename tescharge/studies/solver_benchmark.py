@@ -29,13 +29,12 @@ import pandas as pd
 
 from ..formulation.problem import MODES
 from ..planning.datasets import emulated_season
-from ..reporting import json_ready
+from ..reporting import json_ready, number
 from ..surrogates.data import bas_view
 from .solver_speed import (
     N_VALUES,
     N_VALUES_QUICK,
     SCALING_DAY,
-    _fmt,
     _record,
     _row,
     capped_solve,
@@ -368,14 +367,14 @@ def _markdown(summary: dict, methods: pd.DataFrame, failures: pd.DataFrame, wc: 
               "solve_s [ms] | build [s] | max abs ΔT0 [K] |"), "|---|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in methods.iterrows():
         lines.append(f"| {r['mode']} | {r['method']} | {r['optimal']} | {r['infeasible']} | {r['failed']} | "
-                     f"{r['correct']}/{r['problems']} | {_fmt(r['iterations_median'], '.0f')} | "
-                     f"{_fmt(r['wall_s_median'] * 1e3, '.2f')} | {_fmt(r['solve_s_median'] * 1e3, '.2f')} | "
-                     f"{_fmt(r['build_s'], '.3f')} | {_fmt(r['abs_dt0_k_max'], '.2e')} |")
+                     f"{r['correct']}/{r['problems']} | {number(r['iterations_median'], '.0f')} | "
+                     f"{number(r['wall_s_median'] * 1e3, '.2f')} | {number(r['solve_s_median'] * 1e3, '.2f')} | "
+                     f"{number(r['build_s'], '.3f')} | {number(r['abs_dt0_k_max'], '.2e')} |")
     lines += ["", "## Performance profiles (wall time; incorrect or failed = inf)", "",
               "| mode | method | ρ(1) (wins) | ρ(τ_max) (solved) |", "|---|---|---|---|"]
     for mode, p in summary["performance_profiles"].items():
         for m in p["rho_at_1"]:
-            lines.append(f"| {mode} | {m} | {_fmt(p['rho_at_1'][m], '.2f')} | {_fmt(p['rho_max'][m], '.2f')} |")
+            lines.append(f"| {mode} | {m} | {number(p['rho_at_1'][m], '.2f')} | {number(p['rho_max'][m], '.2f')} |")
     lines += ["", "Figures: " + ", ".join(summary["figures"]), "", "## Warm against cold start (Ipopt, days in date order)",
               "", "| mode | start | days | optimal | sum solve_s [s] | median solve_s [ms] | median iterations |",
               "|---|---|---|---|---|---|---|"]
@@ -385,10 +384,10 @@ def _markdown(summary: dict, methods: pd.DataFrame, failures: pd.DataFrame, wc: 
     lines += ["", "## Solve time against N (Ipopt, " + SCALING_DAY + ")", "",
               "| mode | N | build [s] | solve_s [s] | iterations | status |", "|---|---|---|---|---|---|"]
     for _, r in scaling.iterrows():
-        lines.append(f"| {r['mode']} | {r['n_steps']} | {r['problem_build_s']:.3f} | {_fmt(r['solve_s'])} | "
-                     f"{_fmt(r['iterations'], '.0f')} | {r['status']} |")
+        lines.append(f"| {r['mode']} | {r['n_steps']} | {r['problem_build_s']:.3f} | {number(r['solve_s'], '.4g')} | "
+                     f"{number(r['iterations'], '.0f')} | {r['status']} |")
     ex = summary["scaling_exponent"]
-    lines += ["", f"Exponent b of solve_s ~ N^b: fixed {_fmt(ex['fixed'], '.3f')}, shaping {_fmt(ex['shaping'], '.3f')}.",
+    lines += ["", f"Exponent b of solve_s ~ N^b: fixed {number(ex['fixed'], '.3f')}, shaping {number(ex['shaping'], '.3f')}.",
               "", "## Solvers and versions", "", "```", json.dumps(summary["versions"], indent=1), "```", "",
               "| mode/method | solver | version | options |", "|---|---|---|---|"]
     for k, v in summary["solvers"].items():

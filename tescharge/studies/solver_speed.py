@@ -32,7 +32,7 @@ from ..errors import InputError
 from ..formulation.problem import MODES, problem_for
 from ..formulation.profiles import Submodels, day_profiles
 from ..planning.datasets import emulated_season
-from ..reporting import json_ready
+from ..reporting import json_ready, number
 from ..solvers import solve
 from ..surrogates.data import bas_view, operating_days, select_days
 
@@ -655,17 +655,13 @@ def write_speed(study: dict, out_dir) -> list[Path]:
     return paths + [out / "speed.json", out / "speed.md"]
 
 
-def _fmt(x, spec=".4g"):
-    return "n/a" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
-
-
 def target_rows(summary: dict) -> list[tuple[str, str, str, str]]:
     """``(label, value, target, verdict)`` of every target of :data:`TARGETS`."""
     rows = []
     for k, label in TARGET_LABELS.items():
         met = summary["meets_target"].get(k)
         spec = ".2e" if k == "answers_max_abs_dt0_k" else ".3g"
-        rows.append((label, _fmt(summary.get(k), spec), summary["targets"][k],
+        rows.append((label, number(summary.get(k), spec), summary["targets"][k],
                      "n/a" if met is None else ("met" if met else "missed")))
     return rows
 
@@ -684,8 +680,8 @@ def speed_markdown(study: dict) -> list[str]:
     lines += ["", "| mode | variant | wall [ms] | solve_s [ms] | iterations | answered/days | statuses | note |",
               "|---|---|---|---|---|---|---|---|"]
     for _, r in study["variants"].iterrows():
-        lines.append(f"| {r['mode']} | {r['variant']} | {_fmt(r['wall_s'] * 1e3, '.2f')} | "
-                     f"{_fmt(r['solve_s'] * 1e3, '.2f')} | {_fmt(r['iterations'], '.0f')} | {r['answered']}/{r['days']} | "
+        lines.append(f"| {r['mode']} | {r['variant']} | {number(r['wall_s'] * 1e3, '.2f')} | "
+                     f"{number(r['solve_s'] * 1e3, '.2f')} | {number(r['iterations'], '.0f')} | {r['answered']}/{r['days']} | "
                      f"{r['statuses']} | {str(r['message'])[:120]} |")
     if "seasons" in study and len(study["seasons"]):
         lines += ["", (f"## Seasons ({len(s['season'])} operating days of {SEASON_WINDOW[0]}..{SEASON_WINDOW[1]}, "
@@ -695,11 +691,11 @@ def speed_markdown(study: dict) -> list[str]:
                   "| mode | start | workers | wall [s] | sum solve_s [s] | iterations | optimal | infeasible | failed |",
                   "|---|---|---|---|---|---|---|---|---|"]
         for _, r in study["seasons"].iterrows():
-            lines.append(f"| {r['mode']} | {'warm' if r['warm'] else 'cold'} | {r['workers']} | {_fmt(r['wall_s'], '.3f')} | "
-                         f"{_fmt(r['solve_s_sum'], '.3f')} | {r['iterations']} | {r['optimal']} | {r['infeasible']} | "
+            lines.append(f"| {r['mode']} | {'warm' if r['warm'] else 'cold'} | {r['workers']} | {number(r['wall_s'], '.3f')} | "
+                         f"{number(r['solve_s_sum'], '.3f')} | {r['iterations']} | {r['optimal']} | {r['infeasible']} | "
                          f"{r['failed']} |")
         lines += ["", "Answers against the serial cold Ipopt solve of each day (max |ΔT0| [K]): " + ", ".join(
-            f"{k} {_fmt(v, '.1e')}" for k, v in s.get("answers_by_way_k", {}).items())
+            f"{k} {number(v, '.1e')}" for k, v in s.get("answers_by_way_k", {}).items())
             + (f"; status changes: {', '.join(s['answers_status_changes'])}" if s.get("answers_status_changes")
                else "; no status change") + "."]
     if "horizons" in study and len(study["horizons"]):
@@ -708,10 +704,10 @@ def speed_markdown(study: dict) -> list[str]:
                   "| mode | N | median solve_s [ms] | median iterations |", "|---|---|---|---|"]
         for mode in ("fixed", "shaping"):
             for n in HORIZON_N:
-                lines.append(f"| {mode} | {n} | {_fmt(s.get(f'{mode}_N{n}_solve_s_median', math.nan) * 1e3, '.2f')} | "
-                             f"{_fmt(s.get(f'{mode}_N{n}_iterations_median'), '.0f')} |")
-        lines += ["", (f"Exponent: fixed {_fmt(s.get(f'exponent_fixed_{n1}_{n2}'), '.3f')}, shaping "
-                       f"{_fmt(s.get(f'exponent_shaping_{n1}_{n2}'), '.3f')}.")]
+                lines.append(f"| {mode} | {n} | {number(s.get(f'{mode}_N{n}_solve_s_median', math.nan) * 1e3, '.2f')} | "
+                             f"{number(s.get(f'{mode}_N{n}_iterations_median'), '.0f')} |")
+        lines += ["", (f"Exponent: fixed {number(s.get(f'exponent_fixed_{n1}_{n2}'), '.3f')}, shaping "
+                       f"{number(s.get(f'exponent_shaping_{n1}_{n2}'), '.3f')}.")]
     lines += ["", (f"Shaping season, sums of solve_s: warm from the previous day {s['season_warm_shaping_solve_s']:.3f} s "
               f"({s['season_warm_shaping_iterations']:.0f} iterations, {s['season_warm_shaping_statuses']}); cold: "
               f"{s['season_cold_shaping_solve_s']:.3f} s ({s['season_cold_shaping_iterations']:.0f} iterations); warm from "
@@ -721,11 +717,11 @@ def speed_markdown(study: dict) -> list[str]:
               "| mode | N | build [s] | solve_s [s] | wall [s] | iterations | repeats | status |",
               "|---|---|---|---|---|---|---|---|"]
     for _, r in study["scaling"].iterrows():
-        lines.append(f"| {r['mode']} | {r['n_steps']} | {r['problem_build_s']:.3f} | {_fmt(r['solve_s'])} | "
-                     f"{_fmt(r['wall_s'])} | {_fmt(r['iterations'], '.0f')} | {r['repeats']} | {r['status']} |")
-    lines += ["", (f"Fitted exponents (solve_s ~ N^b): fixed {_fmt(s['exponent_fixed'], '.3f')}, shaping "
-              f"{_fmt(s['exponent_shaping'], '.3f')}; build: fixed {_fmt(s['exponent_fixed_build'], '.3f')}, shaping "
-              f"{_fmt(s['exponent_shaping_build'], '.3f')}.")]
+        lines.append(f"| {r['mode']} | {r['n_steps']} | {r['problem_build_s']:.3f} | {number(r['solve_s'], '.4g')} | "
+                     f"{number(r['wall_s'], '.4g')} | {number(r['iterations'], '.0f')} | {r['repeats']} | {r['status']} |")
+    lines += ["", (f"Fitted exponents (solve_s ~ N^b): fixed {number(s['exponent_fixed'], '.3f')}, shaping "
+              f"{number(s['exponent_shaping'], '.3f')}; build: fixed {number(s['exponent_fixed_build'], '.3f')}, shaping "
+              f"{number(s['exponent_shaping_build'], '.3f')}.")]
     return lines
 
 
