@@ -167,19 +167,32 @@ class CondensedNLP:
         day.warm = {"solver": {"x": nlp_solver(day.problem).form.to_solver(day.guess_x), "lam_x": ws["lam_x"],
                                "lam_g": ws["lam_g"]}}
 
+    def accept(self, problem, profiles, t0_c: float, x, *, method: str, settings, backoffs, message: str,
+               info: SolveInfo) -> Result:
+        """A converged solve's Result: ``t0_c`` verified by forward simulation of every scenario."""
+        return finish_numeric(profiles, t0_c, mode=problem.mode, method=method, settings=settings, backoffs=backoffs,
+                              message=message, info=info)
+
+    def certify(self, problem, profiles, *, method: str, settings, backoffs, message: str,
+                info: SolveInfo) -> Result | None:
+        """The infeasible Result when the forward simulation at 5 °C misses a check, else None."""
+        from .verify import infeasible_numeric
+
+        res = infeasible_numeric(profiles, mode=problem.mode, method=method, settings=settings, backoffs=backoffs,
+                                 message=message, info=info)
+        return res if res.status == "infeasible" else None
+
     def conclude(self, day: _Day, ok: bool, ret: str, info: SolveInfo, sol: dict) -> Result:
         t0 = info.stats["t0_last_iterate_c"]
-        kw = dict(mode=day.problem.mode, method=day.method, settings=day.settings, backoffs=day.backoffs, info=info)
+        kw = dict(method=day.method, settings=day.settings, backoffs=day.backoffs, message=f"{day.method}: {ret}",
+                  info=info)
         if ok:
-            return finish_numeric(day.profiles, t0, message=f"{day.method}: {ret}", **kw)
+            return self.accept(day.problem, day.profiles, t0, sol["x"], **kw)
         if ret == "Infeasible_Problem_Detected" or fixed_start_c(day.profiles, day.settings, day.backoffs) == T0_MIN_C:
-            from .verify import infeasible_numeric
-
-            res = infeasible_numeric(day.profiles, message=f"{day.method}: {ret}", **kw)
-            if res.status == "infeasible":
+            res = self.certify(day.problem, day.profiles, **kw)
+            if res is not None:
                 return res
-        return Result.of(np.nan, "failed", f"{day.method}: {ret} (last iterate T0 = {t0:.6f} °C, not presented as "
-                         "optimal)", day.problem.mode, day.method, info)
+        return failed_result(day.problem.mode, day.method, f"{day.method}: {ret}", t0, info)
 
 
 class ShapingNLP:
@@ -225,15 +238,34 @@ class ShapingNLP:
             day.warm = None  # a feasible point of this day beats another day's solution
         return None
 
+    def accept(self, problem, profiles, t0_c: float, x, *, method: str, settings, backoffs, message: str,
+               info: SolveInfo) -> Result:
+        """A converged solve's Result: the point ``x`` checked against the NLP's own constraints."""
+        return shaping_result(scenarios_of(profiles)[0], t0_c, x, settings, message=message, method=method,
+                              problem=problem, info=info)
+
+    def certify(self, problem, profiles, *, method: str, settings, backoffs, message: str,
+                info: SolveInfo) -> Result:
+        """Infeasible when no duty schedule serves the day from 5 °C (the feasibility problem), else failed."""
+        return certify_shaping_infeasible(scenarios_of(profiles)[0], settings, message, method, info)
+
     def conclude(self, day: _Day, ok: bool, ret: str, info: SolveInfo, sol: dict) -> Result:
+        kw = dict(method=day.method, settings=day.settings, backoffs=None, message=f"{day.method}: {ret}", info=info)
         if ok:
-            return shaping_result(day.first, info.stats["t0_last_iterate_c"], sol["x"], day.settings,
-                                  message=f"{day.method}: {ret}", method=day.method, problem=day.problem, info=info)
-        return certify_shaping_infeasible(day.first, day.settings, f"{day.method}: {ret}", day.method, info)
+            return self.accept(day.problem, day.profiles, info.stats["t0_last_iterate_c"], sol["x"], **kw)
+        return self.certify(day.problem, day.profiles, **kw)
 
 
 NLP_MODES = {"fixed": CondensedNLP(), "robust": CondensedNLP(), "shaping": ShapingNLP()}
-"""The NLP path of every mode."""
+"""The home of every mode: how its solves start, and how a solve's answer is accepted or certified infeasible
+(the NLP methods and the SCA alike)."""
+
+
+def failed_result(mode: str, method: str, message: str, t0_c: float, info: SolveInfo) -> Result:
+    """The Result of a solve that neither converged nor was certified infeasible (its last iterate said, never
+    presented as optimal)."""
+    return Result.of(np.nan, "failed", f"{message} (last iterate T0 = {t0_c:.6f} °C, not presented as optimal)",
+                     mode, method, info)
 
 
 def solve_nlp(profiles, *, mode: str, method: str, settings: Settings, backoffs, problem=None, x0="closed-form",

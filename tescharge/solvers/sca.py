@@ -68,8 +68,8 @@ import numpy as np
 from ..errors import InputError, InputTypeError
 from ..formulation.problem import T0_MIN_C, DayAheadProblem, problem_for, scale_t, unscale_t
 from ..formulation.settings import Settings
-from .result import Result
-from .verify import finish_numeric, infeasible_numeric, scenarios_of
+from .result import Result, SolveInfo
+from .verify import scenarios_of
 
 DEFAULT_OPTIONS = {
     "max_iter": 100,        # subproblems (Clarabel calls)
@@ -381,7 +381,7 @@ def solve_sca(profiles, *, mode: str, settings: Settings, backoffs, problem: Day
         Of :data:`DEFAULT_OPTIONS` (``max_iter, step_tol, viol_tol, rho, prox, radius0, radius_max,
         radius_min, eta, x0``) and ``clarabel`` (a dict merged into :data:`CLARABEL_OPTIONS`).
     """
-    from .nlp import certify_shaping_infeasible, shaping_result, start_point
+    from .nlp import NLP_MODES, failed_result, start_point
 
     unknown = set(options) - set(DEFAULT_OPTIONS) - {"clarabel"}
     if unknown:
@@ -398,7 +398,7 @@ def solve_sca(profiles, *, mode: str, settings: Settings, backoffs, problem: Day
                          f"{' (feasibility)' if problem.feasibility else ''}, not {mode!r}")
     model = sca_model(problem)
     build_s += model.setup_s if model.built_now else 0.0
-    bo = backoffs if mode == "robust" else None
+    bo = backoffs if problem.spec.takes_backoffs else None
     p = problem.parameters(profiles, settings, bo)
     t_start = time.perf_counter()
     x0 = opts["x0"]
@@ -433,32 +433,21 @@ def solve_sca(profiles, *, mode: str, settings: Settings, backoffs, problem: Day
         "nonlinear_rows": int(model.nonlinear_rows.sum()), "rows": model.m, "jacobian_nnz": model.nnz,
         "is_dpp": model.is_dpp,
     }
-    common = {"iterations": run["iterations"], "build_s": build_s, "solve_s": solve_s, "solver": "sca",
-              "solver_version": _versions(),
-              "options": {**opts, "clarabel": {**CLARABEL_OPTIONS, **opts.get("clarabel", {})}},
-              "stats": stats, "solution": {"x": x, "p": p}}
-    converged = run["status"] == "converged"
+    info = SolveInfo(iterations=run["iterations"], build_s=build_s, solve_s=solve_s, solver="sca",
+                     solver_version=_versions(),
+                     options={**opts, "clarabel": {**CLARABEL_OPTIONS, **opts.get("clarabel", {})}},
+                     stats=stats, solution={"x": x, "p": p})
     # infeasible: the run sits at the coldest charge with a positive elastic slack (the linearised checks
     # cannot all be met there)
     at_floor = x[0] <= scale_t(T0_MIN_C) + 1e-9
     elastic_left = run["violation"] > opts["viol_tol"] and np.isfinite(run["elastic_k"]) and run["elastic_k"] > 0
     msg = f"sca: {run['status']} ({run['why']}) after {run['iterations']} iterations"
-    if mode != "shaping":
-        if converged:
-            return finish_numeric(profiles, t0_c, mode=mode, method="sca", settings=settings, backoffs=bo,
-                                  message=msg, **common)
-        if at_floor and elastic_left:
-            res = infeasible_numeric(profiles, mode=mode, method="sca", settings=settings, backoffs=bo,
-                                     message=msg + f", elastic slack {run['elastic_k']:.3g} K at 5 °C", **common)
-            if res.status == "infeasible":
-                return res
-        return Result(np.nan, "failed", f"{msg} (last iterate T0 = {t0_c:.6f} °C, violation "
-                      f"{run['violation']:.3g}; not presented as optimal)", mode, "sca", **common)
-    if converged:
-        return shaping_result(first, t0_c, x, settings, message=msg, mode=mode, method="sca", problem=problem,
-                              **common)
+    home = NLP_MODES[mode]
+    kw = dict(method="sca", settings=settings, backoffs=bo, info=info)
+    if run["status"] == "converged":
+        return home.accept(problem, profiles, t0_c, x, message=msg, **kw)
     if at_floor and elastic_left:
-        return certify_shaping_infeasible(first, settings, msg + f", elastic slack {run['elastic_k']:.3g} K at "
-                                          "5 °C", "sca", common)
-    return Result(np.nan, "failed", f"{msg} (last iterate T0 = {t0_c:.6f} °C, violation {run['violation']:.3g}; "
-                  "not presented as optimal)", mode, "sca", **common)
+        res = home.certify(problem, profiles, message=msg + f", elastic slack {run['elastic_k']:.3g} K at 5 °C", **kw)
+        if res is not None:
+            return res
+    return failed_result(mode, "sca", f"{msg}, violation {run['violation']:.3g}", t0_c, info)
