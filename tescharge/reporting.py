@@ -9,7 +9,7 @@ from pathlib import PurePath
 import numpy as np
 import pandas as pd
 
-from .errors import InputTypeError
+from .errors import InputError, InputTypeError
 
 
 def json_ready(obj, *, strict: bool = False):
@@ -79,7 +79,7 @@ def text_table(columns, rows, *, indent: str = "", rule: str | None = None) -> l
 
     def line(cells) -> str:
         if len(cells) != len(specs):
-            raise ValueError(f"text_table: a row of {len(cells)} cells for {len(specs)} columns")
+            raise InputError(f"text_table: a row of {len(cells)} cells for {len(specs)} columns")
         return indent + "".join(f"{c if isinstance(c, str) else str(c):{s}}" for c, s in zip(cells, specs))
 
     head = line([title for title, _ in columns])
