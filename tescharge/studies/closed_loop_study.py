@@ -721,10 +721,9 @@ def table_text(doc: dict) -> str:
     lines = []
     tol = doc.get("tolerance_min", TOLERANCE_MIN)
     for name, s in doc["cases"].items():
-        lines += [(f"{name}: {s['weather']} {s['first_day']}..{s['last_day']}, forecast {s['forecast_error']}, "
-                   f"{s['step_min']}-min plans, {s['days_operating']} operating days "
-                   f"({s.get('days_after_break_conventional', 0)} after a weekend or holiday)"),
-                  ]
+        lines += [f"{name}: {s['weather']} {s['first_day']}..{s['last_day']}, forecast {s['forecast_error']}, "
+                  f"{s['step_min']}-min plans, {s['days_operating']} operating days "
+                  f"({s.get('days_after_break_conventional', 0)} after a weekend or holiday)"]
         lines += text_table(_strategy_columns(tol), [_strategy_cells(s, st) for st in doc.get("strategies", STRATEGIES)
                                                      if f"days_no_worse_{st}" in s], rule="-")
         for st in PROPOSED:

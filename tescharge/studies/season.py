@@ -703,8 +703,7 @@ def table_text(s: dict) -> str:
     """The season at a glance: one line per strategy, then the potential and collapse next to the paper."""
     lines = [(f"Season {s['first_day']}..{s['last_day']} ({s['weather']}, models of {s['models_weather']}, "
              f"{s['step_min']}-min step, forecast {s['forecast_error']}): {s['days_operating']} operating days, "
-             f"{s['days_no_operation']} without operation"), "",
-             ]
+             f"{s['days_no_operation']} without operation"), ""]
     rows = [["conventional", number(s["mean_t0_conventional_c"], ".2f"), "-", s["days_operating"], "-", "-",
              number(s["mean_t_tank_end_conventional_c"], ".2f"), "-"]]
     for st in OPTIMIZED:
