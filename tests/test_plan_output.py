@@ -28,10 +28,10 @@ from tescharge.planning.plan_output import (
 )
 from tescharge.solvers import Result
 
-# Measured with the calibrated submodels (fixed mode unless named): 07-15 binds at the coil limit at 17:55
-# (6.62 °C; shaping 8.27 °C, the outlet on the limit from 09:10); 07-17 binds at the end-of-day outlet
-# (12.42 °C), at 13 °C with a 600 m³ tank, and is infeasible at three times the load (short 24.7 K at 17:55, its
-# coil inputs outside the fitted envelope).
+# Days of the emulated season chosen by the limit that binds them with the calibrated submodels (fixed mode unless
+# named): 07-15 at the coil limit; 07-17 at the end-of-day outlet, at 13 °C with a 600 m³ tank, and infeasible at
+# three times the load (its coil inputs outside the fitted envelope). test_the_cases_are_what_they_say checks each
+# kind by name, so a recalibration that moves a day to another limit fails there, not in the tests that use it.
 CASES = {
     "coil": ("2025-07-15", {}),
     "shaping": ("2025-07-15", {"mode": "shaping"}),
