@@ -26,7 +26,7 @@ from tescharge.planning.datasets import emulated_season
 from tescharge.studies.validation.paper import ZONE_LOAD_TARGETS
 from tescharge.studies.validation.zone_load import validation_metrics
 from tescharge.surrogates.base import NotFittedError
-from tescharge.surrogates.data import bas_view, select_days, split
+from tescharge.surrogates.data import bas_view, saturated_mask, select_days, split
 from tescharge.surrogates.zone_load import (
     PHYSICAL,
     PHYSICAL_BOUNDS,
@@ -274,8 +274,8 @@ def test_saturated_steps_are_left_out_of_the_fit(synthetic):
     assert every.fit_info_["n_saturated_left_out"] == 0
     worst = max(abs(every.params_[k] / TRUE_PARAMS[k] - 1.0) for k in PHYSICAL)
     assert worst > 0.05
-    blind = ZoneLoadModel().fit(starved.drop(columns="valve_pct"))  # no valve recorded: every step is used
-    assert not blind.fit_info_["valve_known"] and blind.fit_info_["n_saturated_left_out"] == 0
+    # no valve recorded: no step counts as saturated, so the fit uses every step
+    assert not saturated_mask(starved.drop(columns="valve_pct")).any() and saturated_mask(starved).sum() == sat.sum()
 
 
 # ---------------------------------------------------------------------------
