@@ -192,7 +192,7 @@ def test_margin_scale_reaches_the_robust_plan(submodels):
 
 
 def test_applied_charges_follow_the_plans_and_charge_a_break_for_the_day_after_it():
-    """Optimal -> its T0; infeasible -> 6 °C; failed -> NaN (the conventional fallback); the weekend before an
+    """Optimal -> its T0; infeasible -> the plan's fallback, 6 °C without one; failed -> NaN (the conventional fallback); the weekend before an
     operating day gets that day's charge; a break after the last planned day stays conventional."""
     from datetime import date
 
@@ -206,7 +206,9 @@ def test_applied_charges_follow_the_plans_and_charge_a_break_for_the_day_after_i
     assert got[days[0]] == 9.5 and got[days[1]] == 6.0
     assert got[days[2]] == got[days[3]] == got[days[4]] == 11.25
     assert np.isnan(got[days[5]])
-    assert cls.applied_charges(long, "fixed", days, infeasible="coldest")[days[1]] == 5.0
+    # the plan's own fallback charge (infeasible.charge, e.g. "coldest"), when its record has one
+    assert cls.applied_charges(long.assign(t0_fallback_c=5.0), "fixed", days)[days[1]] == 5.0
+    assert cls.applied_charges(long.assign(t0_fallback_c=5.0), "fixed", days, infeasible="conventional")[days[1]] == 6.0
     conv = cls.applied_charges(long.assign(strategy="conventional"), "conventional", days)
     assert set(conv.values()) == {6.0}
     with pytest.raises(ValueError, match="infeasible"):

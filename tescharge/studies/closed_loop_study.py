@@ -31,13 +31,8 @@ What is applied
   the reference keeps, :func:`~tescharge.formulation.fixed.fallback_t0`; with ``"coldest"`` 5 °C; 6 °C when the
   record has none). ``"conventional"`` charges it as conventional operation does, 6 °C: the yardstick is
   conventional operation, and a colder charge buys comfort with energy the comparison does not ask
-  for. ``"coldest"`` charges those days at
-  :attr:`TankConfig.min_charge_c` (5 °C, the least shortfall the tank can give; on the typical
-  year's perfect-forecast fixed plans that cost 4 % more heat-pump electricity on those 20 days);
-  ``"end_limit"`` at the warmest charge that holds the end-of-day limit in the plan's view (the
-  record's ``t0_end_limit_c``, :func:`~tescharge.formulation.fixed.end_limit_t0`), within 5-6 °C
-  (measured on the same plans: no fewer end-limit violations than ``"conventional"``, 7 days each,
-  for 78 % of the oracle's saving against 85 %, counted over the operating days' charges). A *failed*
+  for. ``"end_limit"`` charges it at the warmest charge that holds the end-of-day limit in the plan's view
+  (the record's ``t0_end_limit_c``, :func:`~tescharge.formulation.fixed.end_limit_t0`), within 5-6 °C. A *failed*
   plan falls back to the conventional 6 °C (``fallback``). Days without operation that lead into an
   operating day (a weekend before its Monday) are charged like it, as the oracle charges them: the
   tank waits at the Monday's charge instead of being cooled to 6 °C for nothing; other days without
@@ -128,7 +123,7 @@ and the oracle (``margin_scale`` and the margins empty)."""
 # ---------------------------------------------------------------------------------------------
 # plans -> what the emulator is given
 # ---------------------------------------------------------------------------------------------
-INFEASIBLE_CHARGES = ("planned", "end_limit", "conventional", "coldest")
+INFEASIBLE_CHARGES = ("planned", "end_limit", "conventional")
 INFEASIBLE_CHARGE = "planned"
 """What a day planned infeasible is charged to (module docstring, "What is applied")."""
 
@@ -167,8 +162,6 @@ def applied_charges(long: pd.DataFrame, strategy: str, days, *, config: Building
 
 def _infeasible_charge(rec, policy: str, cfg) -> float:
     lo = float(cfg.tank.min_charge_c)
-    if policy == "coldest":
-        return lo
     if policy == "conventional":
         return CONVENTIONAL_CHARGE_C
     if policy == "planned":
