@@ -80,13 +80,19 @@ PLANNING_WEATHER = {"seoul-2018": "seoul-tmyx"}
 2018 file is planned with the typical year's models: the building is the same)."""
 
 
+def planning_weather(weather: str) -> str:
+    """The weather whose emulated summer ``weather`` is planned with: :data:`PLANNING_WEATHER`'s for it, else its
+    own."""
+    return PLANNING_WEATHER.get(str(weather), str(weather))
+
+
 def planning_models(weather: str = "seoul-tmyx"):
-    """The calibrated submodels every study plans ``weather`` with (the one loader of the studies): those of the
-    emulated summer of :data:`PLANNING_WEATHER`'s weather for it, else of its own
-    (:func:`~tescharge.planning.calibration.calibrated_submodels`, cached)."""
+    """The calibrated submodels every study plans ``weather`` with (the one loader of the studies): those of
+    :func:`planning_weather`'s emulated summer (:func:`~tescharge.planning.calibration.calibrated_submodels`,
+    cached)."""
     from ..planning.calibration import calibrated_submodels
 
-    return calibrated_submodels(PLANNING_WEATHER.get(str(weather), str(weather)))
+    return calibrated_submodels(planning_weather(weather))
 
 QUICK_START, QUICK_END = "07-17", "07-21"
 """``--quick``: Thu 17 July - Mon 21 July (three operating days, a weekend between; on the emulated
@@ -155,11 +161,11 @@ def _sources_digest() -> str:
     return files_digest(files + [Path(__file__)])
 
 
-def run_digest(weather: str, cfg, *, models_weather: str | None = None) -> tuple[dict, str]:
+def run_digest(weather: str, cfg) -> tuple[dict, str]:
     """The inputs that decide a run's per-day records and their 16-hex-digit digest (the store folder)."""
     from ..planning.calibration import calibration_key
 
-    mw = models_weather or PLANNING_WEATHER.get(str(weather), str(weather))
+    mw = planning_weather(weather)
     inputs = {"weather": str(weather), "models_weather": mw, "config": dict(cfg.values),
               "calibration_key": calibration_key(mw)[1], "sources": _sources_digest(),
               "strategies": list(STRATEGIES)}
@@ -659,10 +665,10 @@ def _run(out_dir="results/season", *, quick: bool = False, weather: str = "seoul
     bas, daily = conventional_season(weather, days)
     timings["emulation_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    mw = PLANNING_WEATHER.get(str(weather), str(weather))
+    mw = planning_weather(weather)
     models = planning_models(weather)
     timings["calibration_s"] = time.perf_counter() - t
-    inputs, digest = run_digest(weather, cfg, models_weather=mw)
+    inputs, digest = run_digest(weather, cfg)
     store = DayStore(out / "records" / digest)
     (store.directory / "inputs.json").write_text(json.dumps(json_ready(inputs), indent=1))
     log.info("season %s %s..%s, %d days, records in %s", weather, days[0], days[-1], len(days), store.directory)
