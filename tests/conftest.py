@@ -68,8 +68,8 @@ SYNTHETIC_DATE = "2030-07-17"
 SYNTHETIC_LOADS = {"coil": 1.0, "end": 0.7, "upper": 0.4, "infeasible": 1.5}
 """Load factors of :func:`synthetic_day` and the limit each day is meant to be bound by in the fixed mode (closed
 form): the coil limit in the afternoon at an interior charge, the end-of-day outlet, the 13 °C upper bound, and no
-charge >= 5 °C (the coil limit). With the calibrated submodels of December 2026 the factors give 7.8 °C (coil),
-11.3 °C (end), 13 °C and 0.2 °C; :func:`synthetic_days` checks the kinds, not the values."""
+charge >= 5 °C (the coil limit). :func:`synthetic_days` checks the kinds, not the values, which move with every
+calibration."""
 
 
 def synthetic_day(models, load: float = 1.0, *, date: str = SYNTHETIC_DATE):
