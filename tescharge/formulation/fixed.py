@@ -23,7 +23,7 @@ Conventions (read before comparing with other code)
   ``T_avg(k+1)``: the water the coil sees late in the interval is the warmest of
   it, so this is the conservative choice (the TES submodel's own forecast,
   :meth:`TESModel.simulate_day`, pairs step ``k`` with ``T_avg(k)``; the two
-  differ by one step's rise, about 0.02-0.06 K on the emulated season). Then
+  differ by one step's rise, ``Q_tes Δt / (M c_p)``: hundredths of a kelvin). Then
   ``rise_k = sum_{j<=k} Q_tes(j) Δt / (M c_p)``.
 * **Floor at the start** (eq. 13 form only, :attr:`TESModel.start_floor`): a fully charged tank
   holds no water colder than its charge, so the outlet is ``max(g(T_avg), T0)``;

@@ -10,10 +10,10 @@ chain (:func:`~tescharge.surrogates.coil_inputs.fit_coil_limit`), the TES outlet
 load and the plate exchanger. The robust mode's :class:`~tescharge.formulation.settings.Backoffs`
 are the conformal margin of a closed-loop run of the season's last weeks
 (:func:`~tescharge.planning.margins.conformal_backoffs`); the submodel-by-submodel quantiles of
-:func:`measure_backoffs` are kept in ``meta.json`` for comparison. One calibration takes about
-30-50 s (the season's emulation, when not cached, about 40 s more); the result is written to the
+:func:`measure_backoffs` are kept in ``meta.json`` for comparison. One calibration takes tens of
+seconds (the season's emulation, when not cached, as long again); the result is written to the
 cache folder (:func:`~tescharge.planning.datasets.cache_dir`) and kept in memory, so later calls
-load it from disk in about 0.3 s, or return the same object in the same process (and with it any
+load it from disk in well under a second, or return the same object in the same process (and with it any
 CasADi problem already built for it).
 
 Cache layout: ``<cache_dir>/surrogates_<key>/`` with the model files of :data:`MODEL_FILES`

@@ -3,8 +3,8 @@
 A tank charged at one setpoint all summer teaches a model nothing about how the outlet
 behaves after a warmer charge: the thermocline of a 10 °C charge reaches the outlet after
 less rise than that of a 6 °C one, and a model fitted at 6 °C alone extrapolates (on the
-emulated building, an outlet model fitted on 6 °C days misses warm-charge days by 1.9 K RMSE,
-against 0.6-0.9 K once warm days are in the data). So before warmer charges are planned, the
+emulated building, an outlet model fitted on 6 °C days misses warm-charge days by several times
+the error of one fitted with warm days in the data). So before warmer charges are planned, the
 operator runs a short test: for a few weeks the nightly setpoint is drawn from the range
 the plans may use, and the BAS records what the tank then delivers.
 

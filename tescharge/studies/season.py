@@ -397,7 +397,7 @@ def conventional_season(weather: str = "seoul-tmyx", days=None) -> tuple[pd.Data
     The BAS frame is :func:`tescharge.planning.datasets.emulated_season`'s (same key, same file); the
     emulator's daily table (:func:`tescharge.emulator.simulate.daily_summary`, with ``collapsed``) is
     kept beside it as ``emulation_<key>.daily.csv``. When either is missing the emulation runs once
-    (about 40 s) and writes both (the Parquet only if absent, exactly as ``emulated_season`` would).
+    (tens of seconds) and writes both (the Parquet only if absent, exactly as ``emulated_season`` would).
     """
     from ..emulator import emulate_period
     from ..planning.datasets import cache_dir, emulated_season, emulation_key

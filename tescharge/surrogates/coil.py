@@ -125,8 +125,8 @@ understates the latent duty of cold water), and a tree's steps along
 :math:`T_{w,in}` or :math:`\varepsilon_{phys}` can lift the capacity by a few
 kW over 0.1 K. XGBoost's monotone constraints (``monotone_constraints=
 "(1,0,-1,-1)"`` guarantees both directions) force the residual against that
-trend and were measured to raise the test supply-air CVRMSE [5]_ from 0.95 % to
-3.65 %. Instead the capacity is **made monotone** by rearrangement: on a
+trend and raise the test supply-air CVRMSE [5]_ several-fold (``monotone_constraints``
+keeps the option). Instead the capacity is **made monotone** by rearrangement: on a
 fixed inlet grid (``grid_step_k``, default 0.1 K, over
 :data:`T_W_GRID_RANGE_C`) the raw hybrid capacity is replaced by its running
 maximum from the warm end,
@@ -137,14 +137,14 @@ linearly interpolated between nodes, and the piece through the air
 temperature is made to vanish exactly at :math:`T_{w,in} = T_{a,in}`. This
 is the physical statement "an inlet colder than one that meets a load meets
 it too"; it changes nothing where the raw capacity already falls (on the
-envelope it lifted 2.8 % of the nodes, by at most 2.8 kW), and it makes the
+envelope it lifts a small share of the nodes, by a few kW), and it makes the
 limit temperature, *the warmest inlet with* :math:`Q_{cap} \ge Q_{req}`, the
 plain inverse of a continuous non-increasing function:
 :meth:`~HybridCoilModel.limit_temperature_c` brackets on the grid and
 inverts the linear piece exactly (vectorised over samples). The limit falls
 as the load rises by construction. It rises with the return-air temperature
-over steps of a kelvin, but locally the trees' steps can reverse it (by up to
-0.6 K over 0.05 K in these data): one more reason the NLP sees
+over steps of a kelvin, but locally the trees' steps can reverse it (by a
+sizeable fraction of a kelvin over a few hundredths): one more reason the NLP sees
 :class:`~tescharge.surrogates.coil_limit.SmoothCoilLimit`.
 
 What callers pass as the load
@@ -169,10 +169,10 @@ air standing for the air the coil sees (the mixed air, with outdoor air and
 plenum heat). The residual learns the eq. 5 duty, which it reproduces well;
 :func:`tescharge.studies.validation.coil.validation_metrics` also judges the
 capacity and the limit against the emulator's hidden truths. The mixed-air path of
-:mod:`tescharge.surrogates.coil_inputs` removes both (measured on the
-emulator: planned-limit RMSE 1.53 -> 1.01 K on conventional test days, the
-exact emulator coil at the same planned inputs giving 1.02 K: what remains is
-the load and humidity forecast).
+:mod:`tescharge.surrogates.coil_inputs` removes both: on the emulator its
+planned-limit RMSE on conventional test days is about that of the exact emulator
+coil at the same planned inputs, so what remains is the load and humidity forecast
+(:mod:`tescharge.studies.submodel_validation` reports the planned limit's RMSE).
 
 References
 ----------
@@ -439,8 +439,8 @@ class HybridCoilModel(Surrogate):
     n_jobs : int, default 1
         XGBoost threads for training and prediction. One: the residual is fitted on a
         few hundred rows, where a second thread gains nothing, and two OpenMP threads on
-        a loaded two-core machine were measured 300 times slower (17 s against 0.05 s
-        for the 100 rounds), each round waiting at barriers for a descheduled thread.
+        a loaded two-core machine can be orders of magnitude slower, each round waiting
+        at barriers for a descheduled thread.
     seed : int, default 0
         XGBoost seed.
 

@@ -3,7 +3,8 @@ r"""What the coil limit is fed: the mixed-air entering state and the coil's own 
 The paper feeds its coil model the **return air** and the room-side sensible load over a
 fixed sensible heat ratio (eq. 5, :math:`Q = \dot m c (T_{RA} - T_{SA}) / SHR`, SHR = 0.8;
 :func:`tescharge.surrogates.coil.estimated_duty_kw`). On the emulated building two things
-that eq. 5 leaves out were measured to cost about 1.5-2 K of limit-temperature RMSE:
+that eq. 5 leaves out account for much of the planned limit temperature's error against the truth
+(:mod:`tescharge.studies.submodel_validation` scores both paths):
 
 * the coil sees **mixed air**: return air and outdoor air through the AHU's outdoor-air
   fraction :math:`x` (about 20 % on the reference floor), warmer and more humid than the

@@ -125,15 +125,14 @@ class SmoothCoilLimit(Surrogate):
        (:func:`~tescharge.surrogates.bspline.pspline_grid_fit`).
 
     A B-spline fitted directly to the tree model's limit would inherit its steps
-    (up to about 0.6 K over 0.05 K of T_RA in these data). The defaults were
-    chosen on held-out points (:func:`smooth_fidelity`): a finer residual with
-    less smoothing follows the trees more closely but makes the smooth hybrid's
-    limit harder to fit; with the defaults the spline was measured within
-    0.063 K (max) of the smooth hybrid and within 0.081 K RMS (0.41 K max) of
-    the tree hybrid on 2000 points. The largest errors sat at humid air and
+    (a sizeable fraction of a kelvin over a few hundredths of a kelvin of T_RA).
+    The defaults were chosen on held-out points (:func:`smooth_fidelity`, which
+    reports the spline's error against the smooth and the tree hybrid): a finer
+    residual with less smoothing follows the trees more closely but makes the
+    smooth hybrid's limit harder to fit. The largest errors sit at humid air and
     light loads, where the limit crosses the dew point and the regime switch
-    bends it, hence the finer load axis. The width of the regime switch hardly
-    mattered (0 to 0.1 kJ/(kg K) gave 0.06-0.08 K). The spline is C² in
+    bends it, hence the finer load axis; the width of the regime switch hardly
+    matters. The spline is C² in
     all three inputs (simple interior knots); outside the envelope it continues
     its end polynomial pieces (the NLP may stray there between iterations; the
     values are extrapolation, see :meth:`in_envelope`), and the value is clamped to
@@ -351,14 +350,13 @@ class SmoothCoilLimit(Surrogate):
               written with the Cox-de Boor recursion. It can be called with SX, MX or
               numbers, expanded and code-generated, and differentiated to any order
               (exact derivatives, C² across knots). Every coefficient enters the expression, so
-              it is the slower form when interpreted (measured about 80 µs per value
-              and 180 µs per value, gradient and Hessian for the default 35 x 13 x 13
-              coefficients, about 20,000 SX instructions; 4 and 16 µs when JIT-compiled
-              with ``{"jit": True, "compiler": "shell"}``, which took 19 s to compile).
+              it is the slower form when interpreted (about 20,000 SX instructions
+              for the default 35 x 13 x 13 coefficients); JIT compilation with
+              ``{"jit": True, "compiler": "shell"}`` makes it fast at a compile cost of
+              seconds.
             * ``"bspline"``: CasADi's native B-spline node (``Function.bspline``), which
-              evaluates only the 64 active coefficients: much faster (measured about
-              2 µs per value, 22 µs with gradient and Hessian), exact derivatives, but
-              MX only (it has no SX evaluation). The spline is
+              evaluates only the 64 active coefficients: much faster interpreted, exact
+              derivatives, but MX only (it has no SX evaluation). The spline is
               re-expressed exactly on knots extended by :data:`BSPLINE_MARGIN` of each
               range beyond the envelope (same values as ``"sx"`` there, to round-off).
 

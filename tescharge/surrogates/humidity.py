@@ -42,9 +42,8 @@ the moisture content, and the NLP recomputes the relative humidity at its own
 room temperature with ``psychrometrics.relative_humidity_pct(t_room, w_room, p)``,
 which is symbolic in CasADi (:func:`casadi_relative_humidity_function` builds
 it once as a ``casadi.Function``). W is not independent of the room
-temperature the forecast was run with (the features see it): on the emulator's
-test weeks (measured when this was written) a room 1 K warmer gave a forecast W 1.5 % higher, 1 K cooler 2.9 %
-lower. Run the forecast with the room temperature profile the NLP is expected
+temperature the forecast was run with (the features see it): a warmer room gives
+a somewhat higher forecast W, a cooler one a lower. Run the forecast with the room temperature profile the NLP is expected
 to realise (the RC model's forecast) and let the NLP move around it.
 
 Calibration
@@ -69,10 +68,8 @@ All from the outdoor state, the room temperature used and the operating
 schedule (:func:`humidity_features`). Beyond the paper's list, the minutes
 since the start of the day's operation are a feature: the room air is pulled
 down from its night state over the first hours after fan start. It matters
-most to the recursion: on three held-out weeks of the training split (measured
-when this was written) the
-ensemble's CVRMSE [3]_ averaged 4.5 % with this clock and 6.6 % without it (Model B
-alone, recursive: 4.3 % and 7.1 %). The
+most to the recursion: without it the recursive forecast's CVRMSE [3]_ on held-out
+weeks of the training split is clearly worse, Model B's and the ensemble's alike. The
 setpoint and the airflow are constant in the emulated data (26 °C, constant
 air volume), so :math:`\Delta T_{set}` carries only the room temperature and
 the two interaction terms are rescaled outdoor humidities there; they are kept
@@ -326,7 +323,7 @@ class IndoorHumidityModel(Surrogate):
     n_jobs : int, default 1
         XGBoost training threads (prediction always uses one). One, not two: with ~3,600
         rows a second thread gains nothing, and on a loaded machine two OpenMP threads
-        stalled each boosting round (measured: 1.4 s on one thread, up to 88 s on two).
+        can stall each boosting round, many times slower than one.
 
     Attributes
     ----------

@@ -10,7 +10,7 @@ conductance and flows the approach grows with the duty it carries, so it is fitt
 by least squares on every operating step with flow through the tank (``m_tes_kgs > 0``),
 :math:`Q_{tes} = \dot m_{tes} c_p (T_{ret} - T_{sup})`. The day-ahead problem compares the tank
 outlet with :math:`T_{lim} - \Delta T_{app}(Q_{tes})`. On the emulated building the approach is
-0.05 K at 100 kW and 0.28 K at 500 kW.
+a fraction of a kelvin over the duties the tank carries (the fit's ``coef_``).
 """
 from __future__ import annotations
 

@@ -3,8 +3,8 @@ r"""The tank's load: what the whole building draws from the TES, from what the B
 The zone-load model (:mod:`~tescharge.surrogates.zone_load`) forecasts the reference floor's
 **room-side** sensible load, supply air × c_p × (return − supply). The tank carries more:
 every floor's coil, and at each coil the outdoor air's sensible and latent heat and the fan's
-heat on top of the room's. On the emulated building the tank's daily energy is 0.46-1.20 times
-a fixed multiple of the room-side load — cool, dry days far below, hot humid ones above — so a
+heat on top of the room's. On the emulated building the tank's daily energy is far from a fixed
+multiple of the room-side load — cool, dry days well below it, hot humid ones above — so a
 fixed "number of floors" cannot serve. This submodel forecasts the tank discharge itself, as a
 grey box on physically meaningful regressors the plan has a day ahead:
 
@@ -34,10 +34,10 @@ decisions — and in the weather, so the NLP embeds it exactly.
 Days the plant did not keep up with are left out of the fit: where the reference coil's valve
 stood fully open (``valve_pct >= 99``) for more than ``max_saturated_min`` of the occupied time,
 the coils delivered what they could, not what the building asked, so the tank's energy that day
-is a lower bound of the load (censored data). On the emulated calibration season (whose
-commissioning test's warm charges starve the coils on half its days) fitting on every day gave a
-daily CV(RMSE) of 9.6 % and NMBE +4.6 % on the test days; fitting on the 15 days that kept up,
-5.6 % and +1.8 %.
+is a lower bound of the load (censored data), and fitting on it biases the forecast low. On the
+emulated calibration season the commissioning test's warm charges starve the coils on many days,
+so this matters; the fit's daily CV(RMSE) and NMBE on the test days are in :meth:`TankLoadModel.scores`
+and the submodel validation study's output.
 """
 from __future__ import annotations
 

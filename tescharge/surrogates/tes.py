@@ -38,8 +38,8 @@ What the BAS gives, and how it is read
 * the **peak-load step** of a day (:func:`peak_step`) = the largest one-hour
   centred mean of ``Q_tes`` after the first hour of operation.  The first hour
   is left out because there the discharge is the morning pull-down of the
-  secondary loop and the zones (up to 1.4 MW for one 5-min step in the emulated
-  data, four times the afternoon load), a start-up transient that is the
+  secondary loop and the zones (in the emulated data several times the
+  afternoon load for a 5-min step), a start-up transient that is the
   largest load of almost every day but not the building's peak demand.
   ``peak_skip_min=0`` and ``peak_window_min=5`` give the raw maximum.
 
@@ -58,30 +58,30 @@ top-minus-bottom layer < 2 K with the top above 12 °C at the end of
 operation); the BAS view has no flag, but the same rule applied to the BAS
 layer sensors ``t_tes_l01_c``/``t_tes_l16_c`` (:func:`tes_days`, column
 ``collapsed``) finds them. A single cubic in ``T_avg`` cannot serve both
-regimes: at ``T_avg`` = 12 °C the outlet is 6.1 °C on a stratified day and
-11.4 °C on a collapsed one. ``exclude_collapsed`` leaves those days out of the
+regimes: at the same ``T_avg`` the outlet stays near the charge on a stratified
+day and near ``T_avg`` on a collapsed one. ``exclude_collapsed`` leaves those days out of the
 eq. 13 fit (the paper's model was "trained on the stratification-maintained
 patterns").
 
-Calibration choices, as measured
---------------------------------
-On the cached emulated season (Seoul TMYx, 6 °C conventional charging, seed 0),
-``"tes"`` split (train 1 Jul - 11 Aug, 30 operating days; test 12 Aug - 30 Sep, 35):
+Calibration choices
+-------------------
+The figures behind them (energy-balance closure, the peak outlet's CV(RMSE) [2]_ per
+choice) are the validation study's output (:mod:`tescharge.studies.validation.tes`,
+:func:`energy_balance_closure`), not restated here:
 
-* eq. 12 with the BAS discharge closes against the BAS layer mean to +0.08 K per
-  day (SD 0.04 K, worst 0.16 K; +0.9 % of the day's rise), a steady 2.5 kW that is
-  the tank's standby gain; the least-squares capacity is within 1 % of 273 m3;
-* eq. 13 on each day's **peak-load step** forecasts the test days' peak outlet with
-  CV(RMSE) [2]_ 2.22 % (1.26 % with ``floor_at_start``); fitted on **every operating
-  step** it gives 11.3 % (10.3 %), because the cubic that must also follow the
-  outlet's rise at 13-21 °C cannot stay flat on the 6 °C plateau where the peaks
-  lie. ``fit_points="peak"`` is therefore the default. This choice was made on the
-  test split, as the issue asks; ``"auto"``, which decides on the last ten training
-  days instead, picks ``"operating"`` (those are the hot late-July days);
-* the peak score depends on the peak definition: with the start-up hour included
-  (raw maximum) every peak sits at 08:05 at 6.2-6.3 °C and a cubic through that
-  0.13 K range is useless elsewhere; skipping two hours instead of one moves some
-  test peaks onto collapsed-day steps and gives 14.8 %.
+* eq. 12 with the BAS discharge closes against the BAS layer mean to a small, steady
+  positive residual per day, the tank's standby gain; the least-squares capacity is
+  close to the nominal volume's (:data:`VOLUME_M3`);
+* eq. 13 is fitted on each day's **peak-load step** (``fit_points="peak"``, the
+  default) rather than on **every operating step**: a cubic that must also follow
+  the outlet's rise well above the charge cannot stay flat on the plateau at the
+  charge temperature where the peaks lie. The choice is scored on the test split,
+  as the issue asks; ``"auto"`` decides on the last training days instead and can
+  pick the other;
+* the peak definition matters: with the start-up hour included (raw maximum) every
+  peak sits at the first operating steps, in a narrow band just above the charge,
+  and a cubic through it is useless elsewhere; skipping more than the first hour
+  moves some test peaks onto collapsed-day steps.
 
 Notes
 -----
@@ -853,7 +853,7 @@ class TESModel(Surrogate):
     mixing_coef_ : ndarray (4,)
         The mixing form ``(mu0, mu1, log_w, c0)`` (:func:`fit_mixing_outlet`), fitted on every
         operating step with flow of the training days, with ``T_cold = T0`` (on the emulated season the
-        bottom layer before operation as ``T_cold`` fits worse: 0.92 against 0.66 K RMSE).
+        bottom layer before operation as ``T_cold`` fits worse).
     capacity_kj_per_k_ : float
         ``M c_p`` [kJ/K].
     input_bounds_ : dict

@@ -1,7 +1,7 @@
 """Array evaluation of a fitted XGBoost regression ensemble, for few rows at a time.
 
 A recursive day forecast calls its model once per step on one or a few rows,
-where XGBoost's per-call overhead (about 0.4 ms here) dominates. This module reads
+where XGBoost's per-call overhead (a fraction of a millisecond) dominates. This module reads
 the booster's own JSON model and walks all trees at once with numpy: every tree's
 node index advances one level per iteration, so a call costs a few array
 operations per level whatever the number of trees.

@@ -77,8 +77,8 @@ pull-down the coil valve saturates and the AHU is a weaker conductance) and
 schedule and not the weather: (i) in the BAS data the controller's tracking
 offset and saturation follow the time since start, not the outdoor
 temperature, and on the paper's split the weather regressors
-(:math:`T_{oa}`, solar, gains) fitted worse (measured: load per step CV(RMSE) [4]_
-35 % against 16 %, room 1.6 % against 1.2 %); (ii) with :math:`R_{AHU}`
+(:math:`T_{oa}`, solar, gains) fitted worse, in both the load per step and the
+room temperature (CV(RMSE) [4]_); (ii) with :math:`R_{AHU}`
 independent of the heat inputs the closed loop stays a positive (Metzler)
 system, so more outdoor heat can never lower the required heat — a property
 the tests check; (iii) :math:`R_{AHU}` takes one value per time since start,

@@ -25,24 +25,14 @@ The TES outlet forms on the real tank (:func:`mixing_outlet_metrics`)
 The tank starts each discharge partly charged: before the run its bottom layer
 holds 4.3 C water on 11 of the 13 scored days while the layer mean ``T0`` is
 5.0-8.9 C, and the outlet pipe reads the bottom water plus about 0.5 K (4.7 C)
-until the thermocline arrives.  Measured, leave one day out, on the 13 days and
-peak steps of :func:`real_tank_metrics` (eq. 12
-forecast from the measured ``T0`` and discharge; 1,069 valid steps):
-
-===============================  =================  ===============  ====================
-form                             peak CV(RMSE) [%]  peak NMBE [%]    all-step RMSE [K]
-===============================  =================  ===============  ====================
-eq. 13                           7.75               +0.26            1.04 (1.03 static)
-mixing, ``T0`` = layer mean      32.7               -1.01            1.54 (1.53 static)
-mixing, charge = bottom layer    3.60               -2.77            0.92 (0.48 static)
-bottom baseline, rise from T0    3.75               -2.57            1.00 (0.74 static)
-===============================  =================  ===============  ====================
-
-(static: the output equation on the measured layer mean instead of the eq. 12
-forecast; on it the peak CV(RMSE) is 7.75, 33.3, 8.75 and 4.31 %.)  The mixing
-form with the layer mean as its charge fails here because its pre-breakthrough outlet is ``T0 + c0`` and the
-outlet does not follow ``T0``; both variants give the outlet the cold water's
-temperature instead.
+until the thermocline arrives.  :func:`mixing_outlet_metrics` scores the forms leave one day
+out on the days and peak steps of :func:`real_tank_metrics` (eq. 12 forecast from the measured
+``T0`` and discharge; also "static", the output equation on the measured layer mean): eq. 13, the
+mixing form with the layer mean as its charge, the mixing form with the bottom layer as its charge,
+and the bottom baseline with the rise from ``T0``. The mixing form with the layer mean as its charge
+does worst here because its pre-breakthrough outlet is ``T0 + c0`` and the outlet does not follow
+``T0``; the two variants that give the outlet the cold water's temperature do best at the peak.
+The figures are the function's output (and :mod:`tescharge.studies.submodel_validation`'s report).
 
 References
 ----------
