@@ -1,5 +1,7 @@
-"""What a plan gives back: ``plan.png``, ``setpoint.csv`` and the summary's words (real solves on the cached
-calibration; the start-temperature and failed cases are the same Results with their binding or status swapped)."""
+"""What a plan gives back: ``plan.png``, ``setpoint.csv`` and the summary's words (real solves of the constructed
+days of conftest.synthetic_day on the cached calibration, through :func:`~tescharge.planning.plan.plan_day`: no date
+of the emulated season; the start-temperature and failed cases are the same Results with their binding or status
+swapped)."""
 from __future__ import annotations
 
 import dataclasses
@@ -9,13 +11,15 @@ import re
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import SYNTHETIC_DATE, SYNTHETIC_LOADS
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from PIL import Image
 
-import tescharge
 from tescharge.emulator.config import HeatPumpConfig
 from tescharge.formulation.problem import T0_MAX_C, T0_MIN_C, T_END_MAX_C
-from tescharge.planning.plan import summary_text, write_plan
+from tescharge.planning import plan as plan_mod
+from tescharge.planning.config import load_config
+from tescharge.planning.plan import plan_day, summary_text, write_plan
 from tescharge.planning.plan_output import (
     BINDING_KINDS,
     SETPOINT_COLUMNS,
@@ -28,26 +32,39 @@ from tescharge.planning.plan_output import (
 )
 from tescharge.solvers import Result
 
-# Days of the emulated season chosen by the limit that binds them with the calibrated submodels (fixed mode unless
-# named): 07-15 at the coil limit; 07-17 at the end-of-day outlet, at 13 °C with a 600 m³ tank, and infeasible at
-# three times the load (its coil inputs outside the fitted envelope). test_the_cases_are_what_they_say checks each
-# kind by name, so a recalibration that moves a day to another limit fails there, not in the tests that use it.
+# The constructed days (conftest.synthetic_days, checked there to be bound as named) and the mode and configuration
+# of each case. "infeasible" is the coil-bound day at three times its load, far beyond the duties the coil limit is
+# fitted on, so that its binding step's coil inputs leave the fitted envelope and the envelope warning has something
+# to say; "infeasible shaping" is the day conftest builds infeasible (inside the envelope) planned with shaping.
+# test_the_cases_are_what_they_say checks each case by name.
+ENVELOPE_LOAD = 3.0 * SYNTHETIC_LOADS["coil"]
+"""Load factor of the "infeasible" cases' day [-]: far beyond the duties the coil limit is fitted on."""
 CASES = {
-    "coil": ("2025-07-15", {}),
-    "shaping": ("2025-07-15", {"mode": "shaping"}),
-    "end": ("2025-07-17", {}),
-    "upper bound": ("2025-07-17", {"overrides": {"tes.volume_m3": 600.0}}),
-    "infeasible": ("2025-07-17", {"overrides": {"building.load_scale": 3.0}}),
-    "infeasible, no charge": ("2025-07-17", {"overrides": {"building.load_scale": 3.0, "infeasible.charge": "none"}}),
-    "infeasible, coldest": ("2025-07-17", {"overrides": {"building.load_scale": 3.0, "infeasible.charge": "coldest"}}),
-    "robust scenarios": ("2025-08-26", {"mode": "robust", "overrides": {"robust.scenarios": 3}}),
-    "infeasible shaping": ("2025-08-06", {"mode": "shaping"}),
+    "coil": ("coil", {}),
+    "shaping": ("coil", {"mode": "shaping"}),
+    "end": ("end", {}),
+    "upper bound": ("upper", {}),
+    "infeasible": ("envelope", {}),
+    "infeasible, no charge": ("envelope", {"overrides": {"infeasible.charge": "none"}}),
+    "infeasible, coldest": ("envelope", {"overrides": {"infeasible.charge": "coldest"}}),
+    "robust scenarios": ("coil", {"mode": "robust", "overrides": {"robust.scenarios": 3}}),
+    "infeasible shaping": ("infeasible", {"mode": "shaping"}),
 }
+SCENARIO_LOADS = (0.95, 1.05)
+"""The robust case's two further forecast scenarios: the coil-bound day's load times these [-] (in place of
+:func:`~tescharge.planning.plan.scenario_profiles`, which perturbs the weather source's forecast of a date)."""
 
 
 @pytest.fixture(scope="module")
-def results(submodels):
-    out = {k: tescharge.plan(day, models=submodels, **kw) for k, (day, kw) in CASES.items()}
+def results(synthetic_days, make_day, submodels):
+    days = {**synthetic_days, "envelope": make_day(ENVELOPE_LOAD)}
+    scenarios = [make_day(SYNTHETIC_LOADS["coil"] * f) for f in SCENARIO_LOADS]
+    out = {}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(plan_mod, "scenario_profiles", lambda date, weather, cfg, models, n, **kw: scenarios[:n])
+        for case, (kind, kw) in CASES.items():
+            out[case] = plan_day(submodels, SYNTHETIC_DATE, load_config(None, kw.get("overrides")),
+                                 mode=kw.get("mode", "fixed"), profiles=days[kind])
     # the eq. 13 form's start-temperature check binds where the charge itself meets the limit: the same day
     # with the binding relabelled words the same way as a real one
     out["start"] = dataclasses.replace(out["coil"], binding="start")
@@ -59,13 +76,28 @@ def results(submodels):
     return out
 
 
+SLACK_TOL_K = 1e-5
+"""How close to the limit a binding step's outlet is [K]: Ipopt's tolerance (1e-6 K) with room for its scaling."""
+
+
 def test_the_cases_are_what_they_say(results):
     assert results["coil"].status == "optimal" and results["coil"].binding == "coil"
     assert results["shaping"].status == "optimal" and results["shaping"].binding == "coil"
     assert results["end"].binding == "end" and results["upper bound"].binding == "upper bound"
     assert results["upper bound"].t0_c == T0_MAX_C
-    assert results["infeasible"].status == "infeasible" and results["infeasible"].binding == "coil"
+    for case in ("infeasible", "infeasible shaping"):
+        assert results[case].status == "infeasible" and results[case].binding == "coil", case
     assert set(results["robust scenarios"].trajectory["scenario"]) == {0, 1, 2}
+    assert all(r.stats["plan"]["date"] == SYNTHETIC_DATE for r in results.values())
+    # the words' times (below) are the binding step's: where the outlet meets the limit, every other step at or
+    # under it
+    for case in ("coil", "shaping"):
+        r = results[case]
+        slack = r.trajectory["slack_k"].to_numpy(float)
+        assert slack[r.binding_step] == pytest.approx(0.0, abs=SLACK_TOL_K) and slack.min() >= -SLACK_TOL_K, case
+        assert r.binding_time == r.trajectory["time"].iloc[r.binding_step], case
+    # the "infeasible" day is outside the coil limit's envelope at its binding step (the envelope warning's case)
+    assert not results["infeasible"].trajectory["coil_in_envelope"].iloc[results["infeasible"].binding_step]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -88,14 +120,26 @@ def test_write_plan_writes_every_file(results, tmp_path, case):
     assert pixels.std() > 10  # something is drawn
 
 
-def test_cli_prints_every_written_file(tmp_path, capsys):
+def test_cli_prints_every_written_file(results, tmp_path, capsys, monkeypatch):
+    """``tescharge plan`` passes the date on, writes the plan's files and prints each of them and the summary. The
+    plan is the constructed coil-bound day's: the command is under test here, not the weather of a date (the
+    pipeline from a date is tests/test_plan.py's)."""
     from tescharge.cli import main
 
-    assert main(["plan", "--date", "2025-07-15", "--out", str(tmp_path)]) == 0
+    calls = []
+
+    def planned(date, **kw):
+        calls.append(date)
+        return results["coil"]
+
+    monkeypatch.setattr(plan_mod, "plan", planned)
+    assert main(["plan", "--date", SYNTHETIC_DATE, "--out", str(tmp_path)]) == 0
+    assert [str(pd.Timestamp(d).date()) for d in calls] == [SYNTHETIC_DATE]
     out = capsys.readouterr().out
     for name in ("plan.json", "trajectory.csv", "setpoint.csv", "plan.png"):
         assert str(tmp_path / name) in out
-    assert "coil limit at 17:55" in out and "floor" not in out
+    assert summary_text(results["coil"]) in out
+    assert f"coil limit at {results['coil'].binding_time:%H:%M}" in out and "floor" not in out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -114,14 +158,14 @@ def test_setpoint_csv_is_the_charging_window_and_the_charge(results, tmp_path):
     assert start.tzinfo is not None and end.tzinfo is not None
     assert row["charge_start"].endswith("+09:00") and row["charge_end"].endswith("+09:00")  # ISO 8601, offset
     hp = HeatPumpConfig()
-    day = pd.Timestamp("2025-07-15")
+    day = pd.Timestamp(SYNTHETIC_DATE)
     # the off-peak window leading into the day, from the heat pump's constants (22:00 the evening before)
     assert start.tz_localize(None) == day - pd.Timedelta(days=1) + pd.Timedelta(hours=hp.window_start_hour)
     assert end.tz_localize(None) == day + pd.Timedelta(hours=hp.window_end_hour)
     assert start.hour == 22 and end.hour == 8 and end - start == pd.Timedelta(hours=10)
     # the setpoint is the verified charge, rounded down (never warmer) to 1e-6 K
     assert r.t0_c - 1e-6 <= row["charge_setpoint_c"] <= r.t0_c
-    assert (row["date"], row["mode"], row["status"], row["binding"]) == ("2025-07-15", "fixed", "optimal", "coil")
+    assert (row["date"], row["mode"], row["status"], row["binding"]) == (SYNTHETIC_DATE, "fixed", "optimal", "coil")
     assert math.isnan(row["shortfall_k"])
 
 
@@ -166,24 +210,26 @@ def test_charge_window_follows_the_constants():
 # the words
 # ---------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("case, words", [
-    ("coil", "binding: coil limit at 17:55"),
-    ("shaping", "binding: coil limit at 17:50 (the outlet at the limit over "),
-    ("start", "binding: start-temperature check at 17:55"),
+    ("coil", "binding: coil limit at {time}"),
+    ("shaping", "binding: coil limit at {time} (the outlet at the limit over "),
+    ("start", "binding: start-temperature check at {time}"),
     ("end", f"binding: end-of-day outlet limit ({T_END_MAX_C:g} °C)"),
     ("upper bound", f"binding: the warmest charge allowed, {T0_MAX_C:g} °C (every check has slack)"),
-    ("infeasible", f"INFEASIBLE: even a {T0_MIN_C:g} °C charge misses the coil limit at 17:55 by "),
+    ("infeasible", f"INFEASIBLE: even a {T0_MIN_C:g} °C charge misses the coil limit at {{time}} by "),
     ("failed", "FAILED: ipopt: Maximum_Iterations_Exceeded"),
 ])
 def test_summary_words_the_binding_limit(results, case, words):
-    text = summary_text(results[case])
+    """``{time}``: the Result's binding step, local time (checked to be where the outlet meets the limit)."""
+    r = results[case]
+    text = summary_text(r)
+    if "{time}" in words:
+        words = words.format(time=f"{r.binding_time:%H:%M}")
     assert words in text
     assert "floor" not in text  # a reader takes it for a building floor
 
 
 def test_an_infeasible_shaping_day_says_where_the_band_stops_it(results):
     r = results["infeasible shaping"]
-    if r.status != "infeasible":
-        pytest.skip(f"{CASES['infeasible shaping'][0]} in shaping mode is {r.status} with these submodels")
     text = summary_text(r)
     # the miss first, what goes with it after: "misses the coil limit at 17:50 by 0.08 K (the room at ...)"
     assert re.search(r"misses the coil limit at \d\d:\d\d by \d+\.\d\d K( \([^)]*\))?; charge tonight to 6\.00 °C "
