@@ -56,8 +56,8 @@ def day_shaped(day):
 
 SHAPING_GAIN_MIN_K = 1e-3
 """What "shaping gains" means on a coil-bound day [K]: warmer than the fixed charge by far more than the solvers'
-tolerances (Ipopt 1e-6 K, bisection 1e-4 K). How much warmer is the models' (measured on the constructed day: 1.39 K;
-on the season's coil-bound days 0.16-1.98 K over recent calibrations), not the test's."""
+tolerances (Ipopt 1e-6 K, bisection 1e-4 K). How much warmer is the models' (it moves with every calibration), not
+the test's."""
 
 
 def test_the_constructed_days_are_bound_as_named(synthetic_days, season_bas):
@@ -255,8 +255,8 @@ def test_sensitivities_match_finite_differences(day, mode):
 def test_warm_start_gives_the_same_answer(day, make_day):
     """The warm start (the previous solve's primal-dual point, here of the same constructed day at 1.1 x its load)
     against a cold start at the midpoint: the same answer in both modes; fewer iterations in the fixed mode. In the
-    shaping mode a warm start from another day need not be faster (measured from 08-19 to 08-22: 26 iterations warm,
-    22 cold): the previous day's duty schedule and multipliers are no better a guess than the midpoint (the season
+    shaping mode a warm start from another day need not be faster (on season days it has taken more iterations than
+    a cold start): the previous day's duty schedule and multipliers are no better a guess than the midpoint (the season
     warm-starts anyway)."""
     other = make_day(1.1)
     for mode in ("fixed", "shaping"):

@@ -21,11 +21,10 @@ from tescharge.surrogates.data import bas_view, select_days
 # 09-03 at the 13 °C bound, 08-26 bound by the end-of-day outlet at 12.13 °C)
 DAYS = ("2025-08-22", "2025-08-13", "2025-08-19", "2025-09-03", "2025-08-26")
 INFEASIBLE_DAY = "2025-08-18"
-SCA_VS_IPOPT_K = 1e-5         # the target (measured: <= 2e-10 K in the fixed and robust modes)
-SHAPING_VS_IPOPT_K = 1e-6     # measured on 08-01: 5.3e-9 K (Ipopt's own tolerance)
-SHAPING_GAIN_MIN_K = 1e-3     # "shaping gains": far above both solvers' tolerances; how much is the models' (the
-                              # constructed coil-bound day: 1.39 K; once measured +0.93 K on 08-22, +0.16 K after a
-                              # recalibration: a gain, not a size, is what the test asks)
+SCA_VS_IPOPT_K = 1e-5         # the target: the SCA and Ipopt solve the same problem, each to far below this
+SHAPING_VS_IPOPT_K = 1e-6     # Ipopt's own tolerance
+SHAPING_GAIN_MIN_K = 1e-3     # "shaping gains": far above both solvers' tolerances; how much is the models' (it
+                              # moves with every calibration: a gain, not a size, is what the test asks)
 BACKOFFS = Backoffs(load_factor=1.02, limit_k=0.1, outlet_k=0.05)
 
 
@@ -87,7 +86,7 @@ def test_robust_mode_with_scenarios_matches_ipopt(robust, day):
         assert sca.status == "optimal", sca.message
         assert abs(sca.t0_c - ip.t0_c) <= SCA_VS_IPOPT_K
         assert sca.binding == ip.binding
-    assert scas[1].iterations > 1  # from 8 °C the SCA iterates (measured 4-6)
+    assert scas[1].iterations > 1  # from 8 °C the SCA iterates
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +102,9 @@ def test_other_starts_converge_to_the_same_charge(day, x0):
     r = solve(p, mode="fixed", method="sca", x0=x0)
     assert r.status == "optimal", r.message
     assert abs(r.t0_c - ip.t0_c) <= SCA_VS_IPOPT_K
-    assert r.iterations <= 20  # measured 6-8 (second-order correction on the rejected overshoots)
+    # a few linearisations (second-order correction on the rejected overshoots): far inside the SCA's own limit
+    # of 100 subproblems, so a start that makes it crawl fails here rather than at the limit
+    assert r.iterations <= 20
 
 
 def test_infeasible_day_is_reported_infeasible(fixed, robust):
@@ -141,7 +142,7 @@ def test_shaping_on_a_coil_bound_day(day):
     assert ip.status == sca.status == "optimal", sca.message
     assert abs(sca.t0_c - ip.t0_c) <= SHAPING_VS_IPOPT_K
     assert sca.t0_c > sca_fixed.t0_c + SHAPING_GAIN_MIN_K  # shaping gains on a coil-bound day
-    assert sca.iterations <= 20  # measured 6
+    assert sca.iterations <= 20  # as above: far inside the SCA's limit of 100
     tr = sca.trajectory
     assert np.all(tr["t_out_c"] <= tr["t_lim_c"] + 1e-7)
     assert np.all(tr["t_room_c"] <= tr["t_room_hi_c"] + 1e-7)
