@@ -15,7 +15,7 @@ import pytest
 from tescharge.emulator import CONVENTIONAL_CHARGE_C, Building
 from tescharge.studies import closed_loop_study as cls
 from tescharge.studies.closed_loop import TOLERANCE_MIN
-from tescharge.studies.oracle import RESOLUTION_K, acceptable, oracle_metrics, search_day
+from tescharge.studies.oracle import RESOLUTION_K, acceptable, edge_slope, oracle_metrics, search_day
 
 DAYS = cls.case_days(cls.CASES[0], quick=True)  # the closed-loop study's quick days: four working days
 SPINUP_DAYS = cls.QUICK_SPINUP_DAYS
@@ -35,6 +35,20 @@ def test_acceptable_is_no_worse_than_conventional_within_the_tolerance():
     hot = _row(10.0, 3.0, 18.5)
     assert acceptable(_row(10.0, 3.0, 18.4), hot, tolerance_min=0.0, end_limit_c=17.0)
     assert not acceptable(_row(10.0, 3.0, 18.6), hot, tolerance_min=0.0, end_limit_c=17.0)
+
+
+def test_the_edge_slope_is_the_exceedance_growth_above_the_oracle():
+    t0, ex0 = 7.0, 4.0
+    line = [{"charge_setpoint_c": t0 + dx, "limit_exceed_min": ex0 + 80.0 * dx} for dx in (0.5, 1.0, 2.0)]
+    near = [{"charge_setpoint_c": t0 + 0.1, "limit_exceed_min": 60.0},  # inside the bracket: left out
+            {"charge_setpoint_c": t0 - 1.0, "limit_exceed_min": 0.0},   # below: left out
+            {"charge_setpoint_c": t0 + 3.0, "limit_exceed_min": 900.0}]  # beyond the range: left out
+    assert edge_slope(line + near, t0, ex0) == pytest.approx(80.0)
+    assert np.isnan(edge_slope(near, t0, ex0))
+    summ = cls.oracle_edge(pd.DataFrame({"operating": [True, True, True, False],
+                                         "edge_exceed_min_per_k": [40.0, 100.0, np.nan, 5.0]}), 5.0)
+    assert summ["oracle_edge_days"] == 2 and summ["oracle_edge_min_per_k"] == pytest.approx(70.0)
+    assert summ["oracle_edge_tolerance_k"] == pytest.approx(5.0 / 70.0)
 
 
 def _oracle(store):
@@ -67,6 +81,8 @@ def test_the_oracle_charge_is_acceptable_and_the_next_warmer_one_is_not(oracle):
     end_limit = np.maximum(17.0, m["conventional_t_tes_out_end_c"])
     assert (m["t_tes_out_end_c"] <= end_limit + 1e-9).all()
     assert (m["trials"] >= 1).all() and (m["trials"] <= 10).all()
+    edge = m["edge_exceed_min_per_k"].to_numpy(float)
+    assert np.isfinite(edge).any() and (edge[np.isfinite(edge)] >= 0).all()  # a warmer charge never exceeds less
     # the warmer end of the final bracket fails: replay the first day from its own start state
     from tescharge.weather import load_weather
 

@@ -335,6 +335,8 @@ def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: 
         share = summ.get(f"share_days_no_worse_{s}")
         summ[f"target_met_{s}"] = None if share is None or np.isnan(share) else bool(share >= TARGET_SHARE_NO_WORSE)
         summ[f"days_infeasible_planned_{s}"] = int(((long["strategy"] == s) & (long["status"] == "infeasible")).sum())
+    if orc is not None:
+        summ.update(oracle_edge(orc, TOLERANCE_MIN))
     for s, m in metrics.items():
         op = m["operating"].to_numpy(bool)
         summ[f"mean_t0_applied_{s}"] = float(np.nanmean(m["charge_setpoint_c"].to_numpy(float)[op])) if op.any() \
@@ -354,6 +356,25 @@ def run_case(case: dict, out: Path, *, quick: bool, workers: int = 1, progress: 
                 figure=str(fig.relative_to(out)), days_operating=int(per_day["operating"].sum()))
     write_atomic(folder / "summary.json", (json.dumps(json_ready(summ), indent=1, allow_nan=False) + "\n").encode())
     return summ
+
+
+def oracle_edge(orc: pd.DataFrame, tolerance_min: float) -> dict:
+    """How sharp the oracle's edge is, over the operating days with an edge slope
+    (:func:`tescharge.studies.oracle.edge_slope`): ``oracle_edge_min_per_k`` the median slope and
+    ``oracle_edge_q25_min_per_k``, ``oracle_edge_q75_min_per_k`` its quartiles [min/K];
+    ``oracle_edge_tolerance_k`` the tolerance over the median slope, the overshoot of the oracle's charge a day
+    absorbs before it counts as worse [K] (NaN without a slope)."""
+    op = orc["operating"].to_numpy(bool)
+    slope = orc["edge_exceed_min_per_k"].to_numpy(float)[op] if "edge_exceed_min_per_k" in orc else np.array([])
+    slope = slope[np.isfinite(slope)]
+    if not slope.size:
+        nan = float("nan")
+        return {"oracle_edge_min_per_k": nan, "oracle_edge_q25_min_per_k": nan, "oracle_edge_q75_min_per_k": nan,
+                "oracle_edge_tolerance_k": nan, "oracle_edge_days": 0}
+    q25, med, q75 = (float(v) for v in np.percentile(slope, [25, 50, 75]))
+    return {"oracle_edge_min_per_k": med, "oracle_edge_q25_min_per_k": q25, "oracle_edge_q75_min_per_k": q75,
+            "oracle_edge_tolerance_k": float(tolerance_min) / med if med > 0 else float("inf"),
+            "oracle_edge_days": int(slope.size)}
 
 
 def figure_case(per_day: pd.DataFrame, metrics: dict, case: dict, path) -> Path:
@@ -724,6 +745,11 @@ def table_text(doc: dict) -> str:
             if worse:
                 more = f"; and {len(worse) - 6} more (summary.json worse_days_{st})" if len(worse) > 6 else ""
                 lines.append(f"  {st} worse on {len(worse)} days: " + "; ".join(map(_worse_text, worse[:6])) + more)
+        if s.get("oracle_edge_days"):
+            lines.append(f"  oracle's edge: above its charge the limit exceedance grows by a median "
+                         f"{s['oracle_edge_min_per_k']:.0f} min/K (quartiles {s['oracle_edge_q25_min_per_k']:.0f}-"
+                         f"{s['oracle_edge_q75_min_per_k']:.0f}, {s['oracle_edge_days']} days), so the {tol:g}-min "
+                         f"tolerance is {s['oracle_edge_tolerance_k']:.2f} K of charge")
         lines += [f"  figure: {s['figure']}", ""]
         if s.get("frontier"):
             lines += _frontier_lines(s["frontier"])

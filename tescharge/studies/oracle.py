@@ -36,6 +36,7 @@ import time
 from datetime import date, timedelta
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from ..emulator import CONVENTIONAL_CHARGE_C, Building, BuildingConfig, PlantState
@@ -102,6 +103,38 @@ def acceptable(trial: pd.Series, conventional: pd.Series, *, tolerance_min: floa
     return bool(trial["unmet_min_all_floors"] <= conventional["unmet_min_all_floors"] + tolerance_min
                 and trial["limit_exceed_min"] <= conventional["limit_exceed_min"] + tolerance_min
                 and trial["t_tes_out_end_c"] <= end_limit + 1e-9)
+
+
+EDGE_RANGE_K = (0.2, 2.0)
+"""Trials this far above the oracle's charge [K] give its edge slope (:func:`edge_slope`): beyond the final
+bisection bracket, within the range where the exceedance still grows about linearly."""
+
+
+def edge_slope(trials, t0_c: float, exceed_min: float, range_k=EDGE_RANGE_K) -> float:
+    """How fast the limit exceedance grows above the oracle's charge [min/K]: the least-squares slope through the
+    oracle's own point of the trials ``range_k`` above it (NaN without one).
+
+    The closed loop's "no worse" tolerance divided by this is how far above the oracle a plan may charge before the
+    day counts as worse [K]: the precision a plan needs.
+
+    Parameters
+    ----------
+    trials : list of dict
+        The search's trials (:func:`search_day`): ``charge_setpoint_c`` [C] and ``limit_exceed_min`` [min].
+    t0_c : float
+        The oracle's charge [C].
+    exceed_min : float
+        The exceedance at it [min].
+    range_k : (float, float)
+        The trials used: ``low < charge - t0_c <= high`` [K].
+    """
+    lo, hi = (float(v) for v in range_k)
+    pts = [(float(t["charge_setpoint_c"]) - float(t0_c), float(t["limit_exceed_min"]) - float(exceed_min))
+           for t in trials if lo < float(t["charge_setpoint_c"]) - float(t0_c) <= hi]
+    if not pts:
+        return float("nan")
+    dx, dy = (np.array(v, float) for v in zip(*pts))
+    return float(np.dot(dx, dy) / np.dot(dx, dx))
 
 
 def _run_block(building: Building, state: PlantState, charge: float, n_days: int):
@@ -189,7 +222,8 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
     -------
     DataFrame
         Index ``date``, the columns of :func:`~tescharge.studies.closed_loop.day_metrics` with
-        ``charge_setpoint_c`` the oracle's charge, plus ``trials`` (emulated days tried) and
+        ``charge_setpoint_c`` the oracle's charge, plus ``trials`` (emulated days tried),
+        ``edge_exceed_min_per_k`` (:func:`edge_slope`; NaN on a block's earlier days) and
         ``conventional_unmet_min_all_floors``, ``conventional_limit_exceed_min``,
         ``conventional_t_tes_out_end_c`` (the same day charged conventionally from the same state).
         ``attrs``: ``wall_s``, ``days_computed``, ``days_reused``, ``store``.
@@ -283,11 +317,12 @@ def oracle_metrics(weather, days, *, seed: int = 0, spinup_days: int = 7, config
         row = dict(rec["metrics"])
         conv = rec["trials"][0]
         row.update(date=d, trials=len(rec["trials"]) - 1,
+                   edge_exceed_min_per_k=edge_slope(rec["trials"], rec["t0_oracle_c"], row["limit_exceed_min"]),
                    conventional_unmet_min_all_floors=conv["unmet_min_all_floors"],
                    conventional_limit_exceed_min=conv["limit_exceed_min"],
                    conventional_t_tes_out_end_c=conv["t_tes_out_end_c"])
         rows.append(row)
-    extra = ["trials", "conventional_unmet_min_all_floors", "conventional_limit_exceed_min",
+    extra = ["trials", "edge_exceed_min_per_k", "conventional_unmet_min_all_floors", "conventional_limit_exceed_min",
              "conventional_t_tes_out_end_c"]
     out = pd.DataFrame(rows).set_index("date")[[*DAY_COLUMNS, *extra]]
     for c in ("operating", "fallback", "end_limit_held", "collapse"):
