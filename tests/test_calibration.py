@@ -4,7 +4,7 @@ The cache's handling is under test here, not the fit: the miss runs in a tempora
 with the fit and the two back-off measurements stubbed by what the real cache holds (the session's
 calibration, :func:`calibrated_submodels` under ``~/.cache/tescharge``, whose key digests every
 source the fit reads: it is what the current code fits, and the first test to ask for it after a
-source change fits it for real). Building it took 35-60 s per miss on the 2-core test machine; the
+source change fits it for real), too slow to run once per test; the
 same ``fit_submodels`` on the same season is run by the submodel validation study (slow) and on a
 user's CSV by the own-building study and the tutorial. The emulated seasons are not re-emulated:
 the real cache's ``emulation_*.parquet`` files (with and without the commissioning test) are linked
@@ -21,6 +21,7 @@ import shutil
 import numpy as np
 import pytest
 
+from tescharge.formulation.problem import T0_MAX_C, T0_MIN_C
 from tescharge.formulation.profiles import day_profiles
 from tescharge.formulation.settings import Backoffs
 from tescharge.planning import calibration as cal
@@ -175,16 +176,23 @@ def test_memo_returns_the_same_object(cold, caplog):
     assert cal.calibrated_submodels(quantile=0.9, coil_form="bspline") is first
 
 
-def test_backoffs_finite_and_signed(cold):
+def test_backoffs_finite_and_signed(cold, real):
     b = cold[0].backoffs
     assert isinstance(b, Backoffs)
     for name in ("load_factor", "limit_k", "outlet_k", "quantile"):
         assert math.isfinite(getattr(b, name))
     assert b.load_factor >= 1.0 and b.limit_k >= 0.0 and b.outlet_k >= 0.0
     assert b.quantile == margins.COVERAGE
-    # plausible sizes (measured: an outlet margin of 3.35 K, the largest of 22 closed-loop scores)
-    assert b.load_factor < 2.0 and b.limit_k < 5.0 and b.outlet_k < 5.0
     assert "closed loop" in b.source and MARGIN_PERIOD[0] in b.source
+    # the closed-loop margin has one shape (margins.conformal_backoffs): an outlet margin or a discharge factor,
+    # never a coil-limit margin (the limit's errors are scored jointly, at the coil inlet)
+    assert b.limit_k == 0.0 and (b.load_factor == 1.0 or b.outlet_k == 0.0)
+    # its size against what it is for, on the closed loop's own days (the calibration's evidence): the robust plans
+    # still charge warmer on average than the conventional plant, else the robust mode saves nothing; and an outlet
+    # margin narrower than the span of charges the problem allows
+    ev = real[1]["backoffs"]["conformal"]
+    assert ev["mean_robust_t0_c"][ev["shape"]] > margins.CONVENTIONAL_C
+    assert b.outlet_k < T0_MAX_C - T0_MIN_C
 
 
 def test_backoffs_grow_with_the_quantile(cold, real):
@@ -196,8 +204,10 @@ def test_backoffs_grow_with_the_quantile(cold, real):
     assert lo.quantile == 0.9
     assert hi.load_factor >= lo.load_factor and hi.limit_k >= lo.limit_k and hi.outlet_k >= lo.outlet_k
     assert info["limit_k"]["n_steps"] > 1000 and info["load_factor"]["n_days"] >= 15
-    # the tank-load forecast is nearly unbiased on its test days (daily energy ratio)
-    assert abs(info["load_factor"]["mean_ratio"] - 1.0) < 0.1
+    # the tank-load forecast is nearly unbiased on its test days (mean of the measured over planned daily energy):
+    # its mean error is no larger than its RMS error, so a forecast meeting the issue's daily tank-energy target
+    # (CV(RMSE) <= 8 %) has a mean ratio within 8 % of one
+    assert abs(info["load_factor"]["mean_ratio"] - 1.0) <= 0.08
 
 
 def test_key_depends_on_quantile_and_form():
@@ -242,20 +252,31 @@ def test_second_writer_keeps_the_first_folder(cold, tmp_path):
 
 def test_forecast_frame_is_what_day_profiles_reads(cold):
     """The forecast frame (plus the midnight room temperature the RC model starts from) gives the
-    same day forecast as the BAS day, up to the outdoor sensor's noise."""
+    same day forecast as the BAS day, up to the outdoor sensor's noise: the BAS day's load and room
+    temperature lie between those of the forecast frame with its outdoor temperature shifted by the
+    largest difference between the two frames, down and up (the zone model is monotone in the outdoor
+    temperature; the frames differ in nothing else but the solar columns' rounding)."""
     models = cold[0]
     day = select_days(bas_view(datasets.emulated_season()), "2025-08-20", "2025-08-20")
     # the forecast's fan_on is the occupancy schedule (an optimal start is decided on the morning
     # itself, from the room air): the BAS day gets the same control, its occupied mode, so that
     # only the weather differs (with the early start's fan_on the RC model pre-cools the room and
-    # the 08:00 duty differed by 41 kW)
+    # the morning duty differs by far more than the outdoor noise explains)
     day["fan_on"] = day["occupied_on"].to_numpy()
     fc = forecast_day_frame("2025-08-20")
     fc["t_ra_c"] = day["t_ra_c"].to_numpy()
     a, b = day_profiles(models, day), day_profiles(models, fc)
     assert a.n_steps == b.n_steps == 120
-    assert np.max(np.abs(a.q_req_kw - b.q_req_kw)) < 2.0          # kW; noise 0.06 K on t_oa
-    assert np.max(np.abs(a.t_room_c - b.t_room_c)) < 0.05         # K
+    delta = float(np.max(np.abs(day["t_oa_c"].to_numpy(float) - fc["t_oa_c"].to_numpy(float))))
+    assert 0 < delta < 1.0  # sensor noise, not another day's weather
+    lo_frame, hi_frame = fc.copy(), fc.copy()
+    lo_frame["t_oa_c"] -= delta
+    hi_frame["t_oa_c"] += delta
+    lo, hi = day_profiles(models, lo_frame), day_profiles(models, hi_frame)
+    # tolerances: the solar columns' rounding between the frames (< 1e-4 W/m²), far below 1 W and 1e-4 K
+    for name, tol in (("q_req_kw", 1e-3), ("t_room_c", 1e-4)):
+        x, x_lo, x_hi = getattr(a, name), getattr(lo, name), getattr(hi, name)
+        assert np.all(x >= x_lo - tol) and np.all(x <= x_hi + tol), name
 
 
 def test_missing_file_is_rebuilt(cold, caplog, monkeypatch):
