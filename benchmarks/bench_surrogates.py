@@ -64,7 +64,7 @@ def main(argv=None) -> int:
         "humidity forecast": lambda: models["humidity"].forecast(day),
         "zone predict": lambda: models["zone_load"].predict(day),
         "coil T_lim, hybrid": lambda: models["coil"].limit_temperature_c(q_total, t_ra, rh),
-        "coil T_lim, smooth": lambda: models["smooth_coil"].predict(q_total, t_ra, rh),
+        "coil T_lim, smooth": lambda: models["smooth_coil"].limit_c(q_total, t_ra, rh),
         "tes day": lambda: models["tes"].simulate_day(tes_day["t0_c"], tes_day["q_kw"], tes_day["dt_s"]),
     }
     pred_t = {k: _timed(fn, args.predict_repeats)[1] for k, fn in stages.items()}

@@ -355,7 +355,7 @@ def test_smooth_surrogate_is_monotone_over_its_envelope(smooth):
     b = smooth.input_bounds_
     axes = [np.linspace(*b[k], n) for k, n in (("q_req_kw", 81), ("t_ra_c", 41), ("rh_ra_pct", 41))]
     q, t, rh = np.meshgrid(*axes, indexing="ij")
-    v = smooth.predict(q, t, rh)
+    v = smooth.limit_c(q, t, rh)
     # falls as the load rises, everywhere (measured: every step at least 0.197 K down)
     assert np.diff(v, axis=0).max() < 0.0
     # Rises with the return-air temperature everywhere except at the driest air and the highest
@@ -379,7 +379,7 @@ def test_smooth_limit_rises_with_return_air_at_every_scale(smooth, a, b, u, v):
     (q0, q1), (t0, t1), (r0, r1) = (smooth.input_bounds_[k] for k in ("q_req_kw", "t_ra_c", "rh_ra_pct"))
     t = t0 + np.sort([a, b]) * (t1 - t0)
     q, rh = q0 + u * (q1 - q0), r0 + v * (r1 - r0)
-    val = smooth.predict(q, t, rh)
+    val = smooth.limit_c(q, t, rh)
     slack = 0.06 if (rh <= 47.3 and q >= 128.0) else 0.0
     assert val[1] >= val[0] - slack if t[1] > t[0] else val[1] == val[0]
 
@@ -395,7 +395,7 @@ def test_casadi_function_matches_numpy_and_finite_differences(smooth, form):
     outside = np.array([rng.uniform(lo - 0.2 * (hi - lo), hi + 0.2 * (hi - lo), 20) for lo, hi in b])
     for p in (pts, outside):
         got = np.array(f.map(p.shape[1])(p[0][None], p[1][None], p[2][None])).ravel()
-        np.testing.assert_allclose(got, smooth.predict(*p), atol=1e-8)
+        np.testing.assert_allclose(got, smooth.limit_c(*p), atol=1e-8)
     sym = ca.MX if form == "bspline" else ca.SX
     x = sym.sym("x", 3)
     y = f(x[0], x[1], x[2])
@@ -409,7 +409,7 @@ def test_casadi_function_matches_numpy_and_finite_differences(smooth, form):
         for i in range(3):
             d = np.zeros(3)
             d[i] = 1e-4 * scale[i]
-            fd = (smooth.predict(*(p + d)) - smooth.predict(*(p - d))) / (2 * d[i])
+            fd = (smooth.limit_c(*(p + d)) - smooth.limit_c(*(p - d))) / (2 * d[i])
             # central differences of a cubic: error ~ d^2 f''' / 6, below 1e-7 here
             assert g[i] == pytest.approx(float(fd), rel=1e-5, abs=1e-7)
             # Hessian column from differences of the exact gradient; a smaller step, since
@@ -429,14 +429,14 @@ def test_limit_beyond_the_envelope_falls_with_the_load_and_stays_in_range(smooth
     (q_lo, q_hi), (t_lo, t_hi), (rh_lo, rh_hi) = (smooth.input_bounds_[k] for k in SMOOTH_INPUTS)
     t_mid, rh_mid = 0.5 * (t_lo + t_hi), 0.5 * (rh_lo + rh_hi)
     q = q_hi * np.array([0.9, 1.0, 1.2, 1.5, 2.0, 3.0, 10.0])
-    along = smooth.predict(q, t_mid, rh_mid)
+    along = smooth.limit_c(q, t_mid, rh_mid)
     assert (np.diff(along) <= 1e-9).all()
     assert along[-1] == pytest.approx(lo)
     # far outside on every axis at once
     qx = np.array([q_hi * 1.2, q_hi * 3.0, q_lo * 0.1, 0.5 * (q_lo + q_hi)])
     tx = np.array([t_hi + 3.0, t_lo - 5.0, t_hi + 15.0, t_mid])
     rhx = np.array([rh_hi + 10.0, rh_lo - 10.0, rh_lo, rh_mid])
-    out = smooth.predict(qx, tx, rhx)
+    out = smooth.limit_c(qx, tx, rhx)
     assert (out >= lo - 1e-12).all() and (out <= hi + 1e-12).all()
     f = smooth.casadi_function(form)
     for a, b, c, v in zip(np.r_[q, qx], np.r_[np.full(q.size, t_mid), tx], np.r_[np.full(q.size, rh_mid), rhx],
@@ -451,7 +451,7 @@ def test_sx_form_takes_sx_and_mx_symbols(smooth):
         x = sym.sym("x", 3)
         y = f(x[0], x[1], x[2])
         val = float(ca.Function("v", [x], [y])([80.0, 26.5, 60.0]))
-        assert val == pytest.approx(float(smooth.predict(80.0, 26.5, 60.0)), abs=1e-9)
+        assert val == pytest.approx(float(smooth.limit_c(80.0, 26.5, 60.0)), abs=1e-9)
     assert smooth.casadi_function("sx") is f  # built once
     with pytest.raises(ValueError, match="form"):
         smooth.casadi_function("linear")
@@ -464,13 +464,13 @@ def test_save_load_round_trips(coil, smooth, coil_split, tmp_path):
     test = coil_split[1]
     r = test.loc[rated_mask(test)]
     m2 = HybridCoilModel.load(coil.save(tmp_path / "coil.json"))
-    np.testing.assert_array_equal(m2.predict(r), coil.predict(r))
+    pd.testing.assert_frame_equal(m2.predict(r), coil.predict(r), check_exact=True)
     q = np.linspace(30.0, 160.0, 7)
     a, b = (m.limit_temperature_c(q, 26.5, 62.0) for m in (coil, m2))
     np.testing.assert_array_equal(a.t_lim_c, b.t_lim_c)
     assert m2.get_params() == coil.get_params() and m2.ua_ref_kw_k_ == coil.ua_ref_kw_k_
     s2 = SmoothCoilLimit.load(smooth.save(tmp_path / "smooth.json"))
-    np.testing.assert_array_equal(s2.predict(q, 26.5, 62.0), smooth.predict(q, 26.5, 62.0))
+    np.testing.assert_array_equal(s2.limit_c(q, 26.5, 62.0), smooth.limit_c(q, 26.5, 62.0))
     for form in ("sx", "bspline"):
         assert float(s2.casadi_function(form)(80.0, 27.0, 60.0)) == float(smooth.casadi_function(form)(80.0, 27.0, 60.0))
     assert s2.input_bounds_ == smooth.input_bounds_
@@ -492,11 +492,13 @@ def test_refuses_bad_frames(coil_split, coil):
     with pytest.raises(ValueError, match="rh_ra_pct"):
         coil.predict(train.drop(columns="rh_ra_pct"))
     with pytest.raises(ValueError, match="columns"):
-        coil.predict(np.zeros((3, 2)))
+        coil.predict(np.zeros((3, 3)))
     with pytest.raises(NotFittedError):
         HybridCoilModel().capacity_kw(10.0, 26.0, 60.0)
     with pytest.raises(NotFittedError):
-        SmoothCoilLimit().predict(80.0, 26.0, 60.0)
+        SmoothCoilLimit().limit_c(80.0, 26.0, 60.0)
+    with pytest.raises(NotFittedError):
+        SmoothCoilLimit().predict(pd.DataFrame({"q_req_kw": [80.0], "t_ra_c": [26.0], "rh_ra_pct": [60.0]}))
     with pytest.raises(ValueError, match="training frame"):
         SmoothCoilLimit().fit()
     with pytest.raises(ValueError, match="narrow the envelope"):
@@ -622,12 +624,12 @@ def test_mixed_air_limit_falls_with_duty_and_composes_with_casadi(mixed_chain):
     q = np.linspace(lo, hi * 1.3, 60)  # beyond the envelope too (tangent plane, clamped)
     for t in np.linspace(t0, t1, 5):
         for rh in np.linspace(r0, r1, 5):
-            lim = smooth.predict(q, t, rh)
+            lim = smooth.limit_c(q, t, rh)
             assert np.all(np.diff(lim) <= 1e-9), (t, rh)
             assert np.all(lim >= smooth.limit_range_[0]) and np.all(lim <= smooth.limit_range_[1])
     # the planner's composition: step quantities -> inputs -> smooth limit, as one CasADi graph
     args = _step_arrays(n=25, seed=5)
-    ref = smooth.predict(*inputs(*args))
+    ref = smooth.limit_c(*inputs(*args))
     for form, sym in (("sx", ca.SX.sym), ("bspline", ca.MX.sym)):
         xs = [sym(f"a{i}", 25) for i in range(6)]
         qs, ts, rhs = inputs(*xs)

@@ -123,3 +123,51 @@ def test_splits_follow_the_calendar():
     assert len(select_days(f, "2025-08-15", "2025-08-15")) == 288
     weeks = iso_weeks(select_days(f, "2025-07-07", "2025-07-20"))
     assert [w for w, _ in weeks] == ["2025-W28", "2025-W29"]
+
+
+# --- the four submodels' shared contract -------------------------------------------------------
+UNIT_SUFFIXES = ("_c", "_k", "_kw", "_pct", "_pa", "_kgs")
+UNITLESS = {"w_room"}  # a humidity ratio [kg/kg]
+
+
+def _contract_day(season_bas):
+    """Two operating days of the BAS view, with the smooth limit's inputs at the measured state."""
+    day = select_days(season_bas, "2025-08-20", "2025-08-21").copy()
+    day["q_req_kw"] = 90.0
+    return day
+
+
+@pytest.mark.parametrize("name", ["humidity", "zone_load", "tes", "coil_limit"])
+def test_the_four_submodels_share_fit_predict_and_casadi_function(submodels, season_bas, name):
+    import casadi as ca
+
+    model = getattr(submodels, name)
+    frame = _contract_day(season_bas)
+    assert isinstance(model, Surrogate) and callable(model.fit) and model.is_fitted
+    out = model.predict(frame)
+    assert isinstance(out, pd.DataFrame) and len(out) and out.index.isin(frame.index).all()
+    assert all(c.endswith(UNIT_SUFFIXES) or c in UNITLESS for c in out.columns), list(out.columns)
+    fn = model.casadi_function()
+    assert isinstance(fn, ca.Function)
+    assert all(n.endswith(UNIT_SUFFIXES) or n in UNITLESS or n in ("x", "d", "x_next")
+               for n in fn.name_in() + fn.name_out())
+    # the symbolic form gives the numeric prediction
+    if name == "humidity":
+        on = out.dropna()
+        rh = fn(on["t_room_c"].to_numpy(), on["w_room"].to_numpy(), frame.loc[on.index, "p_oa_pa"].to_numpy())
+        np.testing.assert_allclose(np.asarray(rh).ravel(), on["rh_ra_pct"], atol=1e-9)
+    elif name == "tes":
+        got = np.asarray(fn(out["t0_c"].to_numpy()[None, :], out["t_avg_c"].to_numpy()[None, :])).ravel()
+        if model.start_floor:  # the problem adds the start check; the prediction floors at the charge
+            got = np.maximum(got, out["t0_c"].to_numpy())
+        np.testing.assert_allclose(got, out["t_out_c"], atol=1e-9)
+    elif name == "coil_limit":
+        got = fn(frame["q_req_kw"].to_numpy()[None, :], frame["t_ra_c"].to_numpy()[None, :],
+                 frame["rh_ra_pct"].to_numpy()[None, :])
+        np.testing.assert_allclose(np.asarray(got).ravel(), out["t_lim_c"], atol=1e-8)
+    else:  # one step of the open-loop form is the model's discrete matrices
+        ol = model.discrete_matrices()
+        x, q, d = np.array([26.0, 27.0]), 50.0, np.array([30.0, 400.0, 1.0])
+        x_next, t_mean = fn(x, q, d)
+        np.testing.assert_allclose(np.asarray(x_next).ravel(), ol.A @ x + ol.B_q.ravel() * q + ol.B_d @ d, atol=1e-12)
+        assert np.isfinite(float(t_mean))

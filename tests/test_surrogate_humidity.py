@@ -177,11 +177,12 @@ def test_room_temperature_profile_from_elsewhere(fitted, day):
                                fc_full["rh_ra_pct"], rtol=1e-12)
 
 
-def test_casadi_rh_function_is_symbolic_and_matches_numpy():
+def test_casadi_rh_function_is_symbolic_and_matches_numpy(fitted):
     import casadi as ca
 
-    f = casadi_relative_humidity_function()
-    assert f is casadi_relative_humidity_function()       # built once
+    f = fitted.casadi_function()
+    assert f is casadi_relative_humidity_function()       # built once, the model's symbolic form
+    assert f.name_in() == ["t_room_c", "w_room", "p_pa"] and f.name_out() == ["rh_pct"]
     t = ca.SX.sym("t")
     rh = f(t, 0.012, 100500.0)
     drh_dt = ca.Function("d", [t], [ca.jacobian(rh, t)])
@@ -193,12 +194,13 @@ def test_casadi_rh_function_is_symbolic_and_matches_numpy():
 # --- predict, save/load, refusals --------------------------------------------------------------
 def test_predict_is_nan_off_operation_and_accepts_numpy(fitted, day):
     p = fitted.predict(day)
+    assert isinstance(p, pd.DataFrame) and p.index.equals(day.index)
     on = day["fan_on"].to_numpy() > 0.5
-    assert np.isnan(p[~on]).all() and np.isfinite(p[on]).all()
-    np.testing.assert_array_equal(p[on], fitted.forecast(day)["rh_ra_pct"].to_numpy())
+    assert p[~on].isna().all().all() and np.isfinite(p[on].to_numpy()).all()
+    pd.testing.assert_frame_equal(p[on], fitted.forecast(day), check_dtype=False)
     # a numpy array in INPUT_COLUMNS order: each run of fan-on rows is one operating period
     p_np = fitted.predict(day[list(INPUT_COLUMNS)].to_numpy())
-    np.testing.assert_array_equal(p_np, p)
+    np.testing.assert_array_equal(p_np.to_numpy(), p.to_numpy())
 
 
 def test_save_load_round_trip(fitted, test_bas, tmp_path):
@@ -206,7 +208,7 @@ def test_save_load_round_trip(fitted, test_bas, tmp_path):
     back = IndoorHumidityModel.load(path)
     assert back.get_params() == fitted.get_params()
     assert back.weight_ == fitted.weight_
-    np.testing.assert_array_equal(back.predict(test_bas), fitted.predict(test_bas))
+    pd.testing.assert_frame_equal(back.predict(test_bas), fitted.predict(test_bas), check_exact=True)
 
 
 def test_refusals(fitted, season, day):

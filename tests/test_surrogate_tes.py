@@ -179,14 +179,21 @@ def test_inverse_outlet_is_robust_at_the_range_ends(fitted):
         fitted.inverse_outlet_c(y, out_of_range="wrap")
 
 
-def test_predict_accepts_numpy_and_pandas(fitted):
-    x = np.array([7.0, 10.0, 14.0])
-    ref = fitted.outlet_c(x)
-    assert np.array_equal(fitted.predict(x), ref)
-    s = pd.Series(x, index=pd.date_range("2025-08-01 08:00", periods=3, freq="5min", tz="Asia/Seoul"))
-    out = fitted.predict(s)
-    assert isinstance(out, pd.Series) and out.index.equals(s.index) and np.array_equal(out.to_numpy(), ref)
-    assert np.array_equal(fitted.predict(pd.DataFrame({"t_avg_c": x})).to_numpy(), ref)
+def test_predict_runs_each_day_from_its_measured_start_with_its_measured_discharge(fitted, tes_split):
+    test = tes_split[1]
+    out = fitted.predict(test)
+    assert isinstance(out, pd.DataFrame) and list(out.columns) == ["t_avg_c", "t_out_c", "t0_c"]
+    assert out.index.isin(test.index).all() and out.index.is_unique
+    for d in fitted.days(test):
+        day = out.loc[d["index"]]
+        # eq. 12 from the measured start with the measured discharge: each step adds q dt / C
+        np.testing.assert_allclose(day["t_avg_c"].iloc[0], d["t0_c"], atol=1e-12)
+        np.testing.assert_allclose(np.diff(day["t_avg_c"].to_numpy()),
+                                   d["q_kw"][:-1] * d["dt_s"] / fitted.capacity_kj_per_k_, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(day["t_out_c"].to_numpy(),
+                                   fitted.operating_outlet_c(d["t0_c"], day["t_avg_c"].to_numpy()), atol=1e-12)
+    with pytest.raises(ValueError, match="no usable operating day"):
+        fitted.predict(test.iloc[:3])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -275,6 +282,10 @@ def test_casadi_forms_match_numpy(fitted, symbolic):
         assert abs(float(e(t, r, lr)) - float(fitted.end_outlet_c(t, r, lr))) < 1e-12
         q = rng.uniform(0, 1500)
         assert abs(float(s(t, q)) - tes.tank_step_c(t, q, fitted.dt_s_, fitted.capacity_kj_per_k_)) < 1e-12
+    op = fitted.casadi_function()
+    assert op.name_in() == ["t0_c", "t_avg_c"] and op.name_out() == ["t_out_c"]
+    for t0, rise in zip(rng.uniform(5, 13, 20), rng.uniform(0, 10, 20)):
+        assert abs(float(op(t0, t0 + rise)) - float(fitted.operating_outlet_c(t0, t0 + rise))) < 1e-12
     # called with the other kind of symbol, too
     other = ca.MX if symbolic == "SX" else ca.SX
     x = other.sym("x")

@@ -347,7 +347,7 @@ def test_casadi_open_loop_step_matches_fixed_mode_when_off(fitted_fast, real_spl
     frame = select_days(test, "2025-07-19", "2025-07-20")
     sim = fitted_fast.simulate(frame)
     _, fx = fitted_fast.discrete_matrices(frame=frame)
-    step = fitted_fast.casadi_dynamics()
+    step = fitted_fast.casadi_function()
     x = np.array([sim["t_room_state_c"].iloc[0], sim["t_env_c"].iloc[0]])
     t_ca = []
     for k in range(len(frame)):

@@ -3,6 +3,11 @@
 * ``__init__`` stores hyper-parameters only; ``fit(frame)`` returns ``self``;
   fitted attributes end in ``_``;
 * ``input_bounds_``: the training envelope, ``{input name: (low, high)}``;
+* ``predict(frame)`` returns a DataFrame on the rows of ``frame`` it predicts, its columns named with
+  their units (``t_out_c``, ``q_req_kw``);
+* ``casadi_function()`` returns what the day-ahead problem embeds of the model, a ``casadi.Function``
+  with named inputs and outputs (the four submodels of the paper: humidity, zone load, coil limit,
+  TES; a model that only feeds another, such as the hybrid coil the limit is fitted to, has none);
 * ``save(path)`` / ``load(path)``: one plain JSON file; an XGBoost booster is
   embedded in XGBoost's own JSON model format (no pickle anywhere).
 

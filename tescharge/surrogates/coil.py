@@ -707,25 +707,24 @@ class HybridCoilModel(Surrogate):
         t_w, t_a, rh = np.broadcast_arrays(*(np.asarray(v, float) for v in (t_w_in_c, t_ra_c, rh_ra_pct)))
         return self._baseline(t_w, t_a, rh, self.ua_ref_kw_k_)[0]
 
-    def predict(self, frame):
-        """Capacity [kW] at the rows of ``frame`` (columns :data:`INPUT_COLUMNS`, or an
-        array with those three columns in that order)."""
+    def predict(self, frame: pd.DataFrame) -> pd.DataFrame:
+        """The rated capacity at the rows of ``frame`` (columns :data:`INPUT_COLUMNS`): a frame on its index with
+        ``q_cap_kw`` [kW] (:meth:`capacity_kw`). The day-ahead problem embeds the smooth limit fitted to this
+        model (:class:`~tescharge.surrogates.coil_limit.SmoothCoilLimit`), not the trees."""
         self._check_fitted()
-        if isinstance(frame, pd.DataFrame):
-            require_columns(frame, INPUT_COLUMNS, "HybridCoilModel.predict")
-            x = frame.loc[:, list(INPUT_COLUMNS)].to_numpy(float)
-        else:
-            x = np.atleast_2d(np.asarray(frame, float))
-            if x.shape[1] != len(INPUT_COLUMNS):
-                raise InputError(f"HybridCoilModel.predict: need columns {INPUT_COLUMNS}, got {x.shape[1]}")
-        return self.capacity_kw(x[:, 0], x[:, 1], x[:, 2])
+        if not isinstance(frame, pd.DataFrame):
+            raise InputError(f"HybridCoilModel.predict: needs a DataFrame with the columns {list(INPUT_COLUMNS)}, "
+                             f"got {type(frame).__name__} (capacity_kw takes arrays)")
+        require_columns(frame, INPUT_COLUMNS, "HybridCoilModel.predict")
+        return pd.DataFrame({"q_cap_kw": self.capacity_kw(*(frame[c].to_numpy(float) for c in INPUT_COLUMNS))},
+                            index=frame.index)
 
     def predict_supply_air_c(self, frame):
         r"""Supply-air temperature of rated operation from the capacity [°C].
 
         :math:`T_{SA} = T_{RA} - Q_{cap}\,SHR/(\dot m_{air} c_{air})`, eq. 5 inverted.
         """
-        q = self.predict(frame)
+        q = self.predict(frame)["q_cap_kw"].to_numpy(float)
         t_ra = frame["t_ra_c"].to_numpy(float)
         c_air = air_specific_heat_kj_per_kgk(psy.humidity_ratio(t_ra, frame["rh_ra_pct"].to_numpy(float)))
         return t_ra - q * float(self.shr) / (self.m_air_kgs * c_air)

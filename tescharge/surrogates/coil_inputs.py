@@ -200,7 +200,7 @@ def coil_limit_inputs(q_req_kw, t_room_c, w_room, t_oa_c, w_oa, p_pa, *, oa_frac
         [°C] and relative humidity [%] (not clipped), of the same kind and shape as the
         inputs; pass them (after :func:`~tescharge.formulation.profiles.equivalent_duty`
         on ``q_kw`` where the UA is scaled) to ``SmoothCoilLimit.casadi_function()`` or
-        ``SmoothCoilLimit.predict``.
+        ``SmoothCoilLimit.limit_c``.
 
     Notes
     -----

@@ -287,14 +287,24 @@ class SmoothCoilLimit(Surrogate):
             self._spline = spl
         return spl
 
-    def predict(self, q_req_kw, t_ra_c=None, rh_ra_pct=None):
+    def predict(self, frame: pd.DataFrame) -> pd.DataFrame:
+        """The smoothed limit at the rows of ``frame`` (columns :data:`SMOOTH_INPUTS`): a frame on its index with
+        ``t_lim_c`` [°C] (:meth:`limit_c`)."""
+        self._check_fitted()
+        if not isinstance(frame, pd.DataFrame):
+            raise InputError(f"SmoothCoilLimit.predict: needs a DataFrame with the columns {list(SMOOTH_INPUTS)}, "
+                             f"got {type(frame).__name__} (limit_c takes arrays)")
+        require_columns(frame, SMOOTH_INPUTS, "SmoothCoilLimit.predict")
+        return pd.DataFrame({"t_lim_c": self.limit_c(*(frame[c].to_numpy(float) for c in SMOOTH_INPUTS))},
+                            index=frame.index)
+
+    def limit_c(self, q_req_kw, t_ra_c, rh_ra_pct):
         r"""Smoothed limit temperature [°C] (numpy, broadcast).
 
         Parameters
         ----------
-        q_req_kw : numeric or DataFrame
-            Total coil duty [kW] (eq. 5 metric: ``Q_sens / SHR``), or a frame with the
-            columns :data:`SMOOTH_INPUTS`.
+        q_req_kw : numeric
+            Total coil duty [kW] (eq. 5 metric: ``Q_sens / SHR``).
         t_ra_c : numeric
             Return-air temperature [°C].
         rh_ra_pct : numeric
@@ -308,11 +318,6 @@ class SmoothCoilLimit(Surrogate):
             turn back within a load range), and every value clamped to :attr:`limit_range_`.
         """
         self._check_fitted()
-        if isinstance(q_req_kw, pd.DataFrame):
-            require_columns(q_req_kw, SMOOTH_INPUTS, "SmoothCoilLimit.predict")
-            q_req_kw, t_ra_c, rh_ra_pct = (q_req_kw[c].to_numpy(float) for c in SMOOTH_INPUTS)
-        if t_ra_c is None or rh_ra_pct is None:
-            raise InputError("SmoothCoilLimit.predict: give q_req_kw, t_ra_c and rh_ra_pct")
         q, t, rh = np.broadcast_arrays(*(np.asarray(v, float) for v in (q_req_kw, t_ra_c, rh_ra_pct)))
         x = np.column_stack([q.ravel(), t.ravel(), rh.ravel()])
         lo, hi = (np.array([self.input_bounds_[k][i] for k in SMOOTH_INPUTS], float) for i in (0, 1))
@@ -450,7 +455,7 @@ def smooth_fidelity(smooth: SmoothCoilLimit, coil: HybridCoilModel, n: int = 200
         w = hi - lo
         pts.append(rng.uniform(lo + margin * w, hi - margin * w, n))
     q, t, rh = pts
-    s = smooth.predict(q, t, rh)
+    s = smooth.limit_c(q, t, rh)
     t_range = (smooth.residual_box_["t_chws_c"][0], T_W_GRID_RANGE_C[1])
     ref_s = smooth.smooth_hybrid_limit_c(coil, q, t, rh).t_lim_c
     ref_t = coil.limit_temperature_c(q, t, rh, t_range=t_range).t_lim_c

@@ -609,8 +609,8 @@ class IndoorHumidityModel(Surrogate):
         }, index=day_frame.index[on])
         return out
 
-    def predict(self, frame, t_room_c=None, *, weight=None) -> np.ndarray:
-        """The recursive forecast over every operating day of ``frame``, NaN outside operation.
+    def predict(self, frame, t_room_c=None, *, weight=None) -> pd.DataFrame:
+        """The recursive forecast over every operating day of ``frame``, on every row (NaN outside operation).
 
         Parameters
         ----------
@@ -622,8 +622,9 @@ class IndoorHumidityModel(Surrogate):
 
         Returns
         -------
-        ndarray
-            Relative humidity [%], one value per row of ``frame``.
+        DataFrame
+            :meth:`forecast`'s columns (``rh_ra_pct`` [%], ``w_room`` [kg/kg], ``t_room_c`` [°C],
+            ``rh_model_a_pct`` [%]) on the index of ``frame``.
         """
         if not isinstance(frame, pd.DataFrame):
             x = np.asarray(frame, float)
@@ -632,6 +633,14 @@ class IndoorHumidityModel(Surrogate):
                                  f"{len(INPUT_COLUMNS)} columns {list(INPUT_COLUMNS)}, got shape {x.shape}")
             frame = pd.DataFrame(x, columns=list(INPUT_COLUMNS))
         fc = self.forecast(frame, t_room_c, weight=weight)
-        out = np.full(len(frame), np.nan)
-        out[frame["fan_on"].to_numpy(float) > 0.5] = fc["rh_ra_pct"].to_numpy()
+        on = frame["fan_on"].to_numpy(float) > 0.5
+        out = pd.DataFrame(np.nan, index=frame.index, columns=fc.columns)
+        out.loc[on, :] = fc.to_numpy()
         return out
+
+    def casadi_function(self):
+        """What the day-ahead problem embeds of this model: ``rh_room(t_room_c, w_room, p_pa) -> rh_pct``
+        (:func:`casadi_relative_humidity_function`), to which the NLP hands :meth:`forecast`'s ``w_room`` and
+        its own room temperature."""
+        self._check_fitted()
+        return casadi_relative_humidity_function()

@@ -1043,13 +1043,35 @@ class TESModel(Surrogate):
             raise InputError(f"outlet_c: extrapolate must be 'cubic' or 'linear', got {extrapolate!r}")
         return y if y.ndim else float(y)
 
-    def predict(self, t_avg_c):
-        """Eq. 13 at ``t_avg_c`` (array, Series, or a DataFrame with a ``t_avg_c`` column) [C]."""
-        if isinstance(t_avg_c, pd.DataFrame):
-            t_avg_c = t_avg_c["t_avg_c"]
-        if isinstance(t_avg_c, pd.Series):
-            return pd.Series(self.outlet_c(t_avg_c.to_numpy(float)), index=t_avg_c.index, name="t_out_c")
-        return self.outlet_c(t_avg_c)
+    def predict(self, frame: pd.DataFrame) -> pd.DataFrame:
+        """The tank on every operating day of a BAS frame, each from its measured start with its measured discharge.
+
+        Eq. 12 from the day's layer mean at the start of operation (``T0``), driven by the discharge the BAS
+        records; the outlet in :attr:`outlet_form` (:meth:`operating_outlet_c`, at least ``T0`` when
+        :attr:`start_floor`). Days :func:`tes_days` cannot use (too short, no discharge) are left out.
+
+        Parameters
+        ----------
+        frame : DataFrame
+            A BAS frame (:func:`bas_steps` columns).
+
+        Returns
+        -------
+        DataFrame
+            One row per operating step, on the frame's index: ``t_avg_c`` [°C] the forecast average at the start
+            of the step, ``t_out_c`` [°C] the forecast outlet, ``t0_c`` [°C] the day's start.
+        """
+        self._check_fitted()
+        parts = []
+        for d in self.days(frame):
+            t_avg = tank_trajectory_c(d["t0_c"], d["q_kw"], d["dt_s"], self.capacity_kj_per_k_)[:-1]
+            out = np.asarray(self.operating_outlet_c(d["t0_c"], t_avg), float)
+            if self.start_floor:
+                out = np.maximum(out, d["t0_c"])
+            parts.append(pd.DataFrame({"t_avg_c": t_avg, "t_out_c": out, "t0_c": float(d["t0_c"])}, index=d["index"]))
+        if not parts:
+            raise InputError("TESModel.predict: the frame has no usable operating day")
+        return pd.concat(parts)
 
     def inverse_outlet_c(self, t_out_c, out_of_range: str = "linear"):
         """The average temperature at which eq. 13 gives ``t_out_c`` [C] (vectorised).
@@ -1261,8 +1283,19 @@ class TESModel(Surrogate):
         return pd.DataFrame(rows).set_index("date")
 
     # --- CasADi --------------------------------------------------------------------------------
+    def casadi_function(self):
+        """What the day-ahead problem embeds of this model: the outlet during operation in :attr:`outlet_form`
+        (:meth:`operating_outlet_c`) as ``casadi.Function("tes_outlet", [t0_c, t_avg_c], [t_out_c])`` [°C], an SX
+        function (callable with floats, SX or MX). The problem adds the start check itself where
+        :attr:`start_floor` asks for one; the energy balance is :meth:`casadi_step`."""
+        import casadi as ca
+
+        self._check_fitted()
+        t0, t = ca.SX.sym("t0_c"), ca.SX.sym("t_avg_c")
+        return ca.Function("tes_outlet", [t0, t], [self.operating_outlet_c(t0, t)], ["t0_c", "t_avg_c"], ["t_out_c"])
+
     def casadi_outlet(self, symbolic: str = "SX"):
-        """Eq. 13 as ``casadi.Function("tes_outlet", [t_avg_c], [t_out_c])``.
+        """Eq. 13 as ``casadi.Function("tes_eq13_outlet", [t_avg_c], [t_out_c])``.
 
         The plain cubic (monotone on ``input_bounds_["t_avg_c"]``); callable with
         floats, SX or MX.
@@ -1272,7 +1305,7 @@ class TESModel(Surrogate):
         self._check_fitted()
         sym = {"SX": ca.SX, "MX": ca.MX}[symbolic]
         t = sym.sym("t_avg_c")
-        return ca.Function("tes_outlet", [t], [outlet_poly_c(t, self.outlet_coef_)], ["t_avg_c"], ["t_out_c"])
+        return ca.Function("tes_eq13_outlet", [t], [outlet_poly_c(t, self.outlet_coef_)], ["t_avg_c"], ["t_out_c"])
 
     def casadi_end_outlet(self, symbolic: str = "SX"):
         """Eq. 14 as ``casadi.Function("tes_end_outlet", [t_avg_c, rise_k, load_rate_kw], [t_out_end_c])``."""

@@ -19,7 +19,7 @@ What is here
   :class:`~tescharge.surrogates.base.Surrogate`), with
   :meth:`~ZoneLoadModel.discrete_matrices` (what the day-ahead NLP embeds),
   :meth:`~ZoneLoadModel.simulate`, :meth:`~ZoneLoadModel.predict` and
-  :meth:`~ZoneLoadModel.casadi_dynamics`.
+  :meth:`~ZoneLoadModel.casadi_function`.
 
 The paper's Tables 5 and 6 on a test frame, plus the errors against the
 emulator's hidden truths, are
@@ -906,8 +906,17 @@ class ZoneLoadModel(Surrogate):
             frame = pd.DataFrame(dict(frame), index=pd.DatetimeIndex(index))
         return self.simulate(frame, x0=x0, t_room0=t_room0)[["t_room_c", "q_req_kw"]]
 
-    def casadi_dynamics(self, step_s: float | None = None):
-        """Shaping-mode step as a ``casadi.Function``: ``(x[2], q_kw, d[3]) -> (x_next[2], t_room_mean)``."""
+    def casadi_function(self, step_s: float | None = None):
+        """What the day-ahead problem embeds of this model, one step of :meth:`discrete_matrices`' open-loop form as
+        ``casadi.Function("zone_step", [x, q_kw, d], [x_next, t_room_c])``: the states ``x`` = (room, envelope) [°C],
+        the heat the AHU removes ``q_kw`` [kW], the disturbances ``d`` (:class:`OpenLoopMatrices`) to the next
+        states [°C] and the step-mean room temperature [°C].
+
+        Parameters
+        ----------
+        step_s : float, optional
+            Step [s]; default the model's.
+        """
         import casadi as ca
 
         ol = self.discrete_matrices(step_s)

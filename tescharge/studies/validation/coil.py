@@ -115,7 +115,7 @@ def validation_metrics(model: HybridCoilModel, test_frame: pd.DataFrame, *, wet_
     rated = rated_mask(test_frame, model.rated_valve_pct)
     r = test_frame.loc[rated]
     lab_r = labels[rated]
-    q_cap = model.predict(r)
+    q_cap = model.predict(r)["q_cap_kw"].to_numpy(float)
     t_sa_hat = model.predict_supply_air_c(r)
     q_est = estimated_duty_kw(r["t_ra_c"], r["t_sa_c"], r["rh_ra_pct"], model.m_air_kgs, model.shr)
     pairs = {"supply_air": (r["t_sa_c"].to_numpy(float), t_sa_hat), "capacity": (np.asarray(q_est, float), q_cap)}
@@ -154,7 +154,7 @@ def validation_metrics(model: HybridCoilModel, test_frame: pd.DataFrame, *, wet_
             lim = m.limit_temperature_c(q_req, t_ra, rh, t_range=t_range)
             results[name] = (lim.t_lim_c, lim.met, lim.above_range)
         if smooth is not None:
-            ts = smooth.predict(q_req, t_ra, rh)
+            ts = smooth.limit_c(q_req, t_ra, rh)
             results["smooth"] = (ts, np.ones(ts.shape, bool), np.zeros(ts.shape, bool))
         lim_out = {}
         for name, (t_hat, met, above) in results.items():
@@ -270,7 +270,7 @@ def validation_figures(model: HybridCoilModel, test_frame: pd.DataFrame, folder,
     paths = []
     rated = rated_mask(test_frame, model.rated_valve_pct)
     r = test_frame.loc[rated]
-    q_cap = model.predict(r)
+    q_cap = model.predict(r)["q_cap_kw"].to_numpy(float)
     q_est = estimated_duty_kw(r["t_ra_c"], r["t_sa_c"], r["rh_ra_pct"], model.m_air_kgs, model.shr)
     fig, ax = plt.subplots(1, 2, figsize=(10, 4.2), constrained_layout=True)
     t_sa = r["t_sa_c"].to_numpy(float)
@@ -301,7 +301,7 @@ def validation_figures(model: HybridCoilModel, test_frame: pd.DataFrame, folder,
         ax[0].plot(x, truth, lw=0.7, color="0.3", label="truth (emulator)")
         ax[0].plot(x, lim_m, lw=0.7, color="tab:red", label="hybrid")
         if smooth is not None:
-            ax[0].plot(x, smooth.predict(f["true_q_demand_kw"], f["t_ra_c"], f["rh_ra_pct"]), lw=0.6,
+            ax[0].plot(x, smooth.limit_c(f["true_q_demand_kw"], f["t_ra_c"], f["rh_ra_pct"]), lw=0.6,
                        color="tab:blue", label="smooth surrogate")
         ax[0].plot(x, f["t_chws_c"].to_numpy(float), lw=0.6, color="tab:green", label="actual inlet (BAS)")
         ax[0].set(xlabel="fan-on step of the test weeks", ylabel="limit temperature [°C]",
