@@ -17,13 +17,23 @@ from .form import SolverForm
 
 IPOPT_OPTIONS = {"tol": 1e-10, "constr_viol_tol": 1e-10, "acceptable_iter": 0, "linear_solver": "mumps",
                  "mu_strategy": "adaptive", "adaptive_mu_globalization": "never-monotone-mode",
-                 "print_level": 0, "sb": "yes", "max_iter": 300}
+                 "print_level": 0, "sb": "yes", "max_iter": 300, "min_refinement_steps": 0}
 """Ipopt options (``acceptable_iter=0`` turns acceptable termination off). The adaptive barrier update
 takes far fewer iterations than the monotone one here (``benchmarks/bench_nlp_lessons.py``, section 5). The
 objective ``-z0`` is of size 1 against a barrier over hundreds of check slacks: scaled by 10, and with the
 adaptive update never falling back to the monotone mode, the 43 operating days of July-August 2025 (cold starts,
 date order) take 599 iterations instead of 685 in shaping mode and 344 instead of 432 in fixed mode (x3: 633,
-x30: 614, x100: 626; :data:`OBJECTIVE_SCALING`)."""
+x30: 614, x100: 626; :data:`OBJECTIVE_SCALING`).
+
+``min_refinement_steps=0``: Ipopt still computes each linear solve's residual and refines while its ratio exceeds
+``residual_ratio_max``, but no longer refines a solve that is accurate already (its default 1 does once always).
+Measured on the 39 optimised days of July-August 2025 (shaping, N = 120, cold, compiled functions, min of 3
+interleaved runs, Ipopt time only): 1.965 -> 1.836 s (-6.5 %), the same 737 iterations, ``T0`` within 2e-14 K
+(``fast_step_computation``, which skips the residuals too, saved 1.8 % more: not taken, the check stays;
+``mumps_pivot_order`` 0/2/4/5/6, ``mumps_scaling`` 0/7/8, ``mumps_permuting_scaling`` 0, ``mumps_mem_percent``
+100, ``mumps_pivtol`` 1e-8, ``nlp_scaling_method`` none, ``fixed_variable_treatment`` relax_bounds and
+``honor_original_bounds`` no: -0.2 ... +15 %; ``mu_oracle`` probing / loqo: +24 / +49 % and answers moved by
+3e-5 / 1e-5 K)."""
 OBJECTIVE_SCALING = {"obj_scaling_factor": 10.0}
 """Added for the optimisation (the charge's objective); the shaping mode's feasibility problem, whose objective is
 the worst violation [K], is left unscaled (measured: its phase-1 solves of the 11 infeasible shaping days take 144
@@ -106,8 +116,9 @@ class NLPSolver:
         return self.name == "ipopt" and not self.form.expand and jit_mode() != "off"
 
     def compiled(self, wait: bool = False) -> dict | None:
-        """The compiled functions (Ipopt's ``grad_f``, ``jac_g``, ``hess_lag`` options) once they are ready, else
-        None; the first call starts their compile (from the cache folder when it has them). ``wait``: wait for a
+        """The compiled functions (Ipopt's ``grad_f``, ``jac_g``, ``hess_lag`` options; the compiled objective and
+        constraints are the solver's NLP itself, :meth:`tescharge.solvers.jit.CompiledFunctions.nlp`) once they are
+        ready, else None; the first call starts their compile (from the cache folder when it has them). ``wait``: wait for a
         compile under way."""
         if not self.compiles:
             return None
@@ -130,7 +141,10 @@ class NLPSolver:
         name = f"{self.problem.mode}_mode" + ("_sqp" if self.name == "sqpmethod" else "") + ("_warm" if warm else "")
         if self.name == "ipopt":
             opts = {**self.options, **(self.warm_options if warm else {})}
-            extra = dict(self._compiled.functions) if key.endswith("_jit") else {}
+            extra = {}
+            if key.endswith("_jit"):
+                extra = dict(self._compiled.functions)
+                nlp = self._compiled.nlp(nlp)
             fn = ca.nlpsol(name, "ipopt", nlp, {"ipopt": opts, "print_time": False, "expand": self.form.expand,
                                                 **extra})
         else:

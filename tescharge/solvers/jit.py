@@ -30,9 +30,19 @@ from pathlib import Path
 
 log = logging.getLogger("tescharge.solvers.jit")
 
-JIT_FUNCTIONS = ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
-"""The nlpsol functions compiled, and the Ipopt interface option each replaces."""
+JIT_FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+"""The nlpsol functions compiled. The derivatives replace the Ipopt interface's own (:data:`OPTION_OF`); the
+objective and the constraints become the compiled solver's NLP itself (:data:`ORACLE_OF`: ``f`` and ``g`` are calls
+of the compiled ``nlp_f`` and ``nlp_g``, whose reverse derivatives :data:`ADJOINTS` are compiled beside them because
+CasADi derives the final multiplier function ``nlp_grad`` from them). Measured on the 39 optimised days of
+July-August 2025 (shaping, N = 120, cold, min of 3 interleaved runs, Ipopt time only): compiling ``nlp_f`` and
+``nlp_g`` too takes the constraint evaluations from 290 to 75 ms over the days and the solves from 2.22 to 2.08 s
+(-6.5 %), the same iterates (every ``T0`` equal to the last bit)."""
 OPTION_OF = {"nlp_grad_f": "grad_f", "nlp_jac_g": "jac_g", "nlp_hess_l": "hess_lag"}
+ORACLE_OF = {"nlp_f": "f", "nlp_g": "g"}
+ADJOINTS = ("nlp_f", "nlp_g")
+"""The functions whose first reverse derivative (``adj1_<name>``, the name CasADi's ``external`` looks for) is
+compiled too."""
 JIT_FLAGS = ("-O1",)
 """Compiler flags (measured on the shaping NLP, N = 120: -O1 compiles in 2.3 s, -O2 in 3.4 s, -O3 in 3.8 s, and the Hessian takes 3.4, 3.3 and 3.5 ms)."""
 MODES = ("auto", "wait", "off")
@@ -102,7 +112,7 @@ class CompiledFunctions:
     def __init__(self, solver, nlp: dict, *, wait: bool = False):
         import casadi as ca
 
-        self.state, self.functions, self.proc, self.compile_s = "off", None, None, float("nan")
+        self.state, self.functions, self.oracle, self.proc, self.compile_s = "off", None, None, None, float("nan")
         self.codegen_s = float("nan")
         self._solver = solver
         cc = compiler()
@@ -138,6 +148,8 @@ class CompiledFunctions:
             gen = ca.CodeGenerator("tescharge_nlp.c", {"with_header": False})
             for name in JIT_FUNCTIONS:
                 gen.add(self._solver.get_function(name))
+            for name in ADJOINTS:
+                gen.add(self._solver.get_function(name).reverse(1))
             code = gen.dump()
         except Exception as exc:  # noqa: BLE001 - a function without C code: stay interpreted
             _warn_once(f"codegen-{type(exc).__name__}", "the NLP functions could not be generated as C (%s): "
@@ -247,7 +259,8 @@ class CompiledFunctions:
         import casadi as ca
 
         try:
-            self.functions = {OPTION_OF[n]: ca.external(n, str(self.path)) for n in JIT_FUNCTIONS}
+            self.functions = {OPTION_OF[n]: ca.external(n, str(self.path)) for n in OPTION_OF}
+            self.oracle = {ORACLE_OF[n]: ca.external(n, str(self.path)) for n in ORACLE_OF}
         except Exception as exc:  # noqa: BLE001 - a broken library: remove it, stay interpreted
             _warn_once(f"load-{self.digest}", "the compiled NLP functions %s did not load (%s): interpreted",
                        self.path, exc)
@@ -255,7 +268,7 @@ class CompiledFunctions:
                 self.path.unlink(missing_ok=True)
             except OSError:
                 pass
-            self.state, self.functions = "failed", None
+            self.state, self.functions, self.oracle = "failed", None, None
             return False
         self.state = "ready"
         try:
@@ -265,8 +278,16 @@ class CompiledFunctions:
         return True
 
     # ------------------------------------------------------------------ use
+    def nlp(self, nlp: dict) -> dict:
+        """The NLP ``nlp`` (``x, p``) with its objective and constraints the compiled ``nlp_f`` and ``nlp_g``."""
+        import casadi as ca
+
+        x, p = (ca.MX.sym(k, nlp[k].sparsity()) for k in ("x", "p"))
+        return {"x": x, "p": p, **{k: f(x, p) for k, f in self.oracle.items()}}
+
     def poll(self) -> dict | None:
-        """The compiled functions (``{"grad_f", "jac_g", "hess_lag"}`` -> casadi.Function) once ready, else None."""
+        """The compiled derivative functions (``{"grad_f", "jac_g", "hess_lag"}`` -> casadi.Function) once ready,
+        else None (the compiled objective and constraints: :meth:`nlp`)."""
         if self.state == "ready":
             return self.functions
         if self.state != "compiling":
