@@ -2,7 +2,7 @@
 the session's run of tests/test_experiments.py), and its outputs checked.
 
 Behind the ``slow`` marker: the quick form fits every submodel, emulates the 58-day warm-water check and draws the
-figures (46-78 s measured on the 2-core test machine, by the load beside it). In the default run the same fits'
+figures, more than the default run should carry. In the default run the same fits'
 Table 4-8 targets are checked by tests/test_surrogate_*.py, and the calibration (the same ``fit_submodels`` on the
 same season) is what every planning test uses; this study's own tables (metrics.json, metrics.md, the plan checks)
 are checked only here.
@@ -24,11 +24,11 @@ from tescharge.surrogates.zone_load import ZoneLoadModel
 pytestmark = pytest.mark.slow
 
 T_LIM_RMSE_MAX_K = 3.0
-"""Bound on the planned coil limit's RMSE against the emulator's truth [K]. The study's target is 0.5 K (its verdict
-is ``meets_target``, checked against the figure below); the bound is the error the robust margins are sized to
-cover (the coil-limit back-off's plausible range, < 5 K in test_calibration.py, its measured 90 % quantile about
-2 K): past it the plans' limit is not what the margins assume. (Measured 2.08 K with the eq. 5 coil inputs, 1.04 K
-with the mixed-air chain of December 2026.)"""
+"""Regression bound on the planned coil limit's RMSE against the emulator's truth [K], not a target. The study's
+target is 0.5 K (``TARGETS``; its verdict, ``meets_target``, is checked against the figure in
+test_metrics_json_has_the_issue_keys_with_measured_values), which the quick fit does not reach on every calibration,
+so it cannot be asserted. Six times the target is far above what the calibrations so far gave: past it the planned
+limit has stopped following the coil (a broken input chain or a mis-scaled fit), which is what this bound guards."""
 
 REQUIRED = ["rh_cvrmse_pct", "rh_r2", "room_t_cvrmse_pct", "load_cvrmse_pct", "load_cum_cvrmse_pct",
             "coil_sa_t_cvrmse_pct", "coil_q_cvrmse_pct", "tes_peak_cvrmse_pct", "tes_end_cvrmse_pct",
@@ -56,14 +56,20 @@ def test_metrics_json_has_the_issue_keys_with_measured_values(study):
     assert on_disk["wall_s"] > 0 and set(on_disk["fit_s"]) >= {"humidity", "zone_load", "coil", "tes"}
 
 
-def test_headline_figures_are_plausible(study):
+def test_headline_figures_meet_their_stated_bounds(study):
     _, doc = study
-    assert 0 < doc["rh_cvrmse_pct"] < 20
-    assert 0 < doc["room_t_cvrmse_pct"] < 5
-    assert 0 < doc["load_cum_cvrmse_pct"] <= doc["load_cvrmse_pct"]
-    # plausibility ranges; measured (quick run): RH 4.60-5.08 %, room 1.78-2.70 %, cumulative load 6.07-6.79 %
-    # against 13.3-15.9 % per step, smooth limit max 0.075-0.083 K (2000 points, the study's seed)
-    assert 0 < doc["smooth_t_lim_max_err_k"] < 0.5
+    # the issue's targets (TARGETS: the paper's Table 4 and 6 averages, the smooth surrogate's 0.1 K), which the
+    # quick fit meets: indoor RH CV(RMSE) <= 7.2 %, cumulative load CV(RMSE) <= 17 %, smooth limit max error <= 0.1 K
+    for key in ("rh_cvrmse_pct", "load_cum_cvrmse_pct", "smooth_t_lim_max_err_k"):
+        assert 0 < doc[key] <= TARGETS[key], key
+    # the load per step against ASHRAE Guideline 14's hourly calibration criterion, CV(RMSE) <= 30 % (the steps are
+    # shorter than an hour, so this is the stricter reading); the daily cumulative load averages the steps' errors
+    # out, so its CV(RMSE) is no larger than the per-step one
+    assert 0 < doc["load_cum_cvrmse_pct"] <= doc["load_cvrmse_pct"] <= 30.0
+    # regression bound, not a target: the room temperature's 2.4 % (the paper's Table 5) is not met by the quick
+    # fit on every calibration (meets_target reports it); about twice the paper's figure catches a room model that
+    # has stopped tracking the room
+    assert 0 < doc["room_t_cvrmse_pct"] < 5.0
     assert 0 < doc["t_lim_rmse_vs_truth_k"] < T_LIM_RMSE_MAX_K
 
 
