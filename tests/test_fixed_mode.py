@@ -26,7 +26,7 @@ from tescharge.surrogates.data import bas_view, select_days
 # own (test_eq13_form_keeps_its_floor).
 DAYS = ("2025-08-22", "2025-08-13", "2025-08-19", "2025-09-03")
 END_DAY = "constructed end"
-INFEASIBLE_DAY = "2025-08-18"  # 3,854 kWh: no charge >= 5 °C meets the coil limit (closed form 1.61 °C)
+INFEASIBLE_DAY = "2025-08-18"  # no charge >= 5 °C meets the coil limit: its closed form lies below 5 °C (checked)
 
 
 def _pull_down(p, factor):
@@ -218,8 +218,8 @@ def test_more_load_never_raises_t0(profiles, day, factor, extra):
     """Scaling the day's load (tank and coil alike) up never raises T0* (closed form; -inf = infeasible).
 
     Only T0* itself is monotone: the unbounded closed-form value of an infeasible day need not be
-    (measured: 08-25 at x1.4, where the coil inputs lie outside the smooth limit's envelope and its
-    extrapolated T_lim is not monotone in the load)."""
+    (where a scaled day's coil inputs leave the smooth limit's envelope, its extrapolated T_lim need not be
+    monotone in the load)."""
     base = profiles[day].scaled(factor)
     more = profiles[day].scaled(factor * (1.0 + extra))
     assert _t0_star(more) <= _t0_star(base) + 1e-9
@@ -281,9 +281,9 @@ def test_extrapolated_coil_limit_is_flagged(problem, profiles):
     """A day that starts with a pull-down beyond the smooth limit's fitted duty range: its T_lim there is
     an extrapolation, and the Result says so instead of passing the number off as a model value.
 
-    With the optimal start no day of the season leaves the envelope (08-18, once 296 kW at 08:00, now
-    peaks at 124 kW): 08-22 with its first 30 min at 2.4 x its peak load (195 kW against the fitted
-    167 kW) is constructed instead; measured: floor-bound at step 0, infeasible by 11.13 K."""
+    With the optimal start (the emulated building's early morning start) no day of the season leaves the
+    envelope: 08-22 with its first 30 min at 2.4 x its peak load, beyond the fitted duty range (checked
+    first), is constructed instead."""
     p = _pull_down(profiles["2025-08-22"], 2.4)
     assert not p.coil_in_envelope.all()
     r = solve(p, problem, method="closed-form")
@@ -312,8 +312,9 @@ def test_bspline_coil_form_gives_the_same_answers(models, frame, solved):
 def test_fallback_charge_keeps_what_the_reference_keeps(profiles, case, cap):
     """An infeasible day's fallback (:func:`fallback_t0`) is no colder than the reference, at most ``cap`` warmer,
     and every check the reference charge meets still holds there; a day the reference meets no check on is
-    given the reference. The cases (measured): a 2 x peak pull-down loses its first 30 min at any charge and
-    keeps the rest up to 7.74 °C; 08-18 keeps 13 steps up to 6.08 °C; x3 keeps none."""
+    given the reference. The cases: a 2 x peak pull-down, which loses its first 30 min at any charge but keeps
+    the rest above the reference (checked: the lost morning does not pin the charge); the season's infeasible
+    day; the 3 x day."""
     from tescharge.formulation.fixed import fallback_t0
 
     base = {"pull-down x2": _pull_down(profiles["2025-08-22"], 2.0), "real day": profiles[INFEASIBLE_DAY],
