@@ -13,10 +13,9 @@ from tescharge.cli import main
 from tescharge.planning.config import SETTINGS_KEYS, ConfigError, load_config
 from tescharge.planning.plan import PLAN_FIELDS, TRAJECTORY_COLUMNS
 
-# A day the plan serves in every mode, with room for +20 % load: the plan's forecast starts the AHUs at 08:00 (it
-# does not model the building's optimal start), so its morning pull-down makes 08-01, once the test day,
-# infeasible. Measured on 08-26 with the calibrated submodels: fixed 12.43 °C, +20 % load 10.17 °C, robust
-# 10.13 °C, robust with 3 scenarios (drawn around the plan's forecast) 10.13 °C.
+# A day the plan serves in every mode, with room for +20 % load (the tests below check each answer is a charge, not
+# an infeasible day): the plan's forecast starts the AHUs at 08:00 (it does not model the building's optimal
+# start), so its morning pull-down makes 08-01, once the test day, infeasible.
 DAY = "2025-08-26"
 
 

@@ -17,8 +17,9 @@ from tescharge.solvers import solve
 from tescharge.solvers.sca import sca_model
 from tescharge.surrogates.data import bas_view, select_days
 
-# the days of tests/test_fixed_mode.py (fixed closed form: 08-22 8.42 °C, 08-13 5.99, 08-19 6.58 coil-bound,
-# 09-03 at the 13 °C bound, 08-26 bound by the end-of-day outlet at 12.13 °C)
+# the days of tests/test_fixed_mode.py (chosen there for their loads: mid, two high, the lowest at the 13 °C bound)
+# and 08-26, the day of tests/test_plan.py; the SCA must match Ipopt on each whichever limit binds there, so no
+# day's charge or binding limit is asserted here
 DAYS = ("2025-08-22", "2025-08-13", "2025-08-19", "2025-09-03", "2025-08-26")
 INFEASIBLE_DAY = "2025-08-18"
 SCA_VS_IPOPT_K = 1e-5         # the target: the SCA and Ipopt solve the same problem, each to far below this
