@@ -121,8 +121,9 @@ def test_the_oracle_refuses_days_that_are_not_consecutive():
 
 def test_a_weekend_is_charged_for_its_monday(tmp_path):
     """Saturday, Sunday and Monday 23-25 Aug: one search over the block, every night of it at Monday's charge,
-    judged on the Monday (measured: 11.88 °C with a one-day spin-up); killed after the Monday was stored but not
-    the Saturday, the resumed run redoes the whole block and gives the same table."""
+    judged on the Monday, and warmer than the conventional charge (the Monday is searched, the weekend nights
+    only follow it); killed after the Monday was stored but not the Saturday, the resumed run redoes the whole
+    block and gives the same table."""
     days = list(pd.date_range("2025-08-23", "2025-08-25").date)
     m = oracle_metrics("seoul-tmyx", days, spinup_days=1, store_dir=tmp_path)
     assert list(m["operating"]) == [False, False, True]
