@@ -95,9 +95,12 @@ def test_discharge_warms_the_tank_and_charge_cools_it(tank):
     rate_k_h = mean16.diff().shift(-1) * 12.0  # change over the step that starts here [K/h]
     dis = tank["mode"] == "discharge"
     chg = tank["mode"] == "charge"
-    assert dis.sum() > 1000 and chg.sum() > 1000
-    assert rate_k_h[dis].mean() > 0.2    # measured +0.39 K/h
-    assert rate_k_h[chg].mean() < -0.1   # measured -0.24 K/h
+    idle = tank["mode"] == "idle"
+    assert dis.sum() > 1000 and chg.sum() > 1000 and idle.sum() > 1000
+    # the sign, and against the resting tank's own drift (its standing gains, the baseline): discharging returns
+    # warm water, so the tank warms faster than at rest; charging cools it, below its resting drift
+    assert rate_k_h[dis].mean() > max(0.0, rate_k_h[idle].mean())
+    assert rate_k_h[chg].mean() < min(0.0, rate_k_h[idle].mean())
     assert (tank.loc[dis, "flow_discharge_ls"] > 0).all()
     assert (tank.loc[chg, "flow_discharge_ls"] < 0).all()
 
@@ -304,13 +307,13 @@ def test_eq13_figures_are_those_of_real_tank_metrics(tank, outlet_scores):
 
 @needs_data
 def test_the_bottom_charge_forms_beat_eq13_where_the_layer_mean_form_does_not(outlet_scores):
-    # Measured (leave one day out, eq. 12 forecast): peak CV(RMSE) eq. 13 7.75 %, mixing with
-    # T0 = layer mean 32.7 %, with the bottom layer as the charge 3.60 %, bottom baseline 3.75 %.
-    # The 6 % bound is the target of the work, not a measured figure (2.2 points of margin).
+    # Leave one day out, eq. 12 forecast, peak steps. Two comparisons against eq. 13 scored on the same folds (the
+    # baseline), and the issue's target for the real tank's mixing form, peak CV(RMSE) <= 6 %
+    # (submodel_validation.TARGETS["real_tank_mixing_peak_cvrmse_pct"]).
     f = outlet_scores["forms"]
     eq13 = f["eq13"]["peak"]["cvrmse_pct"]
     assert f["mixing"]["peak"]["cvrmse_pct"] > eq13  # the real tank starts partly charged
     for form in ("mixing_t0_bottom", "mixing_bottom_baseline"):
         assert f[form]["peak"]["cvrmse_pct"] < min(eq13, 6.0), form
-        # on the measured layer mean, every step: 0.48 and 0.74 K against eq. 13's 1.03 K
+        # and on the measured layer mean (every step, no forecast): the bottom-charge forms beat eq. 13 there too
         assert f[form]["all_steps_static"]["rmse_c"] < f["eq13"]["all_steps_static"]["rmse_c"], form
