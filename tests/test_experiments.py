@@ -30,16 +30,14 @@ MAIN_OUTPUT = {
 """The JSON file each script's quick form writes into ``--out``."""
 
 SLOW = {
-    "reliability": "eight runs of `tescharge season --quick` in subprocesses, 32-65 s measured here by the load "
-                   "beside it; an end-to-end run whose behaviour the default run covers: a SIGKILLed season resumed "
-                   "to the same records (test_season.py), the SIGINT/SIGTERM exit codes and messages "
-                   "(test_reliability.py)",
-    "submodel_validation": "the submodels' fits, a 58-day warm-water emulation and the figures: 46 s measured on a "
-                           "quiet machine, 56-72 s in three runs beside the load; the default run covers the fits' "
-                           "Table 4-8 targets in test_surrogate_*.py",
+    "reliability": "eight runs of `tescharge season --quick` in subprocesses; an end-to-end run whose behaviour the "
+                   "default run covers: a SIGKILLed season resumed to the same records (test_season.py), the "
+                   "SIGINT/SIGTERM exit codes and messages (test_reliability.py)",
+    "submodel_validation": "the submodels' fits, a 58-day warm-water emulation and the figures; the default run covers "
+                           "the fits' Table 4-8 targets in test_surrogate_*.py",
 }
-"""Scripts behind the ``slow`` marker: a quick form of about a minute or more on the 2-core test machine, or an
-end-to-end run a faster default test covers."""
+"""Scripts behind the ``slow`` marker: a quick form that runs many emulations or fits (what each reason names), or
+an end-to-end run a faster default test covers."""
 
 SCRIPTS = sorted(p.stem for p in EXPERIMENTS.glob("*.py"))
 
