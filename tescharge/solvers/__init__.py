@@ -25,7 +25,7 @@ How an NLP is handed to its solver lives here too: :mod:`.build` (the solver's o
 construction, once per problem, cold and warm), :mod:`.form` (the solver's view of the problem: a coil
 limit that depends on the parameters only lifted out, linear one-variable rows as bounds, the comfort
 band's two rows per step as one two-sided row, and the map of a solution back to the full form's
-primal and dual values), :mod:`.jit` (the shaping NLP's derivative functions compiled to C and kept in
+primal and dual values), :mod:`.jit` (the shaping NLP's functions and derivatives compiled to C and kept in
 the cache folder, in the background on a miss), :mod:`.pool` (:func:`~tescharge.solvers.pool.solve_days`,
 a season of days over forked workers); :class:`SolveInfo` is the record of how a solve went that every
 :class:`Result` carries.

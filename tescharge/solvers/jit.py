@@ -1,5 +1,5 @@
-"""Compiled NLP functions: the derivatives Ipopt evaluates every iteration, generated as C by CasADi, compiled
-once and kept in the cache folder.
+"""Compiled NLP functions: what Ipopt evaluates every iteration (the objective, the constraints and their
+derivatives), generated as C by CasADi, compiled once and kept in the cache folder.
 
 The shaping NLP stays an MX graph (CasADi's B-spline node of the coil limit has no SX form), whose
 derivative functions the virtual machine interprets node by node; most of an iteration's time goes there
