@@ -35,16 +35,16 @@ from .solver_speed import (
     N_VALUES,
     N_VALUES_QUICK,
     SCALING_DAY,
-    _record,
-    _row,
     capped_solve,
     fit_exponent,
     load_models,
     profiles_for,
+    record_row,
     scaling_figure,
     scaling_study,
     season_days,
     season_run,
+    solve_record,
     timed_solve,
     versions,
 )
@@ -170,7 +170,7 @@ def benchmark_runs(profiles: dict, days: list[str], *, repeats: int, slow_repeat
                 why = (f"not run: {mode}/{method} is capped at {cap_s:.0f} s and tried on the first {cap_days} "
                        "day(s) only") if cap_days else (f"not run: {mode}/{method} takes minutes a day; the quick "
                                                         "benchmark leaves it out (the full run tries it, capped)")
-                rec = _record(None, [], [], build_s=math.nan, repeats=0, warmup=False, error=why)
+                rec = solve_record(None, [], [], build_s=math.nan, repeats=0, warmup=False, error=why)
                 rec["status"] = "skipped"
         else:
             slow = (mode, method) in SLOW
@@ -179,7 +179,7 @@ def benchmark_runs(profiles: dict, days: list[str], *, repeats: int, slow_repeat
             rec = timed_solve(profiles[day], mode=mode, method=method, repeats=slow_repeats if slow else repeats,
                               warmup=first or not slow)
         res = rec.get("result")
-        rows.append(_row(rec, day=day, mode=mode, method=method,
+        rows.append(record_row(rec, day=day, mode=mode, method=method,
                          options=json.dumps(json_ready(res.options), sort_keys=True) if res is not None else "",
                          shortfall_k=(res.shortfall_k if res is not None else None),
                          elapsed_s=time.perf_counter() - t_job))

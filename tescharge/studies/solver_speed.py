@@ -109,7 +109,11 @@ def previous_day(day: str, days: list[str]) -> str:
 # ---------------------------------------------------------------------------------------------
 # timing
 # ---------------------------------------------------------------------------------------------
-def _record(res, walls, solves, *, build_s, repeats, warmup, error=None) -> dict:
+def solve_record(res, walls, solves, *, build_s, repeats, warmup, error=None) -> dict:
+    """One timed solve as a record: ``status``, ``message``, ``t0_c`` [°C], ``iterations``, the medians ``wall_s``
+    and ``solve_s`` of the timed calls [s], ``build_s`` [s], ``repeats``, ``warmup``, ``binding``, ``solver``,
+    ``solver_version`` and the ``result`` itself; with ``res`` None, an error record carrying ``error`` as its
+    message (NaN figures)."""
     if res is None:
         return {"status": "error", "message": error, "t0_c": math.nan, "iterations": math.nan,
                 "wall_s": math.nan, "solve_s": math.nan, "build_s": math.nan, "repeats": 0, "warmup": warmup,
@@ -156,20 +160,20 @@ def timed_solve(profiles, problem=None, *, mode: str, method: str, repeats: int 
     if warmup:
         r, w, err = once()
         if err:
-            return _record(None, [], [], build_s=math.nan, repeats=0, warmup=True, error=err)
+            return solve_record(None, [], [], build_s=math.nan, repeats=0, warmup=True, error=err)
         build_s = r.build_s
         if single_shot_s is not None and w > single_shot_s:
-            return _record(r, [w], [r.solve_s], build_s=build_s, repeats=1, warmup=False)
+            return solve_record(r, [w], [r.solve_s], build_s=build_s, repeats=1, warmup=False)
     walls, solves, res = [], [], None
     for _ in range(max(int(repeats), 1)):
         r, w, err = once()
         if err:
-            return _record(None, [], [], build_s=math.nan, repeats=0, warmup=warmup, error=err)
+            return solve_record(None, [], [], build_s=math.nan, repeats=0, warmup=warmup, error=err)
         walls.append(w)
         solves.append(r.solve_s)
         res = r
         build_s = build_s or r.build_s
-    return _record(res, walls, solves, build_s=build_s, repeats=len(walls), warmup=warmup)
+    return solve_record(res, walls, solves, build_s=build_s, repeats=len(walls), warmup=warmup)
 
 
 def _capped_main(spec_path: str) -> None:  # pragma: no cover - runs in a child process
@@ -184,9 +188,9 @@ def _capped_main(spec_path: str) -> None:  # pragma: no cover - runs in a child 
         Path(spec["started"]).write_text("started")
         t = time.perf_counter()
         res = solve(prof, mode=spec["mode"], method=spec["method"], **spec.get("kwargs", {}))
-        rec = _record(res, [time.perf_counter() - t], [res.solve_s], build_s=res.build_s, repeats=1, warmup=False)
+        rec = solve_record(res, [time.perf_counter() - t], [res.solve_s], build_s=res.build_s, repeats=1, warmup=False)
     except Exception as exc:  # noqa: BLE001
-        rec = _record(None, [], [], build_s=math.nan, repeats=0, warmup=False, error=f"{type(exc).__name__}: {exc}")
+        rec = solve_record(None, [], [], build_s=math.nan, repeats=0, warmup=False, error=f"{type(exc).__name__}: {exc}")
     rec.pop("result")
     out.write_text(json.dumps(json_ready(rec)))
 
@@ -205,7 +209,7 @@ def capped_solve(day: str, *, mode: str, method: str, cap_s: float, n_steps: int
     import tempfile
 
     def fail(msg, status="error", wall=math.nan):
-        rec = _record(None, [], [], build_s=math.nan, repeats=0, warmup=False, error=msg)
+        rec = solve_record(None, [], [], build_s=math.nan, repeats=0, warmup=False, error=msg)
         rec.update(status=status, wall_s=wall)
         return rec
 
@@ -263,16 +267,17 @@ def timed_paper_style(profiles, *, repeats: int = 5) -> dict:
             out = paper_style_bisection(profiles)
             walls.append(time.perf_counter() - t)
     except Exception as exc:  # noqa: BLE001
-        return _record(None, [], [], build_s=math.nan, repeats=0, warmup=True, error=f"{type(exc).__name__}: {exc}")
+        return solve_record(None, [], [], build_s=math.nan, repeats=0, warmup=True, error=f"{type(exc).__name__}: {exc}")
     t0, trials = out
-    rec = _record(None, [], [], build_s=0.0, repeats=len(walls), warmup=True)
+    rec = solve_record(None, [], [], build_s=0.0, repeats=len(walls), warmup=True)
     rec.update(status="optimal" if np.isfinite(t0) else "infeasible", message="paper-style bisection (hybrid coil)",
                t0_c=float(t0), iterations=int(trials), wall_s=float(np.median(walls)), solve_s=float(np.median(walls)),
                solver="paper-style bisection", solver_version="tescharge")
     return rec
 
 
-def _row(rec: dict, **keys) -> dict:
+def record_row(rec: dict, **keys) -> dict:
+    """A table row: ``keys`` first, then the record without its ``result``."""
     return {**keys, **{k: v for k, v in rec.items() if k != "result"}}
 
 
@@ -341,7 +346,7 @@ def scaling_study(profiles, n_values=N_VALUES, *, modes=("fixed", "shaping"), re
                                solver_options=None)
             build_wall = time.perf_counter() - t
             rec = timed_solve(q, prob, mode=mode, method="ipopt", repeats=repeats, single_shot_s=single_shot_s)
-            rows.append(_row(rec, mode=mode, n_steps=int(n), step_s=float(q.step_s), problem_build_s=float(prob.build_s),
+            rows.append(record_row(rec, mode=mode, n_steps=int(n), step_s=float(q.step_s), problem_build_s=float(prob.build_s),
                              problem_build_wall_s=build_wall))
             log.info("N = %d %s: build %.2f s, solve %.4f s (%s)", n, mode, prob.build_s, rec["solve_s"], rec["status"])
     return pd.DataFrame(rows)
@@ -377,7 +382,7 @@ def horizon_study(profiles: dict, days, *, n_values=HORIZON_N, modes=("fixed", "
                 prob = problem_for(mode, q.n_steps, q.step_s, q.models)
                 _compiled(prob)
                 rec = timed_solve(q, prob, mode=mode, method="ipopt", repeats=repeats)
-                rows.append(_row(rec, mode=mode, n_steps=int(n), day=day))
+                rows.append(record_row(rec, mode=mode, n_steps=int(n), day=day))
     return pd.DataFrame(rows)
 
 
@@ -501,13 +506,13 @@ def speed_study(models, frame, *, quick: bool = False, progress: bool = True) ->
             kw = {"warm_start": warm[mode]} if use_warm else {}
             rec = timed_solve(profs[day], mode=mode, method=method, repeats=slow_repeats if kind == "slow" else repeats,
                               **kw)
-            rows.append(_row(rec, day=day, variant=label, mode=mode, method=method, warm=use_warm))
+            rows.append(record_row(rec, day=day, variant=label, mode=mode, method=method, warm=use_warm))
             log.info("%s %s %s: %s, wall %.4f s", day, mode, label, rec["status"], rec["wall_s"])
         rec = timed_paper_style(profs[day], repeats=repeats)
-        rows.append(_row(rec, day=day, variant="paper-style bisection", mode="fixed", method="paper-style", warm=False))
+        rows.append(record_row(rec, day=day, variant="paper-style bisection", mode="fixed", method="paper-style", warm=False))
     # shaping sqpmethod: once, with a time cap
     rec = capped_solve(days[0], mode="shaping", method="sqpmethod", cap_s=cap_s)
-    rows.append(_row(rec, day=days[0], variant="sqpmethod (once, capped)", mode="shaping", method="sqpmethod",
+    rows.append(record_row(rec, day=days[0], variant="sqpmethod (once, capped)", mode="shaping", method="sqpmethod",
                      warm=False))
     log.info("%s shaping sqpmethod (cap %.0f s): %s, %s", days[0], cap_s, rec["status"], rec["message"])
     runs = pd.DataFrame(rows)
