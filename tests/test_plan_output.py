@@ -41,7 +41,7 @@ ENVELOPE_LOAD = 3.0 * SYNTHETIC_LOADS["coil"]
 """Load factor of the "infeasible" cases' day [-]: far beyond the duties the coil limit is fitted on."""
 CASES = {
     "coil": ("coil", {}),
-    "shaping": ("coil", {"mode": "shaping"}),
+    "shaping": ("shaping coil", {"mode": "shaping"}),
     "end": ("end", {}),
     "upper bound": ("upper", {}),
     "infeasible": ("envelope", {}),
@@ -55,9 +55,23 @@ SCENARIO_LOADS = (0.95, 1.05)
 :func:`~tescharge.planning.plan.scenario_profiles`, which perturbs the weather source's forecast of a date)."""
 
 
+def _shaping_coil_day(make_day, submodels):
+    """The constructed day whose shaping plan binds on the coil limit. Shaping lets the room float, so on the fixed
+    mode's coil-bound day its charge may rise until the end of the day binds instead; the load is raised in 5 % steps
+    until the coil limit binds again (below the infeasible day's load)."""
+    cfg = load_config(None, None)
+    for factor in np.arange(1.0, SYNTHETIC_LOADS["infeasible"] / SYNTHETIC_LOADS["coil"], 0.05):
+        day = make_day(SYNTHETIC_LOADS["coil"] * factor)
+        r = plan_day(submodels, SYNTHETIC_DATE, cfg, mode="shaping", profiles=day)
+        if r.status == "optimal" and r.binding == "coil":
+            return day
+    pytest.fail("no constructed day between the coil-bound and the infeasible load gives a coil-bound shaping plan")
+
+
 @pytest.fixture(scope="module")
 def results(synthetic_days, make_day, submodels):
-    days = {**synthetic_days, "envelope": make_day(ENVELOPE_LOAD)}
+    days = {**synthetic_days, "envelope": make_day(ENVELOPE_LOAD),
+            "shaping coil": _shaping_coil_day(make_day, submodels)}
     scenarios = [make_day(SYNTHETIC_LOADS["coil"] * f) for f in SCENARIO_LOADS]
     out = {}
     with pytest.MonkeyPatch.context() as mp:
