@@ -21,10 +21,11 @@ grey box on physically meaningful regressors the plan has a day ahead:
 * ``c`` [-]: the same for its latent load: the outdoor air's moisture above saturation at the
   coil's leaving temperature :math:`T_{coil}` (the median BAS supply-air temperature while
   the fans run) is condensed at the coils;
-* ``d`` [kW]: what does not scale — fan heat, pumps, the tank's standby gains.
+* ``d`` [kW]: what does not scale — fan heat, pumps, the tank's standby gains; left unbounded, since it
+  also carries the linear form's misfit (a bound at zero fits the test days better but plans worse in the
+  closed loop, the yardstick that decides).
 
-``a, b, c, d >= 0`` by bounded least squares (``scipy.optimize.lsq_linear``; a negative ``d`` would be a
-tank that cools itself when the rooms ask nothing) on every operating
+``a, b, c >= 0`` by bounded least squares (``scipy.optimize.lsq_linear``) on every operating
 step of the training days on which the plant kept up; the target is the BAS tank energy
 :math:`\dot m_{tes} c_p (T_{ret} - T_{sup})` while the tank discharges, and the regressors are
 the **plan's** forecasts (the zone-load model's ``q_req_kw`` and ``t_room_c``, run as the plan
@@ -193,7 +194,7 @@ class TankLoadModel(Surrogate):
                              f"{len(starved)} left out with the coil valve fully open for more than "
                              f"{self.max_saturated_min:g} min)")
         x = self._design(reg)
-        sol = lsq_linear(x, reg["q_tank_kw"].to_numpy(float), bounds=([0.0] * 4, [np.inf] * 4))
+        sol = lsq_linear(x, reg["q_tank_kw"].to_numpy(float), bounds=([0, 0, 0, -np.inf], [np.inf] * 4))
         self.coef_ = np.asarray(sol.x, float)
         self.step_s_ = float(pd.Timedelta(reg.index[1] - reg.index[0]).total_seconds())
         self.fit_info_ = {}
