@@ -197,7 +197,7 @@ import pandas as pd
 from .. import psychrometrics as psy
 from ..errors import InputError
 from .base import Surrogate, bounds_of
-from .data import AIR_DENSITY_KG_M3, SHR, SUPPLY_AIR_KGS, SUPPLY_AIR_M3H, require_columns
+from .data import AIR_DENSITY_KG_M3, SHR, SUPPLY_AIR_KGS, SUPPLY_AIR_M3H, columnwise_prediction, require_columns
 
 __all__ = [
     "SUPPLY_AIR_M3H",
@@ -712,12 +712,8 @@ class HybridCoilModel(Surrogate):
         ``q_cap_kw`` [kW] (:meth:`capacity_kw`). The day-ahead problem embeds the smooth limit fitted to this
         model (:class:`~tescharge.surrogates.coil_limit.SmoothCoilLimit`), not the trees."""
         self._check_fitted()
-        if not isinstance(frame, pd.DataFrame):
-            raise InputError(f"HybridCoilModel.predict: needs a DataFrame with the columns {list(INPUT_COLUMNS)}, "
-                             f"got {type(frame).__name__} (capacity_kw takes arrays)")
-        require_columns(frame, INPUT_COLUMNS, "HybridCoilModel.predict")
-        return pd.DataFrame({"q_cap_kw": self.capacity_kw(*(frame[c].to_numpy(float) for c in INPUT_COLUMNS))},
-                            index=frame.index)
+        return columnwise_prediction(frame, INPUT_COLUMNS, "q_cap_kw", self.capacity_kw,
+                                     "HybridCoilModel.predict (capacity_kw takes arrays)")
 
     def predict_supply_air_c(self, frame):
         r"""Supply-air temperature of rated operation from the capacity [°C].

@@ -43,7 +43,7 @@ from ..errors import InputError
 from .base import Surrogate
 from .bspline import DEGREE, casadi_tensor_spline, extend_spline, ndbspline, pspline_grid_fit, uniform_knots
 from .coil import T_W_GRID_RANGE_C, HybridCoilModel
-from .data import require_columns
+from .data import columnwise_prediction
 
 __all__ = [
     "SMOOTH_INPUTS",
@@ -291,12 +291,8 @@ class SmoothCoilLimit(Surrogate):
         """The smoothed limit at the rows of ``frame`` (columns :data:`SMOOTH_INPUTS`): a frame on its index with
         ``t_lim_c`` [°C] (:meth:`limit_c`)."""
         self._check_fitted()
-        if not isinstance(frame, pd.DataFrame):
-            raise InputError(f"SmoothCoilLimit.predict: needs a DataFrame with the columns {list(SMOOTH_INPUTS)}, "
-                             f"got {type(frame).__name__} (limit_c takes arrays)")
-        require_columns(frame, SMOOTH_INPUTS, "SmoothCoilLimit.predict")
-        return pd.DataFrame({"t_lim_c": self.limit_c(*(frame[c].to_numpy(float) for c in SMOOTH_INPUTS))},
-                            index=frame.index)
+        return columnwise_prediction(frame, SMOOTH_INPUTS, "t_lim_c", self.limit_c,
+                                     "SmoothCoilLimit.predict (limit_c takes arrays)")
 
     def limit_c(self, q_req_kw, t_ra_c, rh_ra_pct):
         r"""Smoothed limit temperature [°C] (numpy, broadcast).

@@ -50,6 +50,15 @@ def require_columns(frame: pd.DataFrame, columns, what: str) -> None:
         raise InputError(f"{what}: frame lacks column(s) {missing}")
 
 
+def columnwise_prediction(frame, columns, output: str, fn, what: str) -> pd.DataFrame:
+    """``fn`` of the frame's ``columns`` (as float arrays, in that order) as a one-column frame ``output`` on the
+    frame's index: the contract's ``predict(frame)`` of a model whose array form takes its inputs one by one."""
+    if not isinstance(frame, pd.DataFrame):
+        raise InputError(f"{what}: needs a DataFrame with the columns {list(columns)}, got {type(frame).__name__}")
+    require_columns(frame, columns, what)
+    return pd.DataFrame({output: fn(*(frame[c].to_numpy(float) for c in columns))}, index=frame.index)
+
+
 def operating_mask(frame: pd.DataFrame) -> np.ndarray:
     """The steps a day-ahead plan covers: the BAS schedule's occupied mode (``occupied_on``) where the
     frame records it, else the fan status (``fan_on``). An optimal start runs the fans earlier."""
