@@ -18,35 +18,26 @@ from .form import SolverForm
 IPOPT_OPTIONS = {"tol": 1e-10, "constr_viol_tol": 1e-10, "acceptable_iter": 0, "linear_solver": "mumps",
                  "mu_strategy": "adaptive", "adaptive_mu_globalization": "never-monotone-mode",
                  "print_level": 0, "sb": "yes", "max_iter": 300, "min_refinement_steps": 0}
-"""Ipopt options (``acceptable_iter=0`` turns acceptable termination off). The adaptive barrier update
-takes far fewer iterations than the monotone one here (``benchmarks/bench_nlp_lessons.py``, section 5). The
-objective ``-z0`` is of size 1 against a barrier over hundreds of check slacks: scaled by 10, and with the
-adaptive update never falling back to the monotone mode, the 43 operating days of July-August 2025 (cold starts,
-date order) take 599 iterations instead of 685 in shaping mode and 344 instead of 432 in fixed mode (x3: 633,
-x30: 614, x100: 626; :data:`OBJECTIVE_SCALING`).
-
-``min_refinement_steps=0``: Ipopt still computes each linear solve's residual and refines while its ratio exceeds
-``residual_ratio_max``, but no longer refines a solve that is accurate already (its default 1 does once always).
-Measured on the 39 optimised days of July-August 2025 (shaping, N = 120, cold, compiled functions, min of 3
-interleaved runs, Ipopt time only): 1.965 -> 1.836 s (-6.5 %), the same 737 iterations, ``T0`` within 2e-14 K
-(``fast_step_computation``, which skips the residuals too, saved 1.8 % more: not taken, the check stays;
-``mumps_pivot_order`` 0/2/4/5/6, ``mumps_scaling`` 0/7/8, ``mumps_permuting_scaling`` 0, ``mumps_mem_percent``
-100, ``mumps_pivtol`` 1e-8, ``nlp_scaling_method`` none, ``fixed_variable_treatment`` relax_bounds and
-``honor_original_bounds`` no: -0.2 ... +15 %; ``mu_oracle`` probing / loqo: +24 / +49 % and answers moved by
-3e-5 / 1e-5 K)."""
+"""Ipopt options (``acceptable_iter=0`` turns acceptable termination off). The adaptive barrier update takes far
+fewer iterations than the monotone one here; the objective ``-z0`` is of size 1 against a barrier over hundreds of
+check slacks, so it is scaled (:data:`OBJECTIVE_SCALING`) and the adaptive update never falls back to the monotone
+mode. ``min_refinement_steps=0``: Ipopt still computes each linear solve's residual and refines while its ratio
+exceeds ``residual_ratio_max``, but no longer refines a solve that is accurate already (the same iterates, less
+linear algebra). ``fast_step_computation``, which skips the residual check too, is not used. The options' effects,
+and those of the MUMPS orderings and scalings, ``mu_oracle`` and the NLP scaling that did not pay, are measured by
+``benchmarks/bench_nlp_lessons.py`` and ``experiments/solver_speed.py``."""
 OBJECTIVE_SCALING = {"obj_scaling_factor": 10.0}
 """Added for the optimisation (the charge's objective); the shaping mode's feasibility problem, whose objective is
-the worst violation [K], is left unscaled (measured: its phase-1 solves of the 11 infeasible shaping days take 144
-iterations unscaled, 178 scaled, and bisection's inner solves on 8 days 1,789 and 1,795)."""
+the worst violation [K], is left unscaled (scaled, its phase-1 solves take more iterations)."""
 WARM_IPOPT_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-3, "warm_start_bound_push": 1e-4,
                       "warm_start_mult_bound_push": 1e-4, "warm_start_slack_bound_push": 1e-4}
-"""Added for a warm start from the previous day's multipliers (fixed, robust; measured: 284 iterations over the
-season against 465 with the former ``mu_init`` 1e-6 and pushes 1e-9)."""
+"""Added for a warm start from the previous day's multipliers (fixed, robust): a barrier parameter and pushes small
+enough to keep the previous solution's information, large enough not to stall on its active set (far fewer
+iterations over a season than ``mu_init`` 1e-6 with pushes 1e-9; ``experiments/solver_speed.py``)."""
 WARM_DUTY_IPOPT_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-2, "warm_start_bound_push": 1e-2,
                            "warm_start_mult_bound_push": 1e-2, "warm_start_slack_bound_push": 1e-2}
-"""The same for a mode that decides the duty (shaping): another day's duty schedule is far from this day's, so
-its point is pushed well inside (measured: 638 iterations over the season, 741 with pushes 1e-4, 1,189 with
-1e-9)."""
+"""The same for a mode that decides the duty (shaping): another day's duty schedule is far from this day's, so its
+point is pushed well inside."""
 SQP_OPTIONS = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
                                                   "error_on_fail": False},
                "print_header": False, "print_iteration": False, "print_status": False,
@@ -54,12 +45,10 @@ SQP_OPTIONS = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_he
 """CasADi sqpmethod's options (QRQP subproblems)."""
 
 FORM_OPTIONS = {"lift_limit": True, "drop_copies": False, "simple_bounds": True, "pair_rows": True}
-"""How the problems are handed to the solver (:class:`~tescharge.solvers.form.SolverForm`). Measured on the 43
-operating days of July-August 2025, shaping mode, N = 120 (``experiments/solver_speed.py``): the duty's lower
-bound and the comfort band as bounds and two-sided rows take 480 rows with slacks out of Ipopt's KKT system
-(2,523 -> 1,803 rows) and cut its linear algebra by a third (PDSystemSolver 32 -> 22 ms on 08-22); substituting
-the copies of ``T0`` saves their 240 KKT rows but costs as much in the functions (the dense ``T0`` column
-colours the Jacobian), so they stay."""
+"""How the problems are handed to the solver (:class:`~tescharge.solvers.form.SolverForm`): the duty's lower bound
+and the comfort band as bounds and two-sided rows take their rows with slacks out of Ipopt's KKT system and cut its
+linear algebra; substituting the copies of ``T0`` would save their KKT rows but costs as much in the functions (the
+dense ``T0`` column colours the Jacobian), so they stay (``experiments/solver_speed.py``)."""
 
 _CACHE_ATTR = "_nlp_solver"
 

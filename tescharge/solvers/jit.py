@@ -34,17 +34,16 @@ JIT_FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
 """The nlpsol functions compiled. The derivatives replace the Ipopt interface's own (:data:`OPTION_OF`); the
 objective and the constraints become the compiled solver's NLP itself (:data:`ORACLE_OF`: ``f`` and ``g`` are calls
 of the compiled ``nlp_f`` and ``nlp_g``, whose reverse derivatives :data:`ADJOINTS` are compiled beside them because
-CasADi derives the final multiplier function ``nlp_grad`` from them). Measured on the 39 optimised days of
-July-August 2025 (shaping, N = 120, cold, min of 3 interleaved runs, Ipopt time only): compiling ``nlp_f`` and
-``nlp_g`` too takes the constraint evaluations from 290 to 75 ms over the days and the solves from 2.22 to 2.08 s
-(-6.5 %), the same iterates (every ``T0`` equal to the last bit)."""
+CasADi derives the final multiplier function ``nlp_grad`` from them). The compiled evaluations give the same
+iterates as the interpreted ones (``tests/test_solver_speedups.py`` checks the answers bit for bit)."""
 OPTION_OF = {"nlp_grad_f": "grad_f", "nlp_jac_g": "jac_g", "nlp_hess_l": "hess_lag"}
 ORACLE_OF = {"nlp_f": "f", "nlp_g": "g"}
 ADJOINTS = ("nlp_f", "nlp_g")
 """The functions whose first reverse derivative (``adj1_<name>``, the name CasADi's ``external`` looks for) is
 compiled too."""
 JIT_FLAGS = ("-O1",)
-"""Compiler flags (measured on the shaping NLP, N = 120: -O1 compiles in 2.3 s, -O2 in 3.4 s, -O3 in 3.8 s, and the Hessian takes 3.4, 3.3 and 3.5 ms)."""
+"""Compiler flags: higher optimisation levels compile for longer and gain little on this code (the B-spline
+routines dominate; ``experiments/solver_speed.py`` measures the solves)."""
 MODES = ("auto", "wait", "off")
 STALE_LOCK_S = 180.0
 """A lock file older than this [s] is taken for a compile that died (a compile takes seconds)."""

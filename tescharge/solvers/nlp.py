@@ -159,9 +159,8 @@ class CondensedNLP:
 
     def warm(self, day: _Day, solution: dict) -> None:
         """A warm start: this day's own start (the closed form, the optimum itself in the fixed mode) with the previous
-        solution's multipliers. Measured over the 43 operating days of July-August 2025 in date order: 284 Ipopt
-        iterations (fixed) and 311 (robust) against 344 and 405 cold, and 465 and 528 from the previous day's primal
-        point with its multipliers."""
+        solution's multipliers: fewer iterations over a season than a cold start or a start from the previous day's
+        primal point (``experiments/solver_speed.py`` reports the warm/cold ratio)."""
         self.start(day)
         ws = solution["solver"]
         day.warm = {"solver": {"x": nlp_solver(day.problem).form.to_solver(day.guess_x), "lam_x": ws["lam_x"],
@@ -208,10 +207,9 @@ class ShapingNLP:
 
     def warm(self, day: _Day, solution: dict) -> None:
         """A warm start from the previous solution's primal and dual values (with the shaping mode's warm options,
-        :data:`~tescharge.solvers.build.WARM_DUTY_IPOPT_OPTIONS`). Another day's duty schedule is no better a start than
-        this day's own fixed trajectory: measured over the 43 operating days of July-August 2025 in date order,
-        638 iterations against 637 cold (this day's start with the previous multipliers: 638; with the previous
-        duty schedule: 668)."""
+        :data:`~tescharge.solvers.build.WARM_DUTY_IPOPT_OPTIONS`). Another day's duty schedule is about as good a start as
+        this day's own fixed trajectory; the pushes keep the warm start from being slower than a cold one
+        (``experiments/solver_speed.py`` reports the warm/cold ratio over a season)."""
         day.warm = solution
         day.guess_x = np.array(solution["x"], float)
         day.guess = float(unscale_t(day.guess_x[0]))
