@@ -207,5 +207,10 @@ def test_a_season_over_forked_workers_gives_the_serial_answers(profiles):
         if a.status == "optimal":
             assert abs(a.t0_c - b.t0_c) <= 1e-9
     assert any(r.stats.get("warm_start") for r in pooled)
+    # this process solves the first run (its first day once, the rest warm-started from it); the later run, forked,
+    # starts cold
+    if serial[0].status == "optimal":
+        assert not pooled[0].stats.get("warm_start") and pooled[1].stats.get("warm_start")
+    assert not pooled[3].stats.get("warm_start")
     with pytest.raises(ValueError, match="warm starts are its own"):
         solve_days(days, mode="fixed", warm_start=serial[0])

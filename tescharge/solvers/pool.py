@@ -1,11 +1,12 @@
 """Many days at once: :func:`solve_days` solves a sequence of days in order, each warm-started from the previous
 optimal one, split over forked worker processes.
 
-The days are cut into ``workers`` contiguous runs; each run is solved by one process forked from this one, so it
-inherits the built problems, their solvers and their compiled functions (nothing is rebuilt or recompiled), and
-sends its Results back. The warm start restarts at each run's first day, so a run's answers agree with the serial
-ones to Ipopt's tolerance, not bit for bit. Where ``fork`` is not available (Windows, macOS' default), or with
-``workers=1``, the days are solved here, in order.
+The days are cut into ``workers`` contiguous runs. This process solves the first day (which builds the problem,
+its solver and its compiled functions) and then the rest of the first run; each other run is solved at the same
+time by a process forked from this one, so it inherits the built problems (nothing is rebuilt or recompiled), and
+sends its Results back. The warm start restarts at each later run's first day, so those runs' answers agree with
+the serial ones to Ipopt's tolerance, not bit for bit. Where ``fork`` is not available (Windows, macOS' default),
+or with ``workers=1``, the days are solved here, in order.
 """
 from __future__ import annotations
 
@@ -30,10 +31,10 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _run(days, profiles, kwargs, warm: bool) -> list[Result]:
+def _run(days, profiles, kwargs, warm: bool, last: Result | None = None) -> list[Result]:
     from . import solve
 
-    out, last = [], None
+    out = []
     for i in days:
         res = solve(profiles[i], warm_start=last if warm else None, **kwargs)
         if res.status == "optimal" and res.method == kwargs.get("method", "ipopt"):
@@ -81,8 +82,8 @@ def solve_days(profiles, *, mode: str = "fixed", method: str = "ipopt", warm: bo
     workers = min(workers, max(1, n // 2))
     if workers == 1 or "fork" not in mp.get_all_start_methods():
         return _run(range(n), profiles, kwargs, warm)
-    # build the problem (and start its compiled functions) here, so that every worker inherits it
-    _run([0], profiles, kwargs, False)
+    # the first day here: it builds the problem (and starts its compiled functions), which every worker inherits
+    first_res = _run([0], profiles, kwargs, False)[0]
     from .build import nlp_solver
     from .verify import scenarios_of
 
@@ -94,15 +95,18 @@ def solve_days(profiles, *, mode: str = "fixed", method: str = "ipopt", warm: bo
                            solver=method, solver_options=kwargs.get("solver_options"))
         nlp_solver(prob).compiled(wait=False)
     chunks = [list(c) for c in np.array_split(np.arange(n), workers) if len(c)]
+    start = first_res if warm and first_res.status == "optimal" and first_res.method == method else None
     _JOB.update(profiles=profiles, kwargs=kwargs, warm=warm)
     ctx = mp.get_context("fork")
     try:
-        with ctx.Pool(len(chunks), initializer=_worker_init) as pool:
+        with ctx.Pool(len(chunks) - 1, initializer=_worker_init) as pool:
             try:
-                parts = pool.map(_worker, chunks)
+                later = pool.map_async(_worker, chunks[1:])
+                own = _run(chunks[0][1:], profiles, kwargs, warm, last=start)  # the first run, here, meanwhile
+                parts = later.get()
             except KeyboardInterrupt:
                 pool.terminate()
                 raise
     finally:
         _JOB.clear()
-    return [r for part in parts for r in part]
+    return [first_res, *own, *(r for part in parts for r in part)]
