@@ -63,14 +63,14 @@ def test_ensemble_meets_the_rh_target_on_the_test_weeks(fitted, season):
     _, test = split(season, "humidity")   # truths present: validation_metrics may judge with them
     m = validation_metrics(fitted, test)
     ens = m["models"]["ensemble"]
-    # Issue target: RH CVRMSE <= 7.2 % (paper Table 4: 7.22 %). Measured at writing: 4.89 % as the
-    # mean of the ISO weeks (the paper's "Ave"), 6.03 % pooled over the 9 test days.
+    # Issue target: RH CVRMSE <= 7.2 % (paper Table 4: 7.22 %), as the mean of the ISO weeks (the paper's "Ave")
+    # and pooled over the test days.
     assert ens["ave"]["cvrmse_pct"] <= 7.2
     assert ens["all"]["cvrmse_pct"] <= 7.2
-    # Guideline 14's hourly calibration limit on bias is +-10 %; measured -0.45 % pooled.
+    # Guideline 14's hourly calibration limit on bias is +-10 %.
     assert abs(ens["all"]["nmbe_pct"]) <= 10.0
-    # R2 pooled measured 0.36 (paper 0.78): the test weeks' RH varies little (std 4.9 %RH), so this
-    # bound only says the forecast explains some of it; it is not the paper's figure.
+    # R2 pooled (paper 0.78): the test weeks' RH varies little, so this bound only says the forecast explains
+    # some of it; it is not the paper's figure.
     assert ens["all"]["r2"] > 0.2
     for name in ("model_a", "model_b"):
         assert np.isfinite(m["models"][name]["all"]["cvrmse_pct"])

@@ -88,13 +88,11 @@ def test_energy_balance_closes_against_the_bas_layer_mean(fitted, report):
     A day is its occupied period (``operating_mask``), not its fan-on steps: with the optimal
     start the fans run from as early as 05:00, inside the heat pump's charging window (to
     08:00), and over those steps the tank is charged while it discharges, which the BAS
-    discharge does not see (over fan-on days the closure measured -0.15 kW, SD 0.30 K, worst
-    1.06 K: the bug this test caught). Measured on the training days: mean error +0.092 K
-    (SD 0.035 K, worst 0.149 K), i.e. +1.1 %; as a steady heat flow 2.9 kW, which is the
-    emulated tank's standby gain (150 W/K x ~16 K between the plant room at 25 C and the
-    tank; the test days 3.4 kW). Bounds: the mean gain
-    must be a gain (0-6 kW, 150 W/K times at most 40 K) and no day may miss by 0.3 K (the
-    5-min means of 16 sensors with 0.1 K noise and the trimmed BAS mean are far below that).
+    discharge does not see (closing over fan-on days is the bug this test caught). What remains
+    is the emulated tank's standby gain (150 W/K between the plant room at 25 C and the tank).
+    Bounds: the mean gain must be a gain (0-6 kW, 150 W/K times at most 40 K) and no day may miss
+    by 0.3 K (the 5-min means of 16 sensors with 0.1 K noise and the trimmed BAS mean are far
+    below that).
     """
     for closure in (fitted.closure_, report["closure"]):
         assert closure["n_days"] >= 30
@@ -136,8 +134,7 @@ def test_monotone_fit_recovers_a_monotone_cubic():
 def test_fitted_cubic_is_monotone_over_its_envelope(fitted):
     lo, hi = fitted.input_bounds_["t_avg_c"]
     # the envelope is every operating state of the training days, not only the fitted points:
-    # from the 6 C charge to beyond the 17 C discharge limit the NLP checks (measured 6.03-19.26 C;
-    # the old building's tank ended above 20 C, the lighter tenant floors keep it cooler now)
+    # from the 6 C charge to beyond the 17 C discharge limit the NLP checks
     assert lo < 6.3 and hi > 17.0
     assert tes.min_slope_on(fitted.outlet_coef_, lo, hi) >= fitted.min_slope_k_per_k - 1e-7
     grid = np.linspace(lo, hi, 4001)
@@ -219,18 +216,13 @@ def test_end_outlet_least_squares_recovers_known_coefficients():
 def test_peak_outlet_meets_the_target_on_the_test_split(report):
     """Table 8 on the test split (12 Aug - 30 Sep, 35 operating days), forecast from T0.
 
-    Target: peak CV(RMSE) <= 2.8 % (``TES_TARGET_PEAK_CVRMSE_PCT``, the paper's 2.78 %): MISSED on
-    the present building. Measured: peak 3.69 % (NMBE -0.56 %, R2 0.42), eq. 13 alone (no floor
-    at T0) 3.10 % (R2 0.59); end of operation 8.56 % (R2 0.94), eq. 14 alone 18.88 % (R2 0.71);
-    against the true outlet 3.58 %. (The old building measured 1.26 % / 2.22 % at the peak.)
-    Why it moved: the dense reference floor and the early starts. Operation (the occupied
-    period) now begins with the tank already stratified by up to three hours of pre-occupancy
-    discharge on working mornings, so T0 (the layer mean at 08:00) is above the cold water the
-    outlet still draws: on Monday 18 Aug T0 was 7.40 C with the outlet at 6.20 C, and the
-    floor at T0 forecast 7.40 C (1.2 K, most of the floored figure); and the peak outlet now
-    varies from day to day (SD 0.30 C over the test days, 6.0-7.7 C, against 0.08 C before),
-    where eq. 13's cubic in T_avg alone misses the thermocline's arrival by up to 0.4 K
-    (14 Aug). Bounds just above what was measured.
+    Target: peak CV(RMSE) <= 2.8 % (``TES_TARGET_PEAK_CVRMSE_PCT``, the paper's 2.78 %), which the
+    verdict ``meets_target`` reports; the emulated building misses it. Operation (the occupied period)
+    begins with the tank already stratified by up to three hours of pre-occupancy discharge on working
+    mornings, so T0 (the layer mean at 08:00) is above the cold water the outlet still draws and the
+    floor at T0 over-forecasts; and eq. 13's cubic in T_avg alone cannot follow the thermocline's
+    day-to-day arrival. The bounds are regression bounds on these figures (the planner uses the mixing
+    form, scored by the submodel validation study).
     """
     a = report["all"]
     assert a["peak"]["n"] == report["n_days"] >= 30

@@ -223,18 +223,17 @@ def test_recovers_known_parameters(synthetic):
         assert m.params_[name] == pytest.approx(TRUE_PARAMS[name], rel=1e-3), name
     for name in ("a", "b1", "b2", "c"):
         assert m.r_ahu_coef_[name] == pytest.approx(TRUE_COEF[name], abs=1e-3), name
-    assert m.fit_info_["train_room_all"]["rmse"] < 1e-3          # K (measured 9e-7)
-    assert m.fit_info_["train_load_operating"]["rmse"] < 1e-2    # kW (measured 9e-6)
+    # noise-free data: the fit reproduces it to the optimiser's tolerance, far below a sensor's 0.1 K
+    assert m.fit_info_["train_room_all"]["rmse"] < 1e-3          # K
+    assert m.fit_info_["train_load_operating"]["rmse"] < 1e-2    # kW
 
 
 def test_recovers_known_parameters_from_noisy_data(synthetic):
     # BAS-like sensor noise (0.1 K on return and supply air: 0.1 K on T, ~1.6 kW on Q).
     # The two weeks then determine the parameters to a few per cent, except the outdoor-room
     # resistance (170 W/K next to a 10,000 W/K envelope-room coupling), the least
-    # determined. Measured over seeds 0, 1, 2: r_or_k_w within 25 % (10-25 %), the others
-    # within 11 % (g_env_w, seed 1), the coefficients within 0.22 (b2); this seed: 25 %,
-    # 3.8 % (r_oe_k_w), 0.22. Bounds 30 %, 15 %, 0.3: just above the seed spread, far below
-    # the initial guess's 1.5-3x offsets.
+    # determined. Bounds 30 % on it, 15 % on the others and 0.3 on the coefficients: the spread of the noise
+    # seeds, far below the initial guess's 1.5-3x offsets (a fit that did not move from its start fails).
     rng = np.random.default_rng(0)
     noisy = synthetic.copy()
     noisy["t_ra_c"] += rng.normal(0.0, 0.1, len(noisy))
@@ -289,14 +288,13 @@ def test_real_split_meets_targets(fitted_fast, real_split):
     t5, cum = v["table5"], v["table6_cumulative"]
     # Issue targets: room temperature CV(RMSE) <= 2.4 %, cumulative load CV(RMSE) <= 17 %,
     # both as the paper's 'Ave' (mean of the test weeks) and pooled over the test split.
-    # Measured: room 1.27 % (ave) / 1.19 % (pooled); cumulative 5.1 % / 6.4 %.
     assert t5.loc["ave", "cvrmse_pct"] <= ZONE_LOAD_TARGETS["room_cvrmse_pct"]
     assert t5.loc["pooled", "cvrmse_pct"] <= ZONE_LOAD_TARGETS["room_cvrmse_pct"]
     assert cum.loc["ave", "cvrmse_pct"] <= ZONE_LOAD_TARGETS["cumulative_load_cvrmse_pct"]
     assert cum.loc["pooled", "cvrmse_pct"] <= ZONE_LOAD_TARGETS["cumulative_load_cvrmse_pct"]
-    # Per-step load: the paper reached 39.35 %; measured here 15.6 % (pooled).
+    # Per-step load: no worse than the paper's 39.35 %.
     assert v["table6_instantaneous"].loc["pooled", "cvrmse_pct"] <= 39.35
-    # Bias: the daily energy is within 5 % on average (measured NMBE of the daily sums -0.25 %).
+    # Bias: the daily energy within 5 % on average (NMBE of the daily sums).
     assert abs(v["truth"]["daily_q_req_vs_q_meas"]["nmbe_pct"]) < 5.0
 
 
