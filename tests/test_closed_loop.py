@@ -103,6 +103,8 @@ def test_compare_summary_and_worse_days(metrics):
     assert s["days_worse_than_conventional_conventional"] == 0
     assert s["hp_saving_pct_conventional"] == pytest.approx(0.0)
     for name in ("warm", "warmest"):
+        # COP = eta T_ev / (T_cd - T_ev): an evaporator 5 K or more warmer raises it by about a fifth at these
+        # temperatures, and a warmer charge removes no more heat, so the electricity falls by more than a tenth
         assert s[f"hp_saving_pct_{name}"] > 10.0
         assert s[f"mean_cop_{name}"] > s["mean_cop_conventional"]
         worse = per_day.index[per_day[f"worse_{name}"]]
