@@ -106,6 +106,7 @@ def test_the_oracle_relative_keys_follow_from_the_oracle(quick, tmp_path, monkey
     shutil.copytree(src, out)                     # plans and emulations cached: only the comparison reruns
     calls = {}
     fixed = cls._read_metrics(out / "tmy_perfect" / "metrics_fixed.csv")
+    fixed["edge_exceed_min_per_k"] = 50.0  # the oracle frame's column of its bisection trials' slope
 
     def oracle_metrics(weather, days, **kw):
         calls.update(weather=weather, days=list(days), **kw)
@@ -123,6 +124,9 @@ def test_the_oracle_relative_keys_follow_from_the_oracle(quick, tmp_path, monkey
     assert doc["days_above_oracle_fixed"] == 0
     assert doc["mean_t0_oracle_c"] == pytest.approx(float(np.mean(fixed["charge_setpoint_c"])))
     assert doc["days_no_worse_oracle"] == doc["days_no_worse_fixed"]
+    case = doc["cases"]["tmy_perfect"]
+    assert case["oracle_edge_min_per_k"] == pytest.approx(50.0)
+    assert case["oracle_edge_tolerance_k"] == pytest.approx(TOLERANCE_MIN / 50.0)
     assert "oracle" in cls.table_text(doc) and (out / "tmy_perfect" / "metrics_oracle.csv").is_file()
 
 

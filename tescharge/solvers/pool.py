@@ -31,13 +31,18 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _warm_source(res: Result, kwargs) -> Result | None:
+    """``res`` when it can warm-start the next day (an optimal answer of the method asked for), else None."""
+    return res if res.status == "optimal" and res.method == kwargs.get("method", "ipopt") else None
+
+
 def _run(days, profiles, kwargs, warm: bool, last: Result | None = None) -> list[Result]:
     from . import solve
 
     out = []
     for i in days:
         res = solve(profiles[i], warm_start=last if warm else None, **kwargs)
-        if res.status == "optimal" and res.method == kwargs.get("method", "ipopt"):
+        if _warm_source(res, kwargs) is not None:
             last = res
         out.append(res)
     return out
@@ -95,14 +100,13 @@ def solve_days(profiles, *, mode: str = "fixed", method: str = "ipopt", warm: bo
                            solver=method, solver_options=kwargs.get("solver_options"))
         nlp_solver(prob).compiled(wait=False)
     chunks = [list(c) for c in np.array_split(np.arange(n), workers) if len(c)]
-    start = first_res if warm and first_res.status == "optimal" and first_res.method == method else None
     _JOB.update(profiles=profiles, kwargs=kwargs, warm=warm)
     ctx = mp.get_context("fork")
     try:
         with ctx.Pool(len(chunks) - 1, initializer=_worker_init) as pool:
             try:
                 later = pool.map_async(_worker, chunks[1:])
-                own = _run(chunks[0][1:], profiles, kwargs, warm, last=start)  # the first run, here, meanwhile
+                own = _run(chunks[0][1:], profiles, kwargs, warm, last=_warm_source(first_res, kwargs))  # the first run, here, meanwhile
                 parts = later.get()
             except KeyboardInterrupt:
                 pool.terminate()

@@ -365,7 +365,7 @@ def oracle_edge(orc: pd.DataFrame, tolerance_min: float) -> dict:
     ``oracle_edge_tolerance_k`` the tolerance over the median slope, the overshoot of the oracle's charge a day
     absorbs before it counts as worse [K] (NaN without a slope)."""
     op = orc["operating"].to_numpy(bool)
-    slope = orc["edge_exceed_min_per_k"].to_numpy(float)[op] if "edge_exceed_min_per_k" in orc else np.array([])
+    slope = orc["edge_exceed_min_per_k"].to_numpy(float)[op]
     slope = slope[np.isfinite(slope)]
     if not slope.size:
         nan = float("nan")

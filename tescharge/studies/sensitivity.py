@@ -60,7 +60,6 @@ import numpy as np
 import pandas as pd
 
 from ..emulator.config import CONVENTIONAL_CHARGE_C
-from ..errors import InputError
 from ..formulation.problem import T0_MAX_C, T0_MIN_C
 from ..formulation.settings import Settings
 from ..reporting import json_ready, number
@@ -330,9 +329,7 @@ def run(out_dir="results/sensitivity", *, quick: bool = False, scheduler: str | 
     calibrated_submodels(WEATHER)  # make sure the on-disk cache exists before any worker reads it
     log.info("sensitivity: %d days at %g s, Sobol N = %d", len(dates), step_s, n_sobol)
     timings = {}
-    if workers is not None and int(workers) < 1:
-        raise InputError(f"sensitivity: workers must be >= 1, got {workers}")
-    with Executor(int(workers or 1), scheduler=scheduler, dask=bool(workers)) as ex:
+    with Executor(1 if workers is None else int(workers), scheduler=scheduler, dask=workers is not None) as ex:
         pts, rows = oat_points()
         oat = {}
         for mode in MODES:
