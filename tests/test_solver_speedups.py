@@ -214,3 +214,37 @@ def test_a_season_over_forked_workers_gives_the_serial_answers(profiles):
     assert not pooled[3].stats.get("warm_start")
     with pytest.raises(ValueError, match="warm starts are its own"):
         solve_days(days, mode="fixed", warm_start=serial[0])
+
+
+def test_the_shaping_nlp_embeds_the_cell_form_where_it_compiles_and_both_forms_agree(profiles, monkeypatch):
+    """Where the NLP's functions compile, the shaping problem embeds the coil limit's active-cell form (the
+    compiled Hessian is cheaper), elsewhere CasADi's B-spline node (cheaper interpreted); the fixed mode's limit
+    is a parameter either way. The two shaping problems give the same charge (Ipopt's tolerance)."""
+    import dataclasses
+
+    from tescharge import toolchain
+
+    p = profiles[DAYS[0]]
+    base = dataclasses.replace(p.models, coil_form="bspline")
+    monkeypatch.setattr(toolchain, "compiler", lambda: "cc")
+    monkeypatch.setenv("TESCHARGE_JIT", "auto")
+    assert dataclasses.replace(base).embedded_coil_fn is base.coil_limit.casadi_function("cells")
+    monkeypatch.setenv("TESCHARGE_JIT", "off")
+    node = dataclasses.replace(base)
+    assert node.embedded_coil_fn is node.coil_fn is base.coil_limit.casadi_function("bspline")
+    monkeypatch.setattr(toolchain, "compiler", lambda: None)
+    monkeypatch.setenv("TESCHARGE_JIT", "auto")
+    assert dataclasses.replace(base).embedded_coil_fn is node.coil_fn
+    sx = dataclasses.replace(base, coil_form="sx")
+    assert sx.embedded_coil_fn is sx.coil_fn  # a chosen SX form is kept
+
+    monkeypatch.setattr(toolchain, "compiler", lambda: "cc")
+    cells = dataclasses.replace(base)
+    answers = []
+    for models in (cells, node):
+        q = dataclasses.replace(p, models=models)
+        prob = DayAheadProblem("shaping", q.n_steps, q.step_s, models)
+        configure_solver(prob, use_jit=False)
+        answers.append(solve(q, prob, mode="shaping"))
+    assert answers[0].status == answers[1].status == "optimal"
+    assert answers[0].t0_c == pytest.approx(answers[1].t0_c, abs=SAME_ANSWER_K)

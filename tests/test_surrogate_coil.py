@@ -364,7 +364,7 @@ def test_smooth_limit_rises_with_return_air_at_every_scale(smooth, a, b, u, v):
     assert val[1] >= val[0] - slack if t[1] > t[0] else val[1] == val[0]
 
 
-@pytest.mark.parametrize("form", ["sx", "bspline"])
+@pytest.mark.parametrize("form", ["sx", "bspline", "cells"])
 def test_casadi_function_matches_numpy_and_finite_differences(smooth, form):
     f = smooth.casadi_function(form)
     assert f.name() == "t_lim" and f.name_in() == ["q_req_kw", "t_ra_c", "rh_ra_pct"] and f.name_out() == ["t_lim_c"]
@@ -376,7 +376,7 @@ def test_casadi_function_matches_numpy_and_finite_differences(smooth, form):
     for p in (pts, outside):
         got = np.array(f.map(p.shape[1])(p[0][None], p[1][None], p[2][None])).ravel()
         np.testing.assert_allclose(got, smooth.limit_c(*p), atol=1e-8)
-    sym = ca.MX if form == "bspline" else ca.SX
+    sym = ca.SX if form == "sx" else ca.MX
     x = sym.sym("x", 3)
     y = f(x[0], x[1], x[2])
     hess, grad = ca.hessian(y, x)
@@ -400,7 +400,7 @@ def test_casadi_function_matches_numpy_and_finite_differences(smooth, form):
         np.testing.assert_allclose(h, h.T, atol=1e-12)
 
 
-@pytest.mark.parametrize("form", ["sx", "bspline"])
+@pytest.mark.parametrize("form", ["sx", "bspline", "cells"])
 def test_limit_beyond_the_envelope_falls_with_the_load_and_stays_in_range(smooth, form):
     """Beyond the fitted load the limit keeps falling (the tangent plane at the envelope's edge), down to
     the fitted grid's lowest value, never turning back up as the cubic end pieces would; every value lies
@@ -422,6 +422,47 @@ def test_limit_beyond_the_envelope_falls_with_the_load_and_stays_in_range(smooth
     for a, b, c, v in zip(np.r_[q, qx], np.r_[np.full(q.size, t_mid), tx], np.r_[np.full(q.size, rh_mid), rhx],
                           np.r_[along, out]):
         assert float(f(a, b, c)) == pytest.approx(v, abs=1e-8)
+
+
+def test_cell_form_is_the_spline_with_its_derivatives_on_every_cell_and_beyond():
+    """The active-cell form (power coefficients per cell, gathered by index) gives scipy's spline, its gradient
+    and its Hessian, on uneven knots, at the knots themselves and beyond the knot range (the end pieces
+    continued, as ``extrapolate=True``; far out the cubic is large, hence the relative tolerance): the
+    conversion to power form is exact up to round-off."""
+    from tescharge.surrogates.bspline import casadi_cell_spline, cell_polynomials, ndbspline
+
+    rng = np.random.default_rng(7)
+    knots = []
+    for n_int, (lo, hi) in zip((5, 3, 4), ((0.0, 10.0), (-2.0, 1.0), (20.0, 80.0))):
+        inner = np.sort(np.r_[lo, hi, rng.uniform(lo, hi, n_int - 1)])
+        knots.append(np.r_[[lo] * 3, inner, [hi] * 3])
+    coefs = rng.normal(size=tuple(len(t) - 4 for t in knots))
+    x = ca.MX.sym("x", 3)
+    y = casadi_cell_spline([x[0], x[1], x[2]], knots, coefs)
+    hess, grad = ca.hessian(y, x)
+    f = ca.Function("f", [x], [y, grad, hess])
+    spl = ndbspline(knots, coefs)
+    inside = np.column_stack([rng.uniform(t[0], t[-1], 60) for t in knots])
+    on_knots = np.column_stack([rng.choice(t, 20) for t in knots])
+    beyond = np.column_stack([rng.uniform(t[0] - 0.3 * (t[-1] - t[0]), t[-1] + 0.3 * (t[-1] - t[0]), 60)
+                              for t in knots])
+    for pts in (inside, on_knots, beyond):
+        for p in pts:
+            v, g, h = (np.array(a, float) for a in f(p))
+            assert v.item() == pytest.approx(float(spl(p[None])[0]), rel=1e-10, abs=1e-10)
+            for i in range(3):
+                nu = [0, 0, 0]
+                nu[i] = 1
+                assert g.ravel()[i] == pytest.approx(float(spl(p[None], nu=tuple(nu))[0]), rel=1e-9, abs=1e-9)
+                for j in range(3):
+                    nu2 = [0, 0, 0]
+                    nu2[i] += 1
+                    nu2[j] += 1
+                    assert h[i, j] == pytest.approx(float(spl(p[None], nu=tuple(nu2))[0]), rel=1e-8, abs=1e-8)
+    breaks, table = cell_polynomials(knots, coefs)
+    assert table.shape == (5, 3, 4, 4, 4, 4) and [b.size for b in breaks] == [6, 4, 5]
+    with pytest.raises(ValueError, match="knots for"):
+        cell_polynomials([knots[0][1:], knots[1], knots[2]], coefs)
 
 
 def test_sx_form_takes_sx_and_mx_symbols(smooth):
@@ -451,7 +492,7 @@ def test_save_load_round_trips(coil, smooth, coil_split, tmp_path):
     assert m2.get_params() == coil.get_params() and m2.ua_ref_kw_k_ == coil.ua_ref_kw_k_
     s2 = SmoothCoilLimit.load(smooth.save(tmp_path / "smooth.json"))
     np.testing.assert_array_equal(s2.limit_c(q, 26.5, 62.0), smooth.limit_c(q, 26.5, 62.0))
-    for form in ("sx", "bspline"):
+    for form in ("sx", "bspline", "cells"):
         assert float(s2.casadi_function(form)(80.0, 27.0, 60.0)) == float(smooth.casadi_function(form)(80.0, 27.0, 60.0))
     assert s2.input_bounds_ == smooth.input_bounds_
     with pytest.raises(ValueError, match="HybridCoilModel"):

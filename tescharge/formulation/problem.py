@@ -289,11 +289,13 @@ class DayAheadProblem:
         self._t0_k = self._start_charge(x, rows)
         self._outlet = self._outlet_map()
         self._expr = []
+        coil_fn = models.embedded_coil_fn if spec.decides_duty and solver == "ipopt" else models.coil_fn
         for s, base in enumerate(profiles):
             room = self._room(x) if spec.decides_duty else None
             e = profile_expressions(models, base, [self.theta[k] for k in Settings.NAMES],
                                     [self.backoff[k] for k in BACKOFF_NAMES],
-                                    dq=room.dq if room else 0.0, dt_room=room.dt_room if room else 0.0)
+                                    dq=room.dq if room else 0.0, dt_room=room.dt_room if room else 0.0,
+                                    coil_fn=coil_fn)
             self._expr.append(e)
             t = self._tank(s, x, e, rows)
             self._coil_check(s, t, e, rows)

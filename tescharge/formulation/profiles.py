@@ -58,11 +58,12 @@ class Submodels:
     coil_limit : SmoothCoilLimit
         The smoothed coil limit ``T_lim,s(q_req_kw, t_ra_c, rh_ra_pct)``.
     tes : TESModel
-    coil_form : {"sx", "bspline"}
+    coil_form : {"sx", "bspline", "cells"}
         Form of the coil limit's CasADi function (``SmoothCoilLimit.casadi_function``): ``"sx"`` (the
-        piecewise-cubic expression; continues the end pieces outside the envelope) or ``"bspline"``
-        (CasADi's native node, faster; clamps to a box slightly larger than the envelope). The
-        profiles and the NLP always use the same form.
+        piecewise-cubic expression), ``"bspline"`` (CasADi's native B-spline node, faster) or ``"cells"``
+        (the active cell's polynomial). All three are the same spline, to round-off. The numeric
+        profiles and the modes whose coil limit depends on the forecast only use this form; the NLP of a
+        mode that decides the duty embeds :attr:`embedded_coil_fn`.
     backoffs : Backoffs or None
         Robust margins measured at calibration.
     coil : HybridCoilModel or None
@@ -152,6 +153,20 @@ class Submodels:
     def coil_fn(self):
         """The smooth coil limit as a CasADi function ``(q_kw, t_ra_c, rh_pct) -> t_lim_c``."""
         return self.coil_limit.casadi_function(form=self.coil_form)
+
+    @cached_property
+    def embedded_coil_fn(self):
+        """The coil limit an Ipopt NLP that decides the duty embeds (the shaping mode's).
+
+        ``"cells"`` in place of ``"bspline"`` when the NLP's functions will be compiled
+        (:func:`tescharge.toolchain.compiles`): compiled, the active cell's value, gradient and Hessian come
+        from one gather of 64 coefficients and straight-line code, where the B-spline node evaluates 13 splines
+        per point for a Hessian; interpreted, the node is the faster. Else (and for ``"sx"``) :attr:`coil_fn`."""
+        from ..toolchain import compiles
+
+        if self.coil_form == "bspline" and compiles():
+            return self.coil_limit.casadi_function(form="cells")
+        return self.coil_fn
 
     @cached_property
     def reference_ntu(self) -> float:
@@ -391,7 +406,7 @@ class Derived:
     coil_in_envelope: np.ndarray
 
 
-def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq=0.0, dt_room=0.0):
+def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq=0.0, dt_room=0.0, coil_fn=None):
     """The constraints' inputs from base profiles (numpy or CasADi), in one place.
 
     Parameters
@@ -405,6 +420,8 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
         ``(load_factor, limit_k, outlet_k)``.
     dq, dt_room : optional
         Shaping mode's deviations of the sensible load [kW] and the room temperature [K].
+    coil_fn : casadi.Function, optional
+        The coil limit of symbolic profiles (default :attr:`Submodels.coil_fn`).
 
     Returns
     -------
@@ -438,7 +455,7 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
     if _is_casadi(q_eq, t_in, rh_in):
         ca = _ca()
         n = q_eq.numel() if hasattr(q_eq, "numel") else len(q_eq)
-        t_lim = models.coil_fn.map(n)(ca.reshape(q_eq, 1, n), ca.reshape(t_in, 1, n), ca.reshape(rh_in, 1, n)).T
+        t_lim = (coil_fn or models.coil_fn).map(n)(ca.reshape(q_eq, 1, n), ca.reshape(t_in, 1, n), ca.reshape(rh_in, 1, n)).T
     else:
         q_eq, t_in, rh_in, t_room = (np.asarray(a, float) for a in (q_eq, t_in, rh_in, t_room))
         t_lim = coil_limit_c(models, q_eq, t_in, rh_in)

@@ -72,7 +72,7 @@ log = logging.getLogger("tescharge.planning")
 
 _PKG = Path(__file__).resolve().parents[1]
 
-COIL_FORMS = ("sx", "bspline")
+COIL_FORMS = ("sx", "bspline", "cells")
 """Forms of the coil limit's CasADi function (:attr:`Submodels.coil_form`)."""
 
 MODEL_NAMES = ("humidity", "zone_load", "smooth_coil", "tes", "coil", "tank_load", "plate_hx", "coil_inputs",
@@ -436,7 +436,7 @@ def calibrated_submodels(weather: str = "seoul-tmyx", *, coil_form: str = "bspli
     weather : str
         Weather source of the emulated season (:func:`~tescharge.planning.datasets.emulated_season`:
         July-September under conventional 6 °C charging).
-    coil_form : {"bspline", "sx"}
+    coil_form : {"bspline", "sx", "cells"}
         Form of the coil limit's CasADi function (:attr:`Submodels.coil_form`); the ``limit_k``
         back-off is measured through it.
     use_cache : bool

@@ -111,7 +111,7 @@ def calibrate(frame, weather=None, *, building=None, train=None, test=None, out=
         The models folder to write (created; files replaced).
     quantile : float
         Quantile of the robust margins [-], in [0.5, 1).
-    coil_form : {"bspline", "sx"}
+    coil_form : {"bspline", "sx", "cells"}
         Form of the coil limit's CasADi function.
 
     Returns

@@ -98,7 +98,7 @@ class NLPSolver:
         """Whether this solver's functions are compiled (:mod:`tescharge.solvers.jit`): Ipopt on an MX form (the
         shaping mode's, with the coil limit's B-spline node), unless ``TESCHARGE_JIT=off``; an SX form's
         functions are cheap already."""
-        from .jit import jit_mode
+        from ..toolchain import jit_mode
 
         if self.use_jit is not None:
             return bool(self.use_jit) and self.name == "ipopt"
@@ -112,7 +112,8 @@ class NLPSolver:
         if not self.compiles:
             return None
         if self._compiled is None:
-            from .jit import CompiledFunctions, jit_mode
+            from ..toolchain import jit_mode
+            from .jit import CompiledFunctions
 
             self._compiled = CompiledFunctions(self._plain("cold"), self.form.nlp, wait=wait or jit_mode() == "wait")
         if wait and self._compiled.state == "compiling":

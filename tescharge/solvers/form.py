@@ -156,7 +156,7 @@ class SolverForm:
             gs, ps = gl, ca.vertcat(p, tl)
             self.t_lim_fn = problem.t_lim_fn
             # with the spline lifted out, the solver's NLP is plain arithmetic: expanded to SX its derivatives
-            # are cheaper (CasADi's native B-spline node has no SX form, so the shaping NLP stays MX)
+            # are cheaper (the coil limit's compact forms have no SX form, so the shaping NLP stays MX)
             self.expand = True
         self.nlp = {"x": xs, "p": ps, "f": f, "g": gs}
         self.nx, self.ng = xs.numel(), gs.numel()

@@ -1,9 +1,10 @@
 """Compiled NLP functions: what Ipopt evaluates every iteration (the objective, the constraints and their
 derivatives), generated as C by CasADi, compiled once and kept in the cache folder.
 
-The shaping NLP stays an MX graph (CasADi's B-spline node of the coil limit has no SX form), whose
-derivative functions the virtual machine interprets node by node; most of an iteration's time goes there
-(``benchmarks/bench_nlp_lessons.py``). :class:`CompiledFunctions` generates the C code of
+The shaping NLP stays an MX graph (the coil limit's compact forms, CasADi's B-spline node and the active-cell
+polynomial, have no SX form), whose derivative functions the virtual machine interprets node by node; most of an
+iteration's time goes there (``benchmarks/bench_nlp_lessons.py``). Where the functions compile, the shaping NLP
+embeds the active-cell form (:attr:`tescharge.formulation.profiles.Submodels.embedded_coil_fn`). :class:`CompiledFunctions` generates the C code of
 :data:`JIT_FUNCTIONS` from a built ``nlpsol``, keys it by the SHA-256 of that code, the compiler, its flags,
 CasADi's version and the machine, and loads ``<cache>/nlp_jit/<digest>.so`` with ``casadi.external`` when it
 is there. When it is not, the compiler runs **in the background** (a child process that writes the library
@@ -23,10 +24,11 @@ import logging
 import os
 import platform
 import shlex
-import shutil
 import subprocess
 import time
 from pathlib import Path
+
+from ..toolchain import compiler
 
 log = logging.getLogger("tescharge.solvers.jit")
 
@@ -42,9 +44,8 @@ ADJOINTS = ("nlp_f", "nlp_g")
 """The functions whose first reverse derivative (``adj1_<name>``, the name CasADi's ``external`` looks for) is
 compiled too."""
 JIT_FLAGS = ("-O1",)
-"""Compiler flags: higher optimisation levels compile for longer and gain little on this code (the B-spline
-routines dominate; ``experiments/solver_speed.py`` measures the solves)."""
-MODES = ("auto", "wait", "off")
+"""Compiler flags: higher optimisation levels compile for longer and gain little on this code
+(``experiments/solver_speed.py`` measures the solves)."""
 STALE_LOCK_S = 180.0
 """A lock file older than this [s] is taken for a compile that died (a compile takes seconds)."""
 KEEP_LIBRARIES = 64
@@ -53,26 +54,9 @@ KEEP_LIBRARIES = 64
 _warned: set = set()
 
 
-def jit_mode() -> str:
-    """``TESCHARGE_JIT`` (``auto`` unless set to ``wait`` or ``off``)."""
-    mode = os.environ.get("TESCHARGE_JIT", "auto").strip().lower() or "auto"
-    return mode if mode in MODES else "auto"
-
-
 def jit_folder() -> Path:
     """``<cache>/nlp_jit`` (the cache folder: ``$TESCHARGE_CACHE_DIR`` or ``~/.cache/tescharge``)."""
     return Path(os.environ.get("TESCHARGE_CACHE_DIR", Path.home() / ".cache" / "tescharge")) / "nlp_jit"
-
-
-def compiler() -> str | None:
-    """The C compiler: ``$CC``, else gcc, cc or clang on the PATH; None when there is none."""
-    cc = os.environ.get("CC")
-    if cc and shutil.which(shlex.split(cc)[0]):
-        return cc
-    for name in ("gcc", "cc", "clang"):
-        if shutil.which(name):
-            return name
-    return None
 
 
 def flags() -> tuple[str, ...]:

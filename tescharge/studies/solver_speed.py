@@ -773,7 +773,7 @@ def run_speed(out_dir="results/solver_speed", *, quick: bool = False) -> dict:
     models, source = load_models()
     frame = bas_view(emulated_season())
     study = speed_study(models, frame, quick=quick)
-    from ..solvers.jit import jit_mode
+    from ..toolchain import jit_mode
 
     study["summary"]["jit"] = jit_mode()
     study["summary"]["models"] = source

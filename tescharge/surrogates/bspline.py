@@ -27,6 +27,8 @@ __all__ = [
     "pspline_grid_fit",
     "ndbspline",
     "casadi_tensor_spline",
+    "cell_polynomials",
+    "casadi_cell_spline",
     "extend_spline",
 ]
 
@@ -197,6 +199,113 @@ def casadi_tensor_spline(args, knots, coefs):
     v = ca.reshape(v, n2, n1)                                       # column-major: v[j, i]
     v = ca.mtimes(v.T, bases[1])                                    # n1 x 1
     return ca.dot(v, bases[0])
+
+
+def cell_polynomials(knots, coefs):
+    r"""The tensor spline's polynomial piece on every cell of its knot grid, in local power form.
+
+    On the cell :math:`[t^{(1)}_i, t^{(1)}_{i+1}] \times [t^{(2)}_j, t^{(2)}_{j+1}] \times [t^{(3)}_k,
+    t^{(3)}_{k+1}]` the spline is :math:`\sum_{p,q,r=0}^{3} A_{ijkpqr}\, u^p v^q w^r` with the local
+    coordinates :math:`u = (x_1 - t^{(1)}_i) / (t^{(1)}_{i+1} - t^{(1)}_i)` (and so on). Each axis' basis
+    functions are converted once: the four active on a span, :math:`B_{\mu-3+a}`, have the power
+    coefficients :math:`P_{a p} = B^{(p)}_{\mu-3+a}(t_\mu)\, h^p / p!`, and :math:`A` contracts the 64
+    active coefficients with the three axes' :math:`P`.
+
+    Parameters
+    ----------
+    knots : sequence of array_like
+        Clamped cubic knot vector of each axis (simple interior knots, so that every span is a cell).
+    coefs : array_like
+        Coefficients, shape (n1, n2, n3).
+
+    Returns
+    -------
+    (list of ndarray, ndarray)
+        Each axis' cell boundaries (its distinct knots) and ``A`` of shape
+        ``(c1, c2, c3, 4, 4, 4)``, ``c = n - 3`` cells per axis.
+    """
+    from math import factorial
+
+    from scipy.interpolate import BSpline
+
+    c = np.asarray(coefs, float)
+    if c.ndim != 3:
+        raise ValueError(f"cell_polynomials: three axes expected, coefficients of shape {c.shape}")
+    breaks, tables = [], []
+    for t, n in zip(knots, c.shape):
+        t = np.asarray(t, float)
+        if len(t) != n + DEGREE + 1:
+            raise ValueError(f"cell_polynomials: {len(t)} knots for {n} coefficients (expected {n + DEGREE + 1})")
+        b = t[DEGREE:n + 1]
+        if np.any(np.diff(b) <= 0):
+            raise ValueError("cell_polynomials: interior knots must be simple and increasing")
+        basis = BSpline(t, np.eye(n), DEGREE)
+        h = np.diff(b)
+        p = np.empty((n - DEGREE, DEGREE + 1, DEGREE + 1))   # [cell, a, power]
+        for order in range(DEGREE + 1):
+            d = basis.derivative(order)(b[:-1]) if order else basis(b[:-1])   # (cells, n)
+            for a in range(DEGREE + 1):
+                p[:, a, order] = d[np.arange(n - DEGREE), np.arange(n - DEGREE) + a] * h ** order / factorial(order)
+        breaks.append(b)
+        tables.append(p)
+    window = np.lib.stride_tricks.sliding_window_view(c, (DEGREE + 1,) * 3)   # [i, j, k, a, b, c]
+    a = np.einsum("iap,jbq,kcr,ijkabc->ijkpqr", *tables, window, optimize=True)
+    return breaks, a
+
+
+def casadi_cell_spline(args, knots, coefs):
+    """MX expression of a three-axis tensor-product spline that evaluates only the active cell.
+
+    The cell of each input is found by ``casadi.low`` on the axis' cell boundaries, its 64 power
+    coefficients (:func:`cell_polynomials`) are gathered from one table by index, and a small SX function
+    evaluates the polynomial by Horner's rule in the local coordinates. The value, gradient and Hessian
+    therefore come from one gather and straight-line code, where CasADi's B-spline node evaluates a
+    separate derivative spline (with its own coefficients) for each first and second derivative. The
+    gathered coefficients are constant between cells, so they carry no derivative.
+
+    Parameters
+    ----------
+    args : sequence of casadi.MX
+        The three scalar inputs [units of each axis].
+    knots : sequence of array_like
+        Knot vector of each axis.
+    coefs : array_like
+        Coefficients, shape (n1, n2, n3).
+
+    Returns
+    -------
+    casadi.MX
+        The spline's value: the same as :func:`ndbspline` (to round-off), the end polynomial
+        pieces continued outside the knot range.
+    """
+    import casadi as ca
+
+    breaks, table = cell_polynomials(knots, coefs)
+    n_cells = table.shape[:3]
+    u = ca.SX.sym("u", 3)
+    a = ca.SX.sym("a", (DEGREE + 1) ** 3)
+    k = DEGREE + 1
+
+    def horner(cs, x):
+        r = cs[-1]
+        for ci in reversed(cs[:-1]):
+            r = r * x + ci
+        return r
+
+    w = [[horner([a[(p * k + q) * k + r] for r in range(k)], u[2]) for q in range(k)] for p in range(k)]
+    v = [horner(w[p], u[1]) for p in range(k)]
+    piece = ca.Function("cell_piece", [u, a], [horner(v, u[0])], ["u", "a"], ["value"], {"is_diff_in": [True, False]})
+
+    cells, local = [], []
+    for x, b in zip(args, breaks):
+        i = ca.low(ca.DM(b), x)                                   # the cell, clipped to the first and last
+        lo = ca.MX(ca.DM(b[:-1]))[i]
+        h = ca.MX(ca.DM(np.diff(b)))[i]
+        cells.append(i)
+        local.append((x - lo) / h)
+    first = ((cells[0] * n_cells[1] + cells[1]) * n_cells[2] + cells[2]) * k ** 3
+    coef = ca.MX(ca.DM(table.ravel()))[first + ca.DM(np.arange(k ** 3, dtype=float))]
+    return piece(ca.vertcat(*local), coef)
 
 
 def extend_spline(knots, coefs, margin):

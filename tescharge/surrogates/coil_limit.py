@@ -41,7 +41,15 @@ import pandas as pd
 
 from ..errors import InputError
 from .base import Surrogate
-from .bspline import DEGREE, casadi_tensor_spline, extend_spline, ndbspline, pspline_grid_fit, uniform_knots
+from .bspline import (
+    DEGREE,
+    casadi_cell_spline,
+    casadi_tensor_spline,
+    extend_spline,
+    ndbspline,
+    pspline_grid_fit,
+    uniform_knots,
+)
 from .coil import T_W_GRID_RANGE_C, HybridCoilModel
 from .data import columnwise_prediction
 
@@ -346,7 +354,7 @@ class SmoothCoilLimit(Surrogate):
 
         Parameters
         ----------
-        form : {"sx", "bspline"}, default "sx"
+        form : {"sx", "bspline", "cells"}, default "sx"
             * ``"sx"``: an SX function, the piecewise-cubic expression of the spline
               written with the Cox-de Boor recursion. It can be called with SX, MX or
               numbers, expanded and code-generated, and differentiated to any order
@@ -359,7 +367,13 @@ class SmoothCoilLimit(Surrogate):
               evaluates only the 64 active coefficients: much faster interpreted, exact
               derivatives, but MX only (it has no SX evaluation). The spline is
               re-expressed exactly on knots extended by :data:`BSPLINE_MARGIN` of each
-              range beyond the envelope (same values as ``"sx"`` there, to round-off).
+              range beyond the envelope (same values as ``"sx"`` there, to round-off). Each first
+              and second derivative is a spline node of its own: a Hessian evaluates 13 splines.
+            * ``"cells"``: the polynomial of the active cell
+              (:func:`~tescharge.surrogates.bspline.casadi_cell_spline`): MX, the cell found by index and its
+              64 power coefficients gathered from a table, the value, gradient and Hessian from one gather
+              and straight-line code. Compiled it is the fastest form; interpreted, the table is copied at
+              every evaluation and the node is faster.
 
             In both forms, outside the envelope the value is the spline's tangent plane at the
             nearest envelope point (C¹ across the boundary; the cubic end pieces would turn back
@@ -373,8 +387,8 @@ class SmoothCoilLimit(Surrogate):
             ``t_lim_c`` [°C].
         """
         self._check_fitted()
-        if form not in ("sx", "bspline"):
-            raise InputError(f"form must be 'sx' or 'bspline', not {form!r}")
+        if form not in ("sx", "bspline", "cells"):
+            raise InputError(f"form must be 'sx', 'bspline' or 'cells', not {form!r}")
         cache = getattr(self, "_ca_function", None)
         if not isinstance(cache, dict):
             cache = {}
@@ -387,6 +401,10 @@ class SmoothCoilLimit(Surrogate):
             sym = ca.SX.sym
             y = ca.SX.sym("y", 3)
             inner = casadi_tensor_spline([y[0], y[1], y[2]], self.knots_, self.coefs_)
+        elif form == "cells":
+            sym = ca.MX.sym
+            y = ca.MX.sym("y", 3)
+            inner = casadi_cell_spline([y[0], y[1], y[2]], self.knots_, self.coefs_)
         else:
             sym = ca.MX.sym
             knots, coefs = extend_spline(self.knots_, self.coefs_, BSPLINE_MARGIN)
