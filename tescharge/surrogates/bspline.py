@@ -257,8 +257,9 @@ def casadi_cell_spline(args, knots, coefs):
     """MX expression of a three-axis tensor-product spline that evaluates only the active cell.
 
     The cell of each input is found by ``casadi.low`` on the axis' cell boundaries, its 64 power
-    coefficients (:func:`cell_polynomials`) are gathered from one table by index, and a small SX function
-    evaluates the polynomial by Horner's rule in the local coordinates. The value, gradient and Hessian
+    coefficients (:func:`cell_polynomials`) are read from a table (a piecewise-constant spline node with 64
+    outputs, at the cell's midpoint), and a small SX function evaluates the polynomial by Horner's rule in
+    the local coordinates. The value, gradient and Hessian
     therefore come from one gather and straight-line code, where CasADi's B-spline node evaluates a
     separate derivative spline (with its own coefficients) for each first and second derivative. The
     gathered coefficients are constant between cells, so they carry no derivative.
@@ -296,16 +297,19 @@ def casadi_cell_spline(args, knots, coefs):
     v = [horner(w[p], u[1]) for p in range(k)]
     piece = ca.Function("cell_piece", [u, a], [horner(v, u[0])], ["u", "a"], ["value"], {"is_diff_in": [True, False]})
 
-    cells, local = [], []
+    # the table as a piecewise-constant spline node with 64 outputs, read at the cell's midpoint: CasADi keeps a
+    # node's coefficients inside it (an MX constant is copied at every interpreted evaluation)
+    lookup = ca.Function.bspline("cell_coefficients", [[float(v) for v in b] for b in breaks],
+                                 np.moveaxis(table.reshape(*n_cells, k ** 3), 3, 0).ravel(order="F").tolist(),
+                                 [0, 0, 0], k ** 3, {})
+    local, mid = [], []
     for x, b in zip(args, breaks):
         i = ca.low(ca.DM(b), x)                                   # the cell, clipped to the first and last
         lo = ca.MX(ca.DM(b[:-1]))[i]
         h = ca.MX(ca.DM(np.diff(b)))[i]
-        cells.append(i)
         local.append((x - lo) / h)
-    first = ((cells[0] * n_cells[1] + cells[1]) * n_cells[2] + cells[2]) * k ** 3
-    coef = ca.MX(ca.DM(table.ravel()))[first + ca.DM(np.arange(k ** 3, dtype=float))]
-    return piece(ca.vertcat(*local), coef)
+        mid.append(lo + 0.5 * h)
+    return piece(ca.vertcat(*local), lookup(ca.vertcat(*mid)))
 
 
 def extend_spline(knots, coefs, margin):

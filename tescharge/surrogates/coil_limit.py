@@ -371,9 +371,8 @@ class SmoothCoilLimit(Surrogate):
               and second derivative is a spline node of its own: a Hessian evaluates 13 splines.
             * ``"cells"``: the polynomial of the active cell
               (:func:`~tescharge.surrogates.bspline.casadi_cell_spline`): MX, the cell found by index and its
-              64 power coefficients gathered from a table, the value, gradient and Hessian from one gather
-              and straight-line code. Compiled it is the fastest form; interpreted, the table is copied at
-              every evaluation and the node is faster.
+              64 power coefficients read from a table, the value, gradient and Hessian from one lookup
+              and straight-line code. Compiled it is the fastest form; interpreted, the node is faster.
 
             In both forms, outside the envelope the value is the spline's tangent plane at the
             nearest envelope point (C¹ across the boundary; the cubic end pieces would turn back
