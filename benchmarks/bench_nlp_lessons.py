@@ -13,7 +13,9 @@ solve time for:
 * the fixed mode condensed (T0 the only variable) vs with the tank states as variables;
 * a fixed-mode Ipopt call split into its fixed cost (``max_iter=0``) and its cost per iteration;
 * the shaping mode's solver form (every check a row, or the duty bound and the comfort band as bounds and
-  two-sided rows) and its functions interpreted or compiled (:mod:`tescharge.solvers.jit`), days interleaved.
+  two-sided rows) and its functions interpreted or compiled (:mod:`tescharge.solvers.jit`), days interleaved;
+* the shaping NLP's coil limit as CasADi's B-spline node or as the active cell's polynomial
+  (``SmoothCoilLimit.casadi_function``), interpreted and compiled, days interleaved.
 
     python benchmarks/bench_nlp_lessons.py [--days 8] [--repeats 5]
 """
@@ -235,6 +237,32 @@ def main(argv=None):
         kkt = nlp_solver(probs[name]).form
         print(f"   {name:20s} rows {kkt.ng:5d}  iterations {_med(r['it']):5.1f}   solve {_med(r['t']) * 1e3:7.2f} ms   "
               f"functions per iteration {_med(r['fun']) * 1e3:5.2f} ms")
+
+    print("\n9. shaping: the coil limit as CasADi's B-spline node or the active cell's polynomial, days interleaved")
+    forms = {f"{form}, {'compiled' if jit else 'interpreted'}": (form, jit)
+             for jit in (False, True) for form in ("bspline", "cells")}
+    probs = {}
+    for name, (form, jit) in forms.items():
+        prob = problem_mod.DayAheadProblem("shaping", profs[0].n_steps, profs[0].step_s, models, coil_form=form)
+        ns = configure_solver(prob, use_jit=jit)
+        solve(profs[0], prob, mode="shaping")
+        if jit and ns.compiled(wait=True) is None:
+            print(f"   {name}: no compiled functions here (no compiler?): interpreted")
+        probs[name] = prob
+    rec = {name: {"t": [], "it": [], "fun": [], "t0": []} for name in forms}
+    for p in profs:
+        for name, prob in probs.items():
+            rs = [solve(p, prob, mode="shaping") for _ in range(max(1, args.repeats // 2))]
+            r = rs[-1]
+            rec[name]["t"].append(_med([x.solve_s for x in rs]))
+            rec[name]["it"].append(r.iterations)
+            rec[name]["fun"].append(sum(v for k, v in r.stats.items() if k.startswith("t_wall_nlp_")) / max(r.iterations, 1))
+            rec[name]["t0"].append(r.t0_c)
+    ref = np.array(rec["bspline, interpreted"]["t0"], float)
+    for name, r in rec.items():
+        dt0 = np.nanmax(np.abs(np.array(r["t0"], float) - ref))
+        print(f"   {name:22s} iterations {_med(r['it']):5.1f}   solve {_med(r['t']) * 1e3:7.2f} ms   "
+              f"functions per iteration {_med(r['fun']) * 1e3:5.2f} ms   max |ΔT0*| vs the node {dt0:.1e} K")
 
 
 if __name__ == "__main__":

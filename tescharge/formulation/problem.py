@@ -227,6 +227,10 @@ class DayAheadProblem:
         recursion as equality constraints (for comparison).
     t0_copies : bool, optional
         Shaping mode: the per-step checks read a chain of copies of ``T0`` (default) or ``T0`` itself.
+    coil_form : {"sx", "bspline", "cells"}, optional
+        The coil limit's form in the NLP (``SmoothCoilLimit.casadi_function``); default: the submodels'
+        :attr:`~tescharge.formulation.profiles.Submodels.embedded_coil_fn` for an Ipopt NLP that decides the duty,
+        else their :attr:`~tescharge.formulation.profiles.Submodels.coil_fn` (for comparisons).
 
     Attributes
     ----------
@@ -252,7 +256,7 @@ class DayAheadProblem:
 
     def __init__(self, mode: str, n_steps: int, step_s: float, models: Submodels, *, n_scenarios: int = 1,
                  feasibility: bool = False, solver: str = "ipopt", solver_options: dict | None = None,
-                 condensed: bool | None = None, t0_copies: bool | None = None):
+                 condensed: bool | None = None, t0_copies: bool | None = None, coil_form: str | None = None):
         import casadi as ca
 
         if mode not in MODES:
@@ -289,7 +293,10 @@ class DayAheadProblem:
         self._t0_k = self._start_charge(x, rows)
         self._outlet = self._outlet_map()
         self._expr = []
-        coil_fn = models.embedded_coil_fn if spec.decides_duty and solver == "ipopt" else models.coil_fn
+        if coil_form is not None:
+            coil_fn = models.coil_limit.casadi_function(form=coil_form)
+        else:
+            coil_fn = models.embedded_coil_fn if spec.decides_duty and solver == "ipopt" else models.coil_fn
         for s, base in enumerate(profiles):
             room = self._room(x) if spec.decides_duty else None
             e = profile_expressions(models, base, [self.theta[k] for k in Settings.NAMES],

@@ -259,10 +259,10 @@ def casadi_cell_spline(args, knots, coefs):
     The cell of each input is found by ``casadi.low`` on the axis' cell boundaries, its 64 power
     coefficients (:func:`cell_polynomials`) are read from a table (a piecewise-constant spline node with 64
     outputs, at the cell's midpoint), and a small SX function evaluates the polynomial by Horner's rule in
-    the local coordinates. The value, gradient and Hessian
-    therefore come from one gather and straight-line code, where CasADi's B-spline node evaluates a
-    separate derivative spline (with its own coefficients) for each first and second derivative. The
-    gathered coefficients are constant between cells, so they carry no derivative.
+    the local coordinates. The value, gradient and Hessian therefore come from one lookup and straight-line
+    code, where CasADi's B-spline node evaluates a separate derivative spline (with its own coefficients)
+    for each first and second derivative. The coefficients read are constant within a cell, so they carry
+    no derivative.
 
     Parameters
     ----------
@@ -293,9 +293,10 @@ def casadi_cell_spline(args, knots, coefs):
             r = r * x + ci
         return r
 
-    w = [[horner([a[(p * k + q) * k + r] for r in range(k)], u[2]) for q in range(k)] for p in range(k)]
-    v = [horner(w[p], u[1]) for p in range(k)]
-    piece = ca.Function("cell_piece", [u, a], [horner(v, u[0])], ["u", "a"], ["value"], {"is_diff_in": [True, False]})
+    in_w = [[horner([a[(p * k + q) * k + r] for r in range(k)], u[2]) for q in range(k)] for p in range(k)]
+    in_v = [horner(in_w[p], u[1]) for p in range(k)]
+    piece = ca.Function("cell_piece", [u, a], [horner(in_v, u[0])], ["u", "a"], ["value"],
+                        {"is_diff_in": [True, False]})
 
     # the table as a piecewise-constant spline node with 64 outputs, read at the cell's midpoint: CasADi keeps a
     # node's coefficients inside it (an MX constant is copied at every interpreted evaluation)
