@@ -10,15 +10,17 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.special import erfinv
 
 from tescharge import psychrometrics as psy
-from tescharge.emulator import BuildingConfig, EmulatorError, emulate
+from tescharge.emulator import CONVENTIONAL_CHARGE_C, BuildingConfig, EmulatorError, emulate
 from tescharge.emulator.bas import majority_vote, trimmed_block_mean
 from tescharge.emulator.coil import rated_coil, valve_flow_fraction
 from tescharge.emulator.config import HeatPumpConfig, TankConfig
 from tescharge.emulator.plant import heat_pump_cop, wet_bulb_c
 from tescharge.emulator.schedule import working_days
 from tescharge.emulator.tank import StratifiedTank
+from tescharge.studies import emulator_report as er
 
 CFG = BuildingConfig()
 M_AIR = CFG.floors[CFG.reference_index].supply_air_kgs
@@ -26,17 +28,42 @@ COIL = rated_coil(CFG.coil, M_AIR)
 M_W = COIL.m_water_design_kgs
 
 
+def _carnot_share_cop(t_chw_leaving_c, t_wet_bulb_c, hp: HeatPumpConfig):
+    """The heat pump's stated cycle (``HeatPumpConfig``): ``carnot_efficiency`` times the reversed-Carnot
+    COP between the evaporating temperature (leaving chilled water less the evaporator approach) and the
+    condensing one (tower water at the wet bulb plus its approach, not below its minimum, plus its range
+    and the condenser approach) [-]; also returns that Carnot COP."""
+    t_ev = np.asarray(t_chw_leaving_c, float) - hp.evaporator_approach_k + 273.15
+    t_cw = np.maximum(np.asarray(t_wet_bulb_c, float) + hp.tower_approach_k, hp.min_condenser_water_c)
+    t_cd = t_cw + hp.condenser_water_range_k + hp.condenser_approach_k + 273.15
+    carnot = t_ev / (t_cd - t_ev)
+    return hp.carnot_efficiency * carnot, carnot
+
+
+def _trimmed_noise_sd(sigma: float, block: int = 5) -> float:
+    """Standard deviation of the BAS's 5-min point for white sensor noise ``sigma`` [K]: the mean of a
+    block's samples without its largest and smallest (the paper's §4.1 rule as ``bas.py`` reads it),
+    from order statistics by a seeded Monte Carlo (2e5 blocks; its own error about 0.2 %)."""
+    draws = np.sort(np.random.default_rng(0).normal(0.0, sigma, size=(200_000, block)), axis=1)
+    return float(draws[:, 1:-1].mean(axis=1).std())
+
+
 # --- coil -------------------------------------------------------------------------------------
 def test_clean_coil_delivers_design_duty_at_rating_through_open_valve():
     c = CFG.coil
     m_w = M_W * valve_flow_fraction(1.0, c.valve_rangeability, c.valve_authority)
-    assert m_w == pytest.approx(33600 / 3600)
+    assert m_w == pytest.approx(c.rated_water_kgh / 3600)
     w_in = psy.humidity_ratio(c.rated_air_in_c, c.rated_air_in_rh_pct)
     s = rated_coil(c, M_AIR, clean=True).evaluate(c.rated_air_in_c, w_in, c.rated_water_in_c, M_AIR, m_w)
-    assert float(s.q_kw) == pytest.approx(194.0, rel=0.05)
-    # Table 1's 7/12 C design: 5 K water rise within 5 %.
-    assert float(s.t_water_out_c) - 7.0 == pytest.approx(5.0, rel=0.05)
+    # rated_coil solves the clean conductance for the rated duty (brentq, xtol 1e-9 on UA [kW/K]).
+    assert float(s.q_kw) == pytest.approx(c.rated_capacity_kw, rel=1e-6)
+    # Energy balance on the water: the rated duty at the design flow fixes the rise [K] ...
+    rise = float(s.t_water_out_c) - c.rated_water_in_c
+    assert rise == pytest.approx(c.rated_capacity_kw / (m_w * psy.CP_WATER_KJ_PER_KGK), rel=1e-9)
+    # ... and it is Table 1's 7/12 C design, whose outlet the paper gives to the whole degree.
+    assert abs(float(s.t_water_out_c) - 12.0) <= 0.5
     assert bool(s.wet)
+    # Regression bound: a wet coil's leaving air lies near saturation (about 88 % at the rating here).
     assert psy.relative_humidity_pct(float(s.t_air_out_c), float(s.w_air_out)) > 85.0
 
 
@@ -47,9 +74,21 @@ def test_fouled_coil_keeps_its_shares_of_the_clean_conductances_and_delivers_les
     assert COIL.ua_water_design_kw_k == pytest.approx(
         (1 - c.water_side_fouling_derate) * clean.ua_water_design_kw_k, rel=1e-12)
     w_in = psy.humidity_ratio(c.rated_air_in_c, c.rated_air_in_rh_pct)
-    q = [float(k.evaluate(c.rated_air_in_c, w_in, c.rated_water_in_c, M_AIR, M_W).q_kw) for k in (clean, COIL)]
+    states = [k.evaluate(c.rated_air_in_c, w_in, c.rated_water_in_c, M_AIR, M_W) for k in (clean, COIL)]
+    q = [float(st_.q_kw) for st_ in states]
     assert q[1] < q[0]
-    assert q[1] > 0.8 * q[0]  # fouling costs part of the capacity, not most of it
+    # Fouling costs part of the capacity, not more than its share of the conductance: the wet coil's
+    # duty is eps(NTU*) m_a (h_ai - h_s,wi) with eps concave in NTU* and eps(0) = 0, so scaling the
+    # overall conductance 1/UA* = c_p,a/UA_a + c_s/UA_w by k < 1 keeps at least k of the duty. c_s is
+    # the saturation curve's slope over the clean coil's water range (the fouled coil's narrower range
+    # has a smaller c_s, which only helps it).
+    assert bool(states[0].wet) and bool(states[1].wet)
+    span = float(states[0].t_water_out_c) - c.rated_water_in_c
+    c_s = (psy.saturated_enthalpy_kj_per_kg(c.rated_water_in_c + span)
+           - psy.saturated_enthalpy_kj_per_kg(c.rated_water_in_c)) / span
+    cpa = psy.CP_DRY_AIR_KJ_PER_KGK + psy.CP_VAPOR_KJ_PER_KGK * w_in
+    ua_star = [1.0 / (cpa / k.ua_air_kw_k + c_s / k.ua_water_design_kw_k) for k in (clean, COIL)]
+    assert q[1] >= ua_star[1] / ua_star[0] * q[0]
     # no fouling: the coil in service is the clean one
     unfouled = replace(c, air_side_fouling_derate=0.0, water_side_fouling_derate=0.0)
     assert rated_coil(unfouled, M_AIR).ua_air_kw_k == pytest.approx(clean.ua_air_kw_k, rel=1e-12)
@@ -89,9 +128,11 @@ def test_coil_physical_bounds(t_ai, rh, t_wi, frac):
     assert float(s.t_air_out_c) >= t_wi - 1e-9
     assert float(s.t_air_out_c) <= t_ai + 1e-9
     assert float(s.w_air_out) <= w + 1e-15
-    # Not more than the enthalpy potential against water-temperature saturated air.
+    # Second law: not more than the air gives up brought to the entering water's temperature, sensibly
+    # (dry) or saturated there (wet: the enthalpy potential against water-temperature saturated air).
     h_ai = psy.enthalpy_kj_per_kg(t_ai, w)
-    assert q <= M_AIR * max(h_ai - psy.saturated_enthalpy_kj_per_kg(t_wi), 0.0) + 1e-6 + M_AIR * 1.03 * max(t_ai - t_wi, 0)
+    cpa = psy.CP_DRY_AIR_KJ_PER_KGK + psy.CP_VAPOR_KJ_PER_KGK * w
+    assert q <= M_AIR * max(h_ai - psy.saturated_enthalpy_kj_per_kg(t_wi), cpa * (t_ai - t_wi), 0.0) + 1e-6
     # Warmer water never cools more; more water never cools less.
     assert float(COIL.evaluate(t_ai, w, t_wi + 0.5, M_AIR, m_w).q_kw) <= q + 1e-9
     assert float(COIL.evaluate(t_ai, w, t_wi, M_AIR, min(m_w * 1.2, M_W * 1.2)).q_kw) >= q - 1e-9
@@ -119,8 +160,14 @@ def test_valve_is_equal_percentage_and_shuts():
     f = valve_flow_fraction(x, c.valve_rangeability, c.valve_authority)
     assert np.all(np.diff(f) > 0)
     assert valve_flow_fraction(0.0, c.valve_rangeability, c.valve_authority) == 0.0
-    # Installed equal-percentage: at half stroke far less than half the flow.
-    assert valve_flow_fraction(0.5, c.valve_rangeability, c.valve_authority) < 0.35
+    # Installed equal-percentage: with authority N the valve takes N of the circuit's fixed pressure drop
+    # when open, so the flow f at inherent fraction phi = R**(x - 1) meets (1 - N) f**2 + N (f/phi)**2 = 1.
+    # At half stroke that lies above the inherent phi (N < 1) and far below half the flow.
+    r, n = c.valve_rangeability, c.valve_authority
+    phi = r ** (0.5 - 1.0)
+    half = valve_flow_fraction(0.5, r, n)
+    assert (1.0 - n) * half**2 + n * (half / phi) ** 2 == pytest.approx(1.0, rel=1e-12)
+    assert phi < half < 0.5
 
 
 # --- tank -------------------------------------------------------------------------------------
@@ -137,17 +184,35 @@ def test_tank_step_conserves_energy_and_leaves_a_stable_column(profile, m_down, 
 
 
 def test_tank_charging_moves_a_thermocline_up():
-    tank = StratifiedTank.uniform(TankConfig(), 14.0)
-    flow = 20.0
-    steps = int(0.5 * tank.mass_kg / (flow * 60.0))  # half a tank volume
+    cfg = TankConfig()
+    tank = StratifiedTank.uniform(cfg, 14.0)
+    flow, dt = 20.0, 60.0  # [kg/s], [s]
+    steps = int(0.5 * tank.mass_kg / (flow * dt))  # half a tank volume
     for _ in range(steps):
-        tank.step(60.0, 0.0, 0.0, flow, 6.0, 25.0)
+        tank.step(dt, 0.0, 0.0, flow, 6.0, cfg.ambient_c)
     t = tank.t_c
-    assert t[-1] == pytest.approx(6.0, abs=0.3)    # bottom is charged
-    assert t[0] == pytest.approx(14.0, abs=0.3)    # top untouched
-    assert tank.mean_c == pytest.approx(10.0, abs=0.3)
-    # A thermocline, not a mixed tank: most layers are near one end or the other.
-    assert np.mean((t < 7.0) | (t > 13.0)) > 0.7
+    duration = steps * dt  # [s]
+    cp = 1000.0 * psy.CP_WATER_KJ_PER_KGK  # [J/(kg K)]
+    # The most the standby gain can warm any layer (or the mean) in the run [K]: the shell's UA against
+    # the coldest water in the tank.
+    gain = cfg.loss_ua_w_k * (cfg.ambient_c - 6.0) * duration / (tank.mass_kg * cp)
+    assert t[-1] == pytest.approx(6.0, abs=gain)    # bottom is charged
+    assert t[0] == pytest.approx(14.0, abs=gain)    # top untouched
+    # Energy balance: the charged share of the volume left at 14 C and came back at 6 C.
+    share = steps * dt * flow / tank.mass_kg
+    assert tank.mean_c == pytest.approx(14.0 - (14.0 - 6.0) * share, abs=gain)
+    # A thermocline, not a mixed tank: most layers are near one end or the other. The explicit upwind
+    # advection spreads the front like a binomial, variance steps C (1 - C) layers**2 at Courant number C,
+    # plus the effective conduction's 2 a t / dz**2 and the inlet diffuser's (k**2 - 1)/12; the layers
+    # between 7 and 13 C (the middle 75 % of the 8 K step) then span 2 sqrt(2) erfinv(0.75) sigma layers,
+    # allowed one more layer for where the band falls on the grid and one for the normal approximation.
+    courant = flow * dt / tank.layer_mass_kg
+    dz = cfg.height_m / cfg.n_nodes  # [m]
+    alpha = cfg.effective_conductivity_w_mk / (tank.mass_kg / cfg.volume_m3 * cp)  # [m2/s]
+    var = (steps * courant * (1.0 - courant) + 2.0 * alpha * duration / dz**2
+           + (cfg.inlet_mixing_nodes**2 - 1) / 12.0)
+    band = 2.0 * np.sqrt(2.0) * erfinv(0.75) * np.sqrt(var)  # [layers]
+    assert np.mean((t < 7.0) | (t > 13.0)) >= 1.0 - (band + 2.0) / cfg.n_nodes
 
 
 def test_tank_rejects_a_step_too_long_for_its_layers():
@@ -159,10 +224,15 @@ def test_tank_rejects_a_step_too_long_for_its_layers():
 # --- plant ------------------------------------------------------------------------------------
 def test_heat_pump_cop_gains_a_few_percent_per_kelvin():
     cfg = HeatPumpConfig()
-    cops = heat_pump_cop(np.array([6.0, 7.0, 9.0, 13.0]), 22.0, cfg)
-    assert 4.0 < cops[0] < 7.0
+    t_chw = np.array([6.0, 7.0, 9.0, 13.0])
+    cops = heat_pump_cop(t_chw, 22.0, cfg)
+    # The stated cycle: a fixed share of the reversed-Carnot COP at the evaporating and condensing
+    # temperatures; second law: below that Carnot COP, and a heat pump (above 1).
+    share, carnot = _carnot_share_cop(t_chw, 22.0, cfg)
+    assert cops == pytest.approx(share, rel=1e-12)
+    assert np.all((1.0 < cops) & (cops < carnot))
     gain = cops[1] / cops[0] - 1.0
-    assert 0.02 < gain < 0.05  # the paper quotes 2-4 % per K (its refs. 9, 38)
+    assert 0.02 < gain < 0.04  # the paper quotes 2-4 % per K (its refs. 9, 38)
     assert np.all(np.diff(cops) > 0)
 
 
@@ -212,33 +282,47 @@ def test_bas_frame_has_the_paper_points_and_keeps_truths_apart(week):
     # Every column names its unit or is a flag/ratio; truths are all prefixed.
     for c in bas.columns:
         assert c.startswith("true_") or c.split("_")[-1] in {"c", "pct", "kw", "kgs", "pa", "wm2", "on"}, c
-    # Five working days of ten occupied hours, at 5-min points; the optimal start may run the
+    # Five working days of the occupied hours, at 5-min points; the optimal start may run the
     # AHUs earlier on a working morning (at most its lead), never later nor on a free day.
+    ctl = week.config.control
     hour = bas.index.hour + bas.index.minute / 60
     working = bas["true_working_day"].to_numpy(bool)
-    occupied = working & (hour >= 8) & (hour < 18)
-    assert int(occupied.sum()) == 5 * 120
+    occupied = working & (hour >= ctl.start_hour) & (hour < ctl.stop_hour)
+    points_per_day = (ctl.stop_hour - ctl.start_hour) * 60 / week.config.bas.output_step_min
+    assert int(occupied.sum()) == 5 * points_per_day
     assert (bas["fan_on"][occupied] == 1).all()
     early = (bas["fan_on"] == 1).to_numpy() & ~occupied
     assert early.any()
-    assert (working[early]).all() and (hour[early] >= 8 - 3).all() and (hour[early] < 8).all()
+    assert (working[early]).all() and (hour[early] < ctl.start_hour).all()
+    assert (hour[early] >= ctl.start_hour - ctl.optimal_start_max_lead_h).all()
 
 
 def test_bas_points_are_noisy_versions_of_the_truth(week):
     bas = week.bas
     on = bas["fan_on"] == 1
     err = (bas["t_ra_c"] - bas["true_t_room_c"] - week.config.floors[1].return_air_rise_k)[on]
-    # Sensor noise 0.1 K, trimmed mean of 5: small, unbiased, not zero.
-    assert 0.01 < err.std() < 0.1
-    assert abs(err.mean()) < 0.02
+    # The configured sensor noise through the trimmed mean of five: its spread is what order statistics
+    # give, and it is unbiased. Tolerances: four standard errors of a sample standard deviation,
+    # 1/sqrt(2 (n - 1)), and of a sample mean, sd/sqrt(n).
+    sd = _trimmed_noise_sd(week.config.bas.noise_t_k)
+    n = len(err)
+    assert err.std() == pytest.approx(sd, rel=4.0 / np.sqrt(2.0 * (n - 1)))
+    assert abs(err.mean()) < 4.0 * sd / np.sqrt(n)
 
 
 def test_room_temperature_hunts_around_the_setpoint(week):
     bas = week.bas
     on = (bas["fan_on"] == 1) & (bas.index.hour >= 10)  # after the morning pull-down
     dev = (bas["t_ra_c"] - bas["t_set_c"])[on]
+    # Regression bound: the PI loop's integral action keeps the return air centred on the setpoint
+    # (median about 0.04 K on this week at the time of writing).
     assert abs(dev.median()) < 0.3
-    assert 0.05 < dev.std() < 1.0  # the PI loop oscillates, as the paper's measured data
+    # The PI loop hunts (valve dead band, the controller's own sensor noise), as the paper's measured
+    # data do (§5, "severe oscillation"): its spread stands well above the BAS noise floor, which is all
+    # a room held still would show. Regression bounds (three times that floor, and 1 K): the spread on
+    # this week is about 0.35 K at the time of writing.
+    noise_floor = _trimmed_noise_sd(week.config.bas.noise_t_k)
+    assert 3.0 * noise_floor < dev.std() < 1.0
 
 
 # --- the season -------------------------------------------------------------------------------
@@ -246,22 +330,54 @@ def test_season_is_sized_so_the_decision_is_not_trivial(season):
     d = season.daily
     op = d[d["operating"]]
     assert len(op) == 43  # 62 days less weekends and Liberation Day
+    cfg = season.config
+    sp = CONVENTIONAL_CHARGE_C
     e = op["coil_energy_kwh"]
-    # Design targets (DESIGN.md §2): roughly 1,800-3,800 kWh on Jul-Aug weekdays.
-    assert 1800 < e.median() < 3800
-    assert e.min() < 2200 and e.max() > 3800  # partial-load days and days beyond the tank
-    # Stratification holds on most days and collapses on high-load ones.
-    assert 1 <= op["collapsed"].sum() <= len(op) // 3
+    # The design's sizing span of July-August weekday building cooling energy [kWh].
+    lo, hi = er.DAILY_KWH_TARGET
+    assert lo < e.median() < hi
+    # Partial-load days: below the design's reading of the paper's low-load days (about 2,200-2,500 kWh,
+    # see er.DISCHARGE_KWH_TARGET; the paper's text gives no figure, so a regression bound in effect: the
+    # lightest day is about 1,700 kWh at the time of writing). Days beyond the tank: more than it holds
+    # from its coldest charge to the discharge limit, which no charge setpoint could cover [kWh].
+    tank_kwh_per_k = cfg.tank.volume_m3 * psy.WATER_DENSITY_KG_M3 * psy.CP_WATER_KJ_PER_KGK / 3600.0
+    assert e.min() < 2200
+    assert e.max() > tank_kwh_per_k * (cfg.tank.discharge_limit_c - cfg.tank.min_charge_c)
+    # Stratification holds on most days and collapses on high-load ones: the design's span around the
+    # paper's 9 of 62 days, scaled to the operating days, and only on days above the median load.
+    c_lo, c_hi = (v * len(op) / er.COLLAPSE_DAYS_TARGET_BASIS for v in er.COLLAPSE_DAYS_TARGET)
+    assert c_lo <= op["collapsed"].sum() <= c_hi
     assert op.loc[op["collapsed"], "coil_energy_kwh"].min() > e.median()
     # Charge reaches the setpoint before operation, except where a long optimal start (after a
     # weekend) drew on the tank faster than the heat pump refills it: then the tank starts warmer.
-    # The dense reference floor is the warmest in the morning, so the start leads by about 80 min
-    # on a median day (2 h or less on most days; 3 h after weekends).
+    # The dense reference floor is the warmest in the morning, so the start leads by an hour or more
+    # on a median day (about 80 min at the time of writing; 2 h or less on most days; 3 h after
+    # weekends). Regression bound: "most days".
     short = op["precool_minutes"] <= 120
     assert short.sum() >= len(op) // 2
-    assert (op.loc[short, "t_tes_start_c"] - 6.0).abs().max() < 0.5
-    assert (op["t_tes_start_c"] >= 6.0 - 0.5).all() and (op["t_tes_start_c"] <= 6.0 + 3.0).all()
-    assert 3.5 < season.daily["hp_cop_mean"].median() < 7.0
+    # No water in the tank is colder than the heat pump supplies; a charged tank's warmest water (its
+    # top) is within the heat pump's full band of the setpoint, and after a short start it still is.
+    assert (op["t_tes_start_c"] >= sp - 1e-9).all()
+    assert (op.loc[short, "t_tes_start_c"] <= sp + cfg.heat_pump.full_band_k).all()
+    # Regression bound: what a 3-h start after a weekend leaves (up to about 2.4 K here at the time of writing).
+    assert (op["t_tes_start_c"] <= sp + 3.0).all()
+    # The day's COP (charge over electricity) is a weighted harmonic mean of its charging minutes' COPs,
+    # each the stated cycle's at that minute's wet bulb: it lies between their extremes (1e-4: the
+    # pressure is read from the 5-min BAS points), and never above the cycle's COP at the tower's
+    # coldest condenser water.
+    tr = season.trace
+    charging = tr["q_hp_kw"].to_numpy() > 0
+    p = season.bas["p_oa_pa"].reindex(tr.index, method="ffill").to_numpy()
+    t_oa, w_oa = tr["t_oa_c"].to_numpy(), tr["w_oa"].to_numpy()
+    t_wb = wet_bulb_c(t_oa, psy.relative_humidity_pct(t_oa, w_oa, p), p)
+    minute_cop = pd.Series(np.where(charging, _carnot_share_cop(sp, t_wb, cfg.heat_pump)[0], np.nan), tr.index)
+    by_day = minute_cop.groupby(tr.index.date)
+    day_cop = season.daily["hp_cop_mean"].dropna()
+    assert len(day_cop) > 0
+    assert (day_cop >= by_day.min().reindex(day_cop.index) * (1 - 1e-4)).all()
+    assert (day_cop <= by_day.max().reindex(day_cop.index) * (1 + 1e-4)).all()
+    coldest_tower_wb = cfg.heat_pump.min_condenser_water_c - cfg.heat_pump.tower_approach_k
+    assert (day_cop <= _carnot_share_cop(sp, coldest_tower_wb, cfg.heat_pump)[0]).all()
 
 
 def test_limit_temperature_lies_above_the_supply_on_most_minutes(season):
@@ -270,8 +386,9 @@ def test_limit_temperature_lies_above_the_supply_on_most_minutes(season):
     pot = (bas["true_t_lim_c"] - bas["t_chws_c"])[on]
     assert pot.notna().all()
     # Where the tank stays stratified the inlet is below the limit nearly always; on the days
-    # it collapses (the sizing wants 6-14 of 43) the exhausted tank's outlet exceeds the limit
-    # for much of the day, so the season-wide share is lower.
+    # it collapses (the sizing wants er.COLLAPSE_DAYS_TARGET, 6-14 of 43) the exhausted tank's outlet
+    # exceeds the limit for much of the day, so the season-wide share is lower. Regression bounds:
+    # the shares are about 0.92 and 0.80 on this season at the time of writing.
     collapsed = {d for d, c in season.daily["collapsed"].items() if c}
     held = ~np.isin(pot.index.date, sorted(collapsed))
     assert (pot[held] > 0).mean() > 0.85
@@ -298,19 +415,22 @@ def test_per_day_charge_schedule_is_followed(week_weather):
     op = r.daily[r.daily["operating"]]
     # A long optimal start (after the weekend, or after a collapsed day that the 480 kW heat pump
     # cannot fully recharge in its 10-h window) draws on the tank before occupancy; otherwise the
-    # tank starts the day at or below that day's setpoint (it is never heated).
+    # tank starts the day at or below that day's setpoint plus the heat pump's full band (the charge
+    # stops once the warmest water, the top, is within it; the tank is never heated).
+    band = r.config.heat_pump.full_band_k
     short = op["precool_minutes"] <= 120
-    assert short.sum() >= 3
+    assert short.sum() >= 3  # regression bound: three of this week's five days
     for d, row in op.iterrows():
-        assert row["t_tes_start_c"] <= schedule[d] + (0.5 if short[d] else 3.0)
+        # Regression bound on long starts: up to about 1.6 K above the setpoint here at the time of writing.
+        assert row["t_tes_start_c"] <= schedule[d] + (band if short[d] else 3.0)
     # After a discharged day the heat pump charges to the new setpoint (the first
-    # day starts from the uniform 6 C tank of the first setpoint instead).
+    # day starts from the uniform 6 C tank of the first setpoint instead), to within its full band.
     ends = op["t_tes_end_c"].shift(1)
     recharged = op.index[1:][(ends.iloc[1:].to_numpy() > op["t_tes_start_c"].iloc[1:].to_numpy() + 1.0)
                              & short.iloc[1:].to_numpy()]
-    assert len(recharged) >= 3
+    assert len(recharged) >= 3  # regression bound: the three short days after a discharged one
     for d in recharged:
-        assert op.loc[d, "t_tes_start_c"] == pytest.approx(schedule[d], abs=0.5), d
+        assert op.loc[d, "t_tes_start_c"] == pytest.approx(schedule[d], abs=band), d
 
 
 # --- bad input --------------------------------------------------------------------------------

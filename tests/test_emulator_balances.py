@@ -49,7 +49,9 @@ def test_coil_air_and_water_sides_agree(season):
         air = (f.supply_air_kgs * (h_in - h_out)).to_numpy()[on].sum()
         water = (tr[f"m_w_kgs__{nm}"] * CP_W * (tr[f"t_wo_c__{nm}"] - tr["t_chws_c"])).to_numpy()[on].sum()
         duty = tr[f"q_coil_kw__{nm}"].sum()
-        assert duty > 1e5, nm  # the coil did real work over a season [kW min]
+        # Non-triviality guard, not a measured figure: a closure on zero flows proves nothing. 1e5 kW min
+        # is under 1,700 kWh a season, under nine hours at the rating [kW min].
+        assert duty > 1e5, nm
         # Both sides follow from one duty by exact relations: round-off only.
         assert air == pytest.approx(duty, rel=1e-9), nm
         assert water == pytest.approx(duty, rel=1e-9), nm
@@ -77,9 +79,11 @@ def test_zone_heat_balance_closes(season):
     """Stored heat of air, mass and walls against all flows, by the trapezoid rule.
 
     The emulator integrates exactly (zero-order hold); the trapezoid rule on its
-    1-min states is an independent check whose own error is O((dt/tau)^2) with tau
-    of the order of an hour, about 1e-5 of the throughput measured here; 1e-4
-    leaves room for other weather and still sits 10x inside the 0.1 % bar.
+    1-min states is an independent check whose own error is O((dt/tau)^2): at most
+    (dt/tau)^2/12 of the throughput, about 3e-4 with dt = 60 s and the fastest node's
+    tau of about 15 min (the room air with the fan on), were every flow in that mode;
+    the slow modes carry most of it. The 1e-4 is a regression bound (the closure is
+    near 1e-6 at the time of writing), 10x inside the issue's 0.1 % bar.
     """
     tr = season.trace
     on = tr["fan_on"].to_numpy().astype(bool)
@@ -115,7 +119,8 @@ def test_zone_moisture_balance_closes(season):
         through = (np.abs(m_sup * (tr[f"w_sa__{nm}"].to_numpy()[:-1] - _mid(w))).sum()
                    + np.abs(m_inf * (w_oa - _mid(w))).sum() + tr[f"g_latent_kgs__{nm}"].sum()) * DT_S
         stored = net.moisture_capacity_kg * (w[-1] - w[0])
-        # Same trapezoid argument as for heat.
+        # Same trapezoid argument and regression bound as for heat (the moisture node is slower, tau
+        # about 100 min with the fan on).
         assert abs(stored - flows.sum() * DT_S) <= 1e-4 * through, nm
 
 
@@ -143,6 +148,13 @@ def test_heat_wave_summer_2018_balances_and_stress():
     assert abs((e[-1] - e[0]) - (tr["e_adv_j"] + tr["e_loss_j"]).to_numpy()[:-1].sum()) <= 1e-9 * np.abs(
         tr["e_adv_j"]).sum()
     op = r.daily[r.daily["operating"]]
-    # The heat wave loads the building more and breaks stratification more often.
-    assert op["coil_energy_kwh"].median() > 3500
-    assert op["collapsed"].sum() > len(op) // 3
+    # The heat wave loads the building more and breaks stratification more often: its median day needs
+    # more than the tank holds from the 6 C charge to the discharge limit [kWh], and more days collapse
+    # than the design's span for a typical July-August allows (around the paper's 9 of 62 days, scaled to
+    # the operating days).
+    from tescharge.studies import emulator_report as er
+
+    tank = r.config.tank
+    tank_kwh_per_k = tank.volume_m3 * psy.WATER_DENSITY_KG_M3 * psy.CP_WATER_KJ_PER_KGK / 3600.0
+    assert op["coil_energy_kwh"].median() > tank_kwh_per_k * (tank.discharge_limit_c - 6.0)
+    assert op["collapsed"].sum() > er.COLLAPSE_DAYS_TARGET[1] * len(op) / er.COLLAPSE_DAYS_TARGET_BASIS

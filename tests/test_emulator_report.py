@@ -7,19 +7,34 @@ Runtime: one quick emulation (about 5 s) and two report writes (about 3 s each).
 from __future__ import annotations
 
 import importlib.util
+import io
 import json
 import math
+import struct
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from matplotlib.figure import Figure
 
+from tescharge import psychrometrics as psy
 from tescharge import real_tank
+from tescharge.emulator import CONVENTIONAL_CHARGE_C
+from tescharge.emulator.plant import heat_pump_cop
 from tescharge.studies import emulator_report as er
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 SCRIPT = Path(__file__).resolve().parents[1] / "experiments" / "emulator_report.py"
+
+
+def _blank_png_size(path: Path) -> int:
+    """Size of the PNG that an empty figure of ``path``'s pixel size writes at the report's DPI [bytes]:
+    what a blank canvas costs, the baseline a drawn figure must exceed."""
+    width, height = struct.unpack(">II", path.read_bytes()[16:24])  # the IHDR chunk [px]
+    buf = io.BytesIO()
+    Figure(figsize=(width / er.DPI, height / er.DPI)).savefig(buf, format="png", dpi=er.DPI)
+    return len(buf.getvalue())
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +58,7 @@ def test_figures_are_written_and_non_empty(quick):
         assert path.is_file(), name
         head = path.read_bytes()[:8]
         assert head == PNG_MAGIC, name
-        assert path.stat().st_size > 10_000, name  # a drawn figure, not a blank canvas
+        assert path.stat().st_size > _blank_png_size(path), name  # a drawn figure, not a blank canvas
     assert {p.name for p in outputs.files} >= set(er.FIGURE_FILES) | {"season_figures.csv", "summary.md",
                                                                         "summary.json"}
 
@@ -66,8 +81,24 @@ def test_summary_json_has_finite_figures(quick):
     assert figs["collapse_days"] == int(result.daily["collapsed"].sum())
     # the report's potential is the season figure's, and the histogram's data
     assert figs["mean_potential_k"] == pytest.approx(float(np.mean(er.potential_k(result))), rel=1e-12)
-    assert 1.0 < figs["hp_cop_season"] < 10.0
-    assert figs["tank_capacity_kwh_per_k"] == pytest.approx(317.0, rel=0.02)
+    # The season COP is charge over electricity, a weighted (harmonic) mean of the days' COPs; the stated
+    # cycle (HeatPumpConfig) bounds it: above its COP with tower water at the warmest dry bulb of the
+    # charging points (the wet bulb is below it; +0.5 K for the points' noise, about 0.05 K, and the
+    # minutes inside a 5-min point), below its COP at the tower's coldest condenser water.
+    daily, hp = result.daily, result.config.heat_pump
+    cop = figs["hp_cop_season"]
+    assert cop == pytest.approx(daily["charge_kwh"].sum() / daily["hp_electricity_kwh"].sum(), rel=1e-12)
+    assert daily["hp_cop_mean"].min() <= cop <= daily["hp_cop_mean"].max()
+    charging = result.bas["hp_on"].to_numpy() > 0
+    warmest_c = float(result.bas["t_oa_c"].to_numpy()[charging].max()) + 0.5
+    coldest_tower_wb = hp.min_condenser_water_c - hp.tower_approach_k
+    assert heat_pump_cop(CONVENTIONAL_CHARGE_C, warmest_c, hp) < cop
+    assert cop < heat_pump_cop(CONVENTIONAL_CHARGE_C, coldest_tower_wb, hp)
+    # The tank's M c_p from its stated volume [kWh/K], and the design's figure given to the whole kWh/K.
+    tank = result.config.tank
+    assert figs["tank_capacity_kwh_per_k"] == pytest.approx(
+        tank.volume_m3 * psy.WATER_DENSITY_KG_M3 * psy.CP_WATER_KJ_PER_KGK / 3600.0, rel=1e-12)
+    assert figs["tank_capacity_kwh_per_k"] == pytest.approx(er.TANK_KWH_PER_K_TARGET, abs=0.5)
     keys = {row["key"] for row in payload["targets"]}
     assert {"building_daily_kwh", "peak_reference_demand_kw", "collapse_days", "mean_potential_k",
             "median_tank_discharge_kwh_per_day", "share_ref_coil_above_60pct", "tank_capacity_kwh_per_k"} <= keys
@@ -87,7 +118,8 @@ def test_summary_json_carries_the_paper_regime_figures(quick):
     assert figs["median_tank_discharge_kwh_per_day"] == pytest.approx(float(op["discharge_kwh"].median()))
     bas = result.bas
     on = bas["fan_on"].to_numpy() > 0
-    share = float((bas["true_q_coil_kw"].to_numpy()[on] > 0.6 * 194.0).mean())
+    share = float((bas["true_q_coil_kw"].to_numpy()[on] > er.REF_COIL_HIGH_LOAD
+                   * result.config.coil.rated_capacity_kw).mean())
     assert figs["share_ref_coil_above_60pct"] == pytest.approx(share)
     assert 0.0 <= share <= 1.0
     assert "The paper's regime" in (out / "summary.md").read_text()
@@ -148,7 +180,8 @@ def test_real_tank_panel_is_skipped_with_a_note_when_absent(quick, tmp_path, mon
     outputs = er.write_report(result, tmp_path / "out")
     assert any("real tank panel skipped" in n for n in outputs.notes)
     assert "real tank panel skipped" in (tmp_path / "out" / "summary.md").read_text()
-    assert (tmp_path / "out" / "tank_layers.png").stat().st_size > 10_000
+    layers = tmp_path / "out" / "tank_layers.png"
+    assert layers.stat().st_size > _blank_png_size(layers)
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["days_shown"]["real_tank_day"] is None
 
 

@@ -62,7 +62,9 @@ def test_run_day_leaves_its_state_alone_and_repeats_exactly(days_weather):
     # the charge into Monday starts at 22:00 on Sunday and the day ends when the next window opens
     assert a.trace.index[0] == pd.Timestamp("2025-07-20 22:00", tz="Asia/Seoul")
     assert a.trace.index[-1] == pd.Timestamp("2025-07-21 21:59", tz="Asia/Seoul")
-    # a warmer charge: warmer tank at the start of operation, less heat-pump work
+    # a warmer charge: warmer tank at the start of operation, less heat-pump work. Regression bound: the
+    # charges are 4 K apart; Monday's 3-h pre-cooling draws on both tanks and narrows the gap (to about
+    # 2.9 K at the time of writing), and 2 K is what the test asks to remain.
     mon = pd.Timestamp("2025-07-21").date()
     assert warm.daily.loc[mon, "t_tes_start_c"] > a.daily.loc[mon, "t_tes_start_c"] + 2.0
     assert warm.trace["q_hp_kw"].sum() < a.trace["q_hp_kw"].sum()
@@ -98,16 +100,31 @@ def test_optimal_start_pulls_the_building_down_before_a_monday(days_weather):
         return sum(int(((t[f"t_room_c__{n}"] - 26.0 > 0.5).to_numpy() & occ).sum()) for n in names)
 
     mon = pd.Timestamp("2025-07-21").date()
+    ctl = on.config.control
     # without it the AHUs start at 08:00 exactly; with it they start up to 3 h early on Monday
     assert off.daily.loc[mon, "precool_minutes"] == 0
     assert (off.trace["fan_on"] == off.trace["occupied"]).all()
-    assert 60 <= on.daily.loc[mon, "precool_minutes"] <= 180
+    # The stated rule (ControlConfig): start when the hours left fall to (warmest return air - setpoint
+    # - band) / rate. At the earliest start the weekend has left the warmest floor warm enough that the
+    # rule asks for more than the longest lead, even with the controller's sensor reading 4 sigma low ...
+    earliest = pd.Timestamp("2025-07-21", tz="Asia/Seoul") + pd.Timedelta(
+        hours=ctl.start_hour - ctl.optimal_start_max_lead_h)
+    at = on.trace.loc[earliest]
+    warmest = max(float(at[f"t_room_c__{n}"]) for n in names)
+    lead_h = (warmest - 4.0 * ctl.sensor_noise_k - float(at["t_set_c"]) - ctl.optimal_start_band_k) / (
+        ctl.optimal_start_rate_k_per_h)
+    assert lead_h >= ctl.optimal_start_max_lead_h
+    # ... so the AHUs start at the earliest minute and run the whole lead
+    assert on.daily.loc[mon, "precool_minutes"] == ctl.optimal_start_max_lead_h * 60
     first_on = on.trace.loc["2025-07-21"].index[on.trace.loc["2025-07-21", "fan_on"].to_numpy(bool)][0]
-    assert first_on.hour >= 5
+    assert first_on == earliest
+    # Regression bounds: without the early start the five floors spend about 2,000 floor-minutes above
+    # the setpoint + 0.5 K on Monday, with it about 250 (at the time of writing).
     assert unmet(off, "2025-07-21") > 100
     assert unmet(on, "2025-07-21") < unmet(off, "2025-07-21") / 4
-    # the heat pump follows the pre-cooling load inside the off-peak window
-    pre = on.trace.loc["2025-07-21 05:00":"2025-07-21 07:59"]
+    # the heat pump follows the pre-cooling load inside the off-peak window (regression bound: on
+    # nearly every pre-cooling minute at the time of writing)
+    pre = on.trace.loc[earliest:earliest + pd.Timedelta(hours=ctl.optimal_start_max_lead_h) - pd.Timedelta("1min")]
     assert (pre["q_hp_kw"][pre["fan_on"] == 1] > 0).mean() > 0.5
     # nothing happens early on a free day
     assert on.daily.loc[pd.Timestamp("2025-07-20").date(), "precool_minutes"] == 0
