@@ -104,11 +104,17 @@ FAKE_SOLVE = textwrap.dedent("""
         from tescharge.solvers import solve
         from tescharge.surrogates.data import bas_view, select_days
 
+        from tescharge.formulation.problem import DayAheadProblem
+        from tescharge.solvers.build import configure_solver
+
         models = calibrated_submodels(coil_form="bspline")
-        p = day_profiles(models, select_days(bas_view(emulated_season()), "2025-08-22", "2025-08-22")).resample(480)
-        solve(p, mode="shaping")  # built once, so that the signal lands in the solve itself
+        p = day_profiles(models, select_days(bas_view(emulated_season()), "2025-08-22", "2025-08-22")).resample(960)
+        # interpreted, a solve of about a second here: the signal lands in it however fast the compiled one is
+        prob = DayAheadProblem("shaping", p.n_steps, p.step_s, models, coil_form="bspline")
+        configure_solver(prob, use_jit=False)
+        solve(p, prob, mode="shaping")  # built once, so that the signal lands in the solve itself
         threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGTERM)).start()
-        res = solve(p, mode="shaping", x0="midpoint", fallback="bisection")
+        res = solve(p, prob, mode="shaping", x0="midpoint", fallback="bisection")
         print("RETURNED", res.status, res.method, flush=True)
         time.sleep(5.0)  # the signal lands here if the solve finished before it
         return 0

@@ -127,18 +127,23 @@ def test_an_interrupted_solve_is_an_interrupt_not_a_plan(submodels):
     import threading
 
     from tescharge.formulation import day_profiles
+    from tescharge.formulation.problem import DayAheadProblem
     from tescharge.planning.datasets import emulated_season
     from tescharge.solvers import solve
+    from tescharge.solvers.build import configure_solver
     from tescharge.surrogates.data import bas_view, select_days
 
-    p = day_profiles(submodels, select_days(bas_view(emulated_season()), "2025-08-22", "2025-08-22")).resample(480)
-    solve(p, mode="shaping")  # built once, so that the interrupt lands in the solve itself
+    p = day_profiles(submodels, select_days(bas_view(emulated_season()), "2025-08-22", "2025-08-22")).resample(960)
+    # interpreted, a solve of about a second here: the interrupt lands in it however fast the compiled one is
+    prob = DayAheadProblem("shaping", p.n_steps, p.step_s, submodels, coil_form="bspline")
+    configure_solver(prob, use_jit=False)
+    solve(p, prob, mode="shaping")  # built once, so that the interrupt lands in the solve itself
     timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     returned = []
     try:
         with pytest.raises(KeyboardInterrupt):
-            returned.append(solve(p, mode="shaping", x0="midpoint", fallback="bisection"))
+            returned.append(solve(p, prob, mode="shaping", x0="midpoint", fallback="bisection"))
             time.sleep(5.0)  # the interrupt lands here if the solve finished before it
     finally:
         timer.cancel()

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError
+
 __all__ = [
     "DEGREE",
     "uniform_knots",
@@ -230,15 +232,15 @@ def cell_polynomials(knots, coefs):
 
     c = np.asarray(coefs, float)
     if c.ndim != 3:
-        raise ValueError(f"cell_polynomials: three axes expected, coefficients of shape {c.shape}")
+        raise InputError(f"cell_polynomials: three axes expected, coefficients of shape {c.shape}")
     breaks, tables = [], []
     for t, n in zip(knots, c.shape):
         t = np.asarray(t, float)
         if len(t) != n + DEGREE + 1:
-            raise ValueError(f"cell_polynomials: {len(t)} knots for {n} coefficients (expected {n + DEGREE + 1})")
+            raise InputError(f"cell_polynomials: {len(t)} knots for {n} coefficients (expected {n + DEGREE + 1})")
         b = t[DEGREE:n + 1]
         if np.any(np.diff(b) <= 0):
-            raise ValueError("cell_polynomials: interior knots must be simple and increasing")
+            raise InputError("cell_polynomials: interior knots must be simple and increasing")
         basis = BSpline(t, np.eye(n), DEGREE)
         h = np.diff(b)
         p = np.empty((n - DEGREE, DEGREE + 1, DEGREE + 1))   # [cell, a, power]
