@@ -89,6 +89,31 @@ def opti_fixed(prof, models):
     return run
 
 
+def _shaping_problem(first, models, name, jit, *, form_options=None, coil_form=None):
+    """A shaping problem of its own, its functions compiled or not (``jit``), solved once on ``first``."""
+    prob = problem_mod.DayAheadProblem("shaping", first.n_steps, first.step_s, models, coil_form=coil_form)
+    ns = configure_solver(prob, form_options=form_options, use_jit=jit)
+    solve(first, prob, mode="shaping")
+    if jit and ns.compiled(wait=True) is None:
+        print(f"   {name}: no compiled functions here (no compiler?): interpreted")
+    return prob
+
+
+def _interleaved(probs, profs, repeats):
+    """Per problem, per day (days outermost, problems interleaved): median ``solve_s``, iterations, the NLP's
+    functions per iteration [s] and ``T0``."""
+    rec = {name: {"t": [], "it": [], "fun": [], "t0": []} for name in probs}
+    for p in profs:
+        for name, prob in probs.items():
+            rs = [solve(p, prob, mode="shaping") for _ in range(repeats)]
+            r = rs[-1]
+            rec[name]["t"].append(_med([x.solve_s for x in rs]))
+            rec[name]["it"].append(r.iterations)
+            rec[name]["fun"].append(sum(v for k, v in r.stats.items() if k.startswith("t_wall_nlp_")) / max(r.iterations, 1))
+            rec[name]["t0"].append(r.t0_c)
+    return rec
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--days", type=int, default=8)
@@ -217,22 +242,9 @@ def main(argv=None):
     variants = {"rows, interpreted": ({"simple_bounds": False, "pair_rows": False}, False),
                 "bounds, interpreted": ({}, False), "rows, compiled": ({"simple_bounds": False, "pair_rows": False}, True),
                 "bounds, compiled": ({}, True)}
-    probs = {}
-    for name, (form, jit) in variants.items():
-        prob = problem_mod.DayAheadProblem("shaping", profs[0].n_steps, profs[0].step_s, models)
-        ns = configure_solver(prob, form_options=form, use_jit=jit)
-        solve(profs[0], prob, mode="shaping")
-        if jit and ns.compiled(wait=True) is None:
-            print(f"   {name}: no compiled functions here (no compiler?): interpreted")
-        probs[name] = prob
-    rec = {name: {"t": [], "it": [], "fun": []} for name in variants}
-    for p in profs:
-        for name, prob in probs.items():
-            rs = [solve(p, prob, mode="shaping") for _ in range(max(1, args.repeats // 2))]
-            r = rs[-1]
-            rec[name]["t"].append(_med([x.solve_s for x in rs]))
-            rec[name]["it"].append(r.iterations)
-            rec[name]["fun"].append(sum(v for k, v in r.stats.items() if k.startswith("t_wall_nlp_")) / max(r.iterations, 1))
+    probs = {name: _shaping_problem(profs[0], models, name, jit, form_options=form)
+             for name, (form, jit) in variants.items()}
+    rec = _interleaved(probs, profs, max(1, args.repeats // 2))
     for name, r in rec.items():
         kkt = nlp_solver(probs[name]).form
         print(f"   {name:20s} rows {kkt.ng:5d}  iterations {_med(r['it']):5.1f}   solve {_med(r['t']) * 1e3:7.2f} ms   "
@@ -241,23 +253,8 @@ def main(argv=None):
     print("\n9. shaping: the coil limit as CasADi's B-spline node or the active cell's polynomial, days interleaved")
     forms = {f"{form}, {'compiled' if jit else 'interpreted'}": (form, jit)
              for jit in (False, True) for form in ("bspline", "cells")}
-    probs = {}
-    for name, (form, jit) in forms.items():
-        prob = problem_mod.DayAheadProblem("shaping", profs[0].n_steps, profs[0].step_s, models, coil_form=form)
-        ns = configure_solver(prob, use_jit=jit)
-        solve(profs[0], prob, mode="shaping")
-        if jit and ns.compiled(wait=True) is None:
-            print(f"   {name}: no compiled functions here (no compiler?): interpreted")
-        probs[name] = prob
-    rec = {name: {"t": [], "it": [], "fun": [], "t0": []} for name in forms}
-    for p in profs:
-        for name, prob in probs.items():
-            rs = [solve(p, prob, mode="shaping") for _ in range(max(1, args.repeats // 2))]
-            r = rs[-1]
-            rec[name]["t"].append(_med([x.solve_s for x in rs]))
-            rec[name]["it"].append(r.iterations)
-            rec[name]["fun"].append(sum(v for k, v in r.stats.items() if k.startswith("t_wall_nlp_")) / max(r.iterations, 1))
-            rec[name]["t0"].append(r.t0_c)
+    probs = {name: _shaping_problem(profs[0], models, name, jit, coil_form=form) for name, (form, jit) in forms.items()}
+    rec = _interleaved(probs, profs, max(1, args.repeats // 2))
     ref = np.array(rec["bspline, interpreted"]["t0"], float)
     for name, r in rec.items():
         dt0 = np.nanmax(np.abs(np.array(r["t0"], float) - ref))
