@@ -1,8 +1,8 @@
 """The C compiler and the ``TESCHARGE_JIT`` switch: whether the shaping NLP's functions are compiled.
 
-Two layers read it: :mod:`tescharge.solvers.jit`, which compiles the functions, and
-:mod:`tescharge.formulation.problem`, which embeds in the shaping NLP the coil-limit form that is fastest
-the way its functions will be evaluated (:func:`embedded_coil_form`).
+Two layers read it: :mod:`tescharge.solvers.jit`, which compiles the functions, and the formulation, whose
+shaping NLP embeds the coil-limit form that is fastest the way its functions will be evaluated
+(:attr:`tescharge.formulation.profiles.Submodels.embedded_coil_fn`).
 """
 from __future__ import annotations
 

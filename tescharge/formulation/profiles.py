@@ -455,7 +455,8 @@ def profile_expressions(models: Submodels, base: dict, settings, backoffs, *, dq
     if _is_casadi(q_eq, t_in, rh_in):
         ca = _ca()
         n = q_eq.numel() if hasattr(q_eq, "numel") else len(q_eq)
-        t_lim = (coil_fn or models.coil_fn).map(n)(ca.reshape(q_eq, 1, n), ca.reshape(t_in, 1, n), ca.reshape(rh_in, 1, n)).T
+        limit = (coil_fn or models.coil_fn).map(n)
+        t_lim = limit(ca.reshape(q_eq, 1, n), ca.reshape(t_in, 1, n), ca.reshape(rh_in, 1, n)).T
     else:
         q_eq, t_in, rh_in, t_room = (np.asarray(a, float) for a in (q_eq, t_in, rh_in, t_room))
         t_lim = coil_limit_c(models, q_eq, t_in, rh_in)

@@ -96,7 +96,7 @@ class NLPSolver:
     @property
     def compiles(self) -> bool:
         """Whether this solver's functions are compiled (:mod:`tescharge.solvers.jit`): Ipopt on an MX form (the
-        shaping mode's, with the coil limit's B-spline node), unless ``TESCHARGE_JIT=off``; an SX form's
+        shaping mode's, with the coil limit's B-spline node or cell form), unless ``TESCHARGE_JIT=off``; an SX form's
         functions are cheap already."""
         from ..toolchain import jit_mode
 

@@ -4,7 +4,8 @@ derivatives), generated as C by CasADi, compiled once and kept in the cache fold
 The shaping NLP stays an MX graph (the coil limit's compact forms, CasADi's B-spline node and the active-cell
 polynomial, have no SX form), whose derivative functions the virtual machine interprets node by node; most of an
 iteration's time goes there (``benchmarks/bench_nlp_lessons.py``). Where the functions compile, the shaping NLP
-embeds the active-cell form (:attr:`tescharge.formulation.profiles.Submodels.embedded_coil_fn`). :class:`CompiledFunctions` generates the C code of
+embeds the active-cell form (:attr:`tescharge.formulation.profiles.Submodels.embedded_coil_fn`).
+:class:`CompiledFunctions` generates the C code of
 :data:`JIT_FUNCTIONS` from a built ``nlpsol``, keys it by the SHA-256 of that code, the compiler, its flags,
 CasADi's version and the machine, and loads ``<cache>/nlp_jit/<digest>.so`` with ``casadi.external`` when it
 is there. When it is not, the compiler runs **in the background** (a child process that writes the library

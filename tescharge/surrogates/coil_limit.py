@@ -374,7 +374,7 @@ class SmoothCoilLimit(Surrogate):
               64 power coefficients read from a table, the value, gradient and Hessian from one lookup
               and straight-line code. Compiled it is the fastest form; interpreted, the node is faster.
 
-            In both forms, outside the envelope the value is the spline's tangent plane at the
+            In every form, outside the envelope the value is the spline's tangent plane at the
             nearest envelope point (C¹ across the boundary; the cubic end pieces would turn back
             within a load range: a pull-down beyond the fitted load would get a warm limit), and
             every value is clamped to :attr:`limit_range_`.
